@@ -1,0 +1,23 @@
+# Two entry points: `make demo` (small car sweep with figures and a table) and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+$(BIN)/tlqr-drake: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $@
+
+.PHONY: demo test test-all bench
+demo: $(BIN)/tlqr-drake
+	$(BIN)/tlqr-drake sweep --scenario car --epsilons 0,0.1,0.2,0.4,0.7,1.0 --runs 10 --out results/car-demo
+
+test: $(BIN)/tlqr-drake
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+
+test-all: $(BIN)/tlqr-drake
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q -m "slow or not slow"
+
+bench: $(BIN)/tlqr-drake
+	$(BIN)/python bench/bench_planner.py
