@@ -1,0 +1,230 @@
+"""Statistics of a sweep: per (algorithm, epsilon) means, spreads, 95% CIs.
+
+Confidence intervals use Student's t (runs per cell are tens to hundreds, and
+the cost ratio is skewed at high noise, so the normal quantile would be too
+optimistic for small sweeps). Comparisons with MPC are paired by run index:
+run k of every algorithm saw the same noise, so the per-run difference removes
+the noise's own variance and its interval is far tighter than the difference
+of two independent means.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+from scipy import stats
+
+REFERENCE_ALGORITHM = "mpc"
+#: Metrics summarized per cell (store column names).
+SUMMARY_METRICS = ("cost_ratio", "replans", "planning_time_s")
+#: Metrics compared with the reference algorithm run by run.
+PAIRED_METRICS = ("cost_ratio", "planning_time_s")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Sample mean with its standard deviation and a t confidence interval.
+
+    With n < 2 the spread and interval are NaN (undefined), not zero.
+    """
+
+    n: int
+    mean: float
+    std: float
+    ci_low: float
+    ci_high: float
+
+    @property
+    def half_width(self) -> float:
+        return (self.ci_high - self.ci_low) / 2
+
+
+def estimate(values: Iterable[float], confidence: float = 0.95) -> Estimate:
+    """Mean, sample std (ddof=1) and the two-sided t interval of the mean.
+
+    Args:
+        values: the sample (NaNs are not expected; filter them first).
+        confidence: coverage of the interval, e.g. 0.95.
+    """
+    sample = np.asarray(list(values), dtype=float)
+    n = sample.size
+    if n == 0:
+        return Estimate(0, math.nan, math.nan, math.nan, math.nan)
+    mean = float(sample.mean())
+    if n == 1:
+        return Estimate(1, mean, math.nan, math.nan, math.nan)
+    std = float(sample.std(ddof=1))
+    half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * std / math.sqrt(n)
+    return Estimate(n, mean, std, mean - half, mean + half)
+
+
+def paired_difference(
+    values: Mapping[int, float], reference: Mapping[int, float], confidence: float = 0.95,
+) -> Estimate:
+    """Estimate of mean(values[k] - reference[k]) over the run indices in both.
+
+    Args:
+        values: run index -> metric, for the algorithm of interest.
+        reference: run index -> metric, for the reference (MPC), same noise.
+        confidence: coverage of the interval.
+    """
+    common = sorted(set(values) & set(reference))
+    return estimate((values[k] - reference[k] for k in common), confidence)
+
+
+@dataclass(frozen=True)
+class CellSummary:
+    """One (algorithm, epsilon, threshold, horizon) cell of the sweep."""
+
+    algorithm: str
+    epsilon: float
+    threshold: float
+    horizon: int
+    n_ok: int
+    n_failed: int
+    n_diverged: int
+    metrics: Mapping[str, Estimate]
+    versus_reference: Mapping[str, Estimate]
+
+    def flat(self) -> dict[str, Any]:
+        """One row for CSV: estimates spread into ``<metric>_<field>`` columns."""
+        row: dict[str, Any] = {
+            "algorithm": self.algorithm, "epsilon": self.epsilon,
+            "threshold": self.threshold, "horizon": self.horizon,
+            "n_ok": self.n_ok, "n_failed": self.n_failed, "n_diverged": self.n_diverged,
+        }
+        for name, est in self.metrics.items():
+            row.update({f"{name}_mean": est.mean, f"{name}_std": est.std,
+                        f"{name}_ci_low": est.ci_low, f"{name}_ci_high": est.ci_high})
+        for name, est in self.versus_reference.items():
+            prefix = f"{name}_minus_{REFERENCE_ALGORITHM}"
+            row.update({f"{prefix}_mean": est.mean, f"{prefix}_ci_low": est.ci_low,
+                        f"{prefix}_ci_high": est.ci_high, f"{prefix}_pairs": est.n})
+        return row
+
+
+def summarize(
+    rows: Sequence[Mapping[str, Any]],
+    *,
+    algorithm_order: Sequence[str] = (),
+    reference: str = REFERENCE_ALGORITHM,
+    confidence: float = 0.95,
+) -> list[CellSummary]:
+    """Summaries of every cell in ``rows`` (run rows as ``ResultsStore.runs`` gives).
+
+    Only runs with status 'ok' enter the estimates; failed and diverged runs are
+    counted. The reference cell of a cell is the reference algorithm's cell at
+    the same epsilon, threshold and horizon, or, when the study did not run
+    the reference there, its largest cell at the same epsilon (MPC's result does
+    not depend on the trigger threshold).
+
+    Args:
+        rows: run rows with keys algorithm, epsilon, threshold, horizon, run,
+            status and the SUMMARY_METRICS.
+        algorithm_order: preferred order of algorithms in the output.
+        reference: algorithm the paired differences are taken against.
+        confidence: coverage of the intervals.
+    """
+    cells: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
+    for row in rows:
+        cells[_cell_key(row)].append(row)
+
+    def by_run(cell_rows: Sequence[Mapping[str, Any]], metric: str) -> dict[int, float]:
+        return {int(r["run"]): float(r[metric]) for r in cell_rows
+                if r["status"] == "ok" and r[metric] is not None}
+
+    order = {name: i for i, name in enumerate(algorithm_order)}
+    summaries = []
+    for key in sorted(cells, key=lambda k: (k[2], k[3], order.get(k[0], len(order)), k[0], k[1])):
+        algorithm, epsilon, threshold, horizon = key
+        cell_rows = cells[key]
+        statuses = [r["status"] for r in cell_rows]
+        metrics = {m: estimate(by_run(cell_rows, m).values(), confidence)
+                   for m in SUMMARY_METRICS}
+        versus: dict[str, Estimate] = {}
+        reference_rows = _reference_rows(cells, key, reference)
+        if reference_rows is not None and algorithm != reference:
+            versus = {m: paired_difference(by_run(cell_rows, m),
+                                           by_run(reference_rows, m), confidence)
+                      for m in PAIRED_METRICS}
+        summaries.append(CellSummary(
+            algorithm=algorithm, epsilon=epsilon, threshold=threshold, horizon=horizon,
+            n_ok=statuses.count("ok"), n_failed=statuses.count("failed"),
+            n_diverged=statuses.count("diverged"), metrics=metrics,
+            versus_reference=versus))
+    return summaries
+
+
+def _cell_key(row: Mapping[str, Any]) -> tuple[str, float, float, int]:
+    return (row["algorithm"], round(float(row["epsilon"]), 6),
+            round(float(row["threshold"]), 6), int(row["horizon"]))
+
+
+def _reference_rows(cells: Mapping[tuple, list], key: tuple, reference: str):
+    algorithm, epsilon, threshold, horizon = key
+    exact = cells.get((reference, epsilon, threshold, horizon))
+    if exact is not None:
+        return exact
+    candidates = [rows for k, rows in cells.items() if k[0] == reference and k[1] == epsilon]
+    return max(candidates, key=len) if candidates else None
+
+
+def write_csv(summaries: Sequence[CellSummary], path: Path | str) -> None:
+    """The summary table as CSV, one row a cell."""
+    rows = [s.flat() for s in summaries]
+    columns: list[str] = []
+    for row in rows:
+        columns.extend(c for c in row if c not in columns)
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] | None = None) -> str:
+    """The summary table in Markdown: the numbers a reader compares.
+
+    Args:
+        summaries: cells, in display order.
+        labels: algorithm name -> display label (e.g. "mpc-sh" -> "MPC-SH").
+    """
+    labels = labels or {}
+    studied = len({(s.threshold, s.horizon) for s in summaries}) > 1
+    head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
+        "runs ok", "J/Jbar mean ± std", "J/Jbar 95% CI", "replans mean",
+        "planning s mean [95% CI]", f"J/Jbar − {labels.get(REFERENCE_ALGORITHM, 'MPC')} [95% CI]"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for s in summaries:
+        cost, replans, time_s = (s.metrics[m] for m in SUMMARY_METRICS)
+        diff = s.versus_reference.get("cost_ratio")
+        runs_ok = f"{s.n_ok}" + (f" ({s.n_failed} failed)" if s.n_failed else "") + \
+            (f" ({s.n_diverged} diverged)" if s.n_diverged else "")
+        cells = [labels.get(s.algorithm, s.algorithm), f"{s.epsilon:g}"]
+        if studied:
+            cells += [f"{s.threshold:g}", f"{s.horizon}"]
+        cells += [runs_ok, f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
+                  _num(replans.mean, 2), f"{_num(time_s.mean)} {_interval(time_s)}",
+                  "—" if diff is None else f"{_signed(diff.mean)} {_interval(diff, signed=True)}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _num(value: float, digits: int = 4) -> str:
+    return "nan" if value is None or math.isnan(value) else f"{value:.{digits}g}"
+
+
+def _signed(value: float) -> str:
+    return "nan" if math.isnan(value) else f"{value:+.4f}"
+
+
+def _interval(est: Estimate, signed: bool = False) -> str:
+    if math.isnan(est.ci_low):
+        return "[n/a]"
+    fmt = _signed if signed else _num
+    return f"[{fmt(est.ci_low)}, {fmt(est.ci_high)}]"

@@ -1,0 +1,331 @@
+"""SQLite results store: one row a run, per-step series, a manifest per sweep.
+
+Why SQLite: one file a user can copy, query and version, with atomic commits.
+The parent process is the only writer and commits each run (its row and its
+series together) in one transaction as it finishes, so a sweep killed at any
+instant leaves only whole runs behind; the unique key (scenario hash,
+algorithm, epsilon, run, threshold, horizon) lets a rerun skip them and makes a
+second insert of the same run a no-op, never a duplicate.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Iterator, Mapping, Sequence
+
+from tlqr_drake.grid import RunSpec, value_key
+
+FORMAT_NAME = "tlqr-drake-results"
+SCHEMA_VERSION = 1
+STATUSES = ("ok", "failed", "diverged")
+
+#: Scalar metric columns of the runs table, in export order.
+METRIC_COLUMNS = (
+    "J", "Jbar", "cost_ratio", "replans", "planning_time_s", "wall_time_s",
+    "final_goal_error", "solver_failures",
+    "min_interagent_distance", "close_steps", "communication_rounds",
+)
+_INTEGER_METRICS = ("replans", "solver_failures", "close_steps", "communication_rounds")
+#: Per-step series kept in the side table (JSON arrays).
+SERIES_COLUMNS = ("planning_time_per_step", "replan_steps", "path", "nominal_path")
+
+_SCHEMA = f"""
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE sweeps (
+    id INTEGER PRIMARY KEY,
+    created_at TEXT NOT NULL,
+    scenario_name TEXT NOT NULL,
+    scenario_hash TEXT NOT NULL,
+    scenario_text TEXT NOT NULL,
+    default_threshold REAL NOT NULL,
+    default_horizon INTEGER NOT NULL,
+    package_version TEXT NOT NULL,
+    drake_version TEXT NOT NULL,
+    solver_options TEXT NOT NULL,
+    base_seed INTEGER NOT NULL,
+    grid TEXT NOT NULL,
+    command TEXT NOT NULL
+);
+CREATE TABLE runs (
+    id INTEGER PRIMARY KEY,
+    sweep_id INTEGER NOT NULL REFERENCES sweeps(id),
+    scenario_hash TEXT NOT NULL,
+    algorithm TEXT NOT NULL,
+    epsilon REAL NOT NULL,
+    epsilon_key INTEGER NOT NULL,
+    run INTEGER NOT NULL,
+    threshold REAL NOT NULL,
+    threshold_key INTEGER NOT NULL,
+    horizon INTEGER NOT NULL,
+    seed INTEGER NOT NULL,
+    status TEXT NOT NULL CHECK (status IN {STATUSES!r}),
+    {", ".join(f"{c} {'INTEGER' if c in _INTEGER_METRICS else 'REAL'}" for c in METRIC_COLUMNS)},
+    noise_sha256 TEXT,
+    metrics TEXT,
+    error TEXT,
+    finished_at TEXT NOT NULL,
+    UNIQUE (scenario_hash, algorithm, epsilon_key, run, threshold_key, horizon)
+);
+CREATE TABLE series (
+    run_id INTEGER PRIMARY KEY REFERENCES runs(id),
+    {", ".join(f"{c} TEXT" for c in SERIES_COLUMNS)}
+);
+"""
+
+
+class StoreError(ValueError):
+    """The results file is not a tlqr-drake store (or of another version)."""
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """What a worker sends back for one run: the spec, status, numbers, series."""
+
+    spec: RunSpec
+    status: str
+    metrics: Mapping[str, Any]
+    series: Mapping[str, Any]
+    wall_time_s: float
+    noise_sha256: str | None = None
+    error: str | None = None
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """How a sweep was made: enough to rerun it and to trust its numbers."""
+
+    scenario_name: str
+    scenario_hash: str
+    scenario_text: str
+    default_threshold: float
+    default_horizon: int
+    package_version: str
+    drake_version: str
+    solver_options: Mapping[str, Any]
+    base_seed: int
+    grid: Mapping[str, Any]
+    command: str
+
+
+def check_store(path: Path) -> None:
+    """Raise StoreError unless ``path`` is absent or a store of ours; reads only.
+
+    Lets the command line refuse a foreign file before anything is created.
+    """
+    path = Path(path)
+    if not path.exists():
+        return
+    if path.is_dir():
+        raise StoreError(f"{path} is a directory, not a results file")
+    with path.open("rb") as handle:
+        header = handle.read(16)
+    if header and header != b"SQLite format 3\x00":
+        raise StoreError(f"{path} is not an SQLite file; refusing to touch it")
+    if not header:
+        raise StoreError(f"{path} is empty and not a tlqr-drake results file")
+    connection = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        _check_meta(connection, path)
+    finally:
+        connection.close()
+
+
+def _check_meta(connection: sqlite3.Connection, path: Path) -> None:
+    try:
+        meta = dict(connection.execute("SELECT key, value FROM meta"))
+    except sqlite3.DatabaseError:
+        raise StoreError(
+            f"{path} is an SQLite file but not a tlqr-drake results store "
+            "(no meta table); refusing to touch it") from None
+    if meta.get("format") != FORMAT_NAME:
+        raise StoreError(f"{path} is not a tlqr-drake results store "
+                         f"(format {meta.get('format')!r})")
+    if meta.get("schema_version") != str(SCHEMA_VERSION):
+        raise StoreError(f"{path} has schema version {meta.get('schema_version')}, "
+                         f"this version reads {SCHEMA_VERSION}")
+
+
+class ResultsStore:
+    """The results file of one output folder. Use as a context manager.
+
+    Args:
+        path: the SQLite file; created (with its schema) when absent.
+        readonly: open without creating or writing (plot, report, export).
+    """
+
+    def __init__(self, path: Path | str, *, readonly: bool = False) -> None:
+        self.path = Path(path)
+        check_store(self.path)
+        if readonly:
+            if not self.path.exists():
+                raise StoreError(f"{self.path}: no results file")
+            self._db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True)
+        else:
+            fresh = not self.path.exists()
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._db = sqlite3.connect(self.path)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            if fresh:
+                with self._db:
+                    self._db.executescript(_SCHEMA)
+                    self._db.executemany(
+                        "INSERT INTO meta VALUES (?, ?)",
+                        [("format", FORMAT_NAME), ("schema_version", str(SCHEMA_VERSION))])
+        self._db.row_factory = sqlite3.Row
+
+    def __enter__(self) -> "ResultsStore":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._db.close()
+
+    # -- writing ---------------------------------------------------------------
+
+    def add_manifest(self, manifest: Manifest) -> int:
+        """Record a sweep's manifest; returns its id (runs refer to it)."""
+        with self._db:
+            cursor = self._db.execute(
+                "INSERT INTO sweeps (created_at, scenario_name, scenario_hash, "
+                "scenario_text, default_threshold, default_horizon, package_version, "
+                "drake_version, solver_options, base_seed, grid, command) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (_now(), manifest.scenario_name, manifest.scenario_hash,
+                 manifest.scenario_text, float(manifest.default_threshold),
+                 int(manifest.default_horizon), manifest.package_version,
+                 manifest.drake_version, _dumps(manifest.solver_options),
+                 int(manifest.base_seed), _dumps(manifest.grid), manifest.command))
+        return int(cursor.lastrowid)
+
+    def add_run(self, sweep_id: int, scenario_hash: str, record: RunRecord) -> bool:
+        """Store one finished run and its series atomically.
+
+        Returns:
+            True if stored, False if the run was already there (left untouched).
+        """
+        if record.status not in STATUSES:
+            raise ValueError(f"unknown status {record.status!r}")
+        spec = record.spec
+        metrics = dict(record.metrics)
+        metrics["wall_time_s"] = record.wall_time_s
+        values = [_scalar(metrics.get(c)) for c in METRIC_COLUMNS]
+        with self._db:
+            cursor = self._db.execute(
+                "INSERT INTO runs (sweep_id, scenario_hash, algorithm, epsilon, "
+                "epsilon_key, run, threshold, threshold_key, horizon, seed, status, "
+                f"{', '.join(METRIC_COLUMNS)}, noise_sha256, metrics, error, finished_at) "
+                f"VALUES ({', '.join('?' * (15 + len(METRIC_COLUMNS)))}) "
+                "ON CONFLICT DO NOTHING",
+                (sweep_id, scenario_hash, spec.algorithm, spec.epsilon,
+                 value_key(spec.epsilon), spec.run, spec.threshold,
+                 value_key(spec.threshold), spec.horizon, spec.seed, record.status,
+                 *values, record.noise_sha256, _dumps(_jsonable(record.metrics)),
+                 record.error, _now()))
+            if cursor.rowcount != 1:
+                return False
+            run_id = cursor.lastrowid
+            self._db.execute(
+                f"INSERT INTO series (run_id, {', '.join(SERIES_COLUMNS)}) "
+                f"VALUES (?, {', '.join('?' * len(SERIES_COLUMNS))})",
+                (run_id, *(_dumps(_jsonable(record.series.get(c))) for c in SERIES_COLUMNS)))
+        return True
+
+    def delete_failed(self, scenario_hash: str) -> int:
+        """Drop failed runs of a scenario so that a rerun retries them."""
+        with self._db:
+            self._db.execute(
+                "DELETE FROM series WHERE run_id IN (SELECT id FROM runs "
+                "WHERE scenario_hash = ? AND status = 'failed')", (scenario_hash,))
+            cursor = self._db.execute(
+                "DELETE FROM runs WHERE scenario_hash = ? AND status = 'failed'",
+                (scenario_hash,))
+        return cursor.rowcount
+
+    # -- reading ---------------------------------------------------------------
+
+    def finished_keys(self, scenario_hash: str) -> set[tuple[str, int, int, int, int]]:
+        """Keys (as RunSpec.key) of every stored run of a scenario."""
+        rows = self._db.execute(
+            "SELECT algorithm, epsilon_key, run, threshold_key, horizon FROM runs "
+            "WHERE scenario_hash = ?", (scenario_hash,))
+        return {tuple(row) for row in rows}
+
+    def latest_manifest(self) -> dict[str, Any]:
+        """The most recent sweep's manifest (solver options and grid decoded)."""
+        row = self._db.execute("SELECT * FROM sweeps ORDER BY id DESC LIMIT 1").fetchone()
+        if row is None:
+            raise StoreError(f"{self.path}: no sweep recorded")
+        manifest = dict(row)
+        manifest["solver_options"] = json.loads(manifest["solver_options"])
+        manifest["grid"] = json.loads(manifest["grid"])
+        return manifest
+
+    def runs(self, scenario_hash: str | None = None) -> list[dict[str, Any]]:
+        """Every run row (as dicts, ordered by id), optionally of one scenario."""
+        query = "SELECT * FROM runs"
+        args: tuple = ()
+        if scenario_hash is not None:
+            query += " WHERE scenario_hash = ?"
+            args = (scenario_hash,)
+        rows = [dict(r) for r in self._db.execute(query + " ORDER BY id", args)]
+        for row in rows:
+            row["metrics"] = json.loads(row["metrics"]) if row["metrics"] else {}
+        return rows
+
+    def series(self, run_id: int) -> dict[str, Any]:
+        """The per-step series of one run (decoded JSON)."""
+        row = self._db.execute("SELECT * FROM series WHERE run_id = ?", (run_id,)).fetchone()
+        if row is None:
+            return {c: None for c in SERIES_COLUMNS}
+        return {c: json.loads(row[c]) if row[c] is not None else None
+                for c in SERIES_COLUMNS}
+
+    def iter_series(self, run_ids: Sequence[int]) -> Iterator[tuple[int, dict[str, Any]]]:
+        for run_id in run_ids:
+            yield run_id, self.series(run_id)
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _scalar(value: Any) -> Any:
+    """A metric as SQLite stores it: NaN becomes NULL, +-inf stays."""
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, int):
+        return value
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return None if math.isnan(value) else value
+
+
+def _jsonable(value: Any) -> Any:
+    """Convert numpy arrays and scalars, and non-finite floats, to plain JSON."""
+    if value is None:
+        return None
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
+
+
+def _dumps(value: Any) -> str:
+    return json.dumps(value, separators=(",", ":"), allow_nan=False)

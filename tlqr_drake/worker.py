@@ -1,0 +1,139 @@
+"""What a worker process does with one run: rebuild, simulate, summarize.
+
+Only plain data crosses process (and machine) boundaries: the scenario's YAML
+text and hash, and a RunSpec of primitives. Each worker rebuilds the scenario
+from the text (cached per process) and lets ``simulate`` build a fresh Drake
+diagram, so no Drake object is ever pickled and a remote Dask worker needs
+nothing but the installed package.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+import tempfile
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tlqr_drake.grid import RunSpec
+from tlqr_drake.store import RunRecord
+
+#: Metrics that are per-step series; they go to the store's side table.
+SERIES_METRICS = ("planning_time_per_step", "replan_steps")
+#: The path stored for the figures: the first two state components (x, y).
+PATH_DIMENSIONS = 2
+
+
+@dataclass(frozen=True)
+class ScenarioSource:
+    """A scenario as it travels to workers: its YAML text, hash and name."""
+
+    name: str
+    text: str
+    hash: str
+
+    @classmethod
+    def from_scenario(cls, scenario: Any) -> "ScenarioSource":
+        return cls(name=scenario.name, text=scenario.text, hash=scenario.hash)
+
+
+@functools.lru_cache(maxsize=8)
+def rebuild_scenario(source: ScenarioSource) -> Any:
+    """Load the scenario from its text once per process and check its hash.
+
+    Uses ``parse_scenario(text, name)`` when the scenario module has it, else
+    writes the text to a private temporary file for ``load_scenario``; the hash
+    check makes sure a remote worker ran exactly the scenario recorded in the
+    manifest.
+    """
+    from tlqr_drake import scenario as scenario_module
+
+    parse = getattr(scenario_module, "parse_scenario", None)
+    if parse is not None:
+        scenario = parse(source.text, name=source.name)
+    else:
+        folder = Path(tempfile.mkdtemp(prefix="tlqr-drake-scenario-"))
+        path = folder / f"{source.name}.yaml"
+        path.write_text(source.text)
+        try:
+            scenario = scenario_module.load_scenario(str(path))
+        finally:
+            path.unlink()
+            folder.rmdir()
+    if scenario.hash != source.hash:
+        raise RuntimeError(
+            f"scenario {source.name!r} rebuilt with hash {scenario.hash[:12]}, "
+            f"expected {source.hash[:12]}: worker and parent disagree")
+    return scenario
+
+
+def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
+    """Run one simulation and summarize it; never raises for a failed run.
+
+    A run that raises is returned with status 'failed' and its traceback's last
+    line; a run whose cost is not finite with status 'diverged'. Either way the
+    sweep goes on and the run is stored.
+
+    Args:
+        source: the scenario as shipped to workers.
+        spec: which run.
+    """
+    start = time.perf_counter()
+    try:
+        scenario = rebuild_scenario(source)
+        result = _simulate(scenario, spec.algorithm, spec.epsilon, spec.seed,
+                          threshold=spec.threshold, horizon=spec.horizon)
+        metrics = dict(result.metrics())
+        series = {name: metrics.pop(name, None) for name in SERIES_METRICS}
+        series["path"] = _positions(result.states)
+        series["nominal_path"] = _positions(result.nominal_states)
+        noise_sha256 = noise_digest(result.noise)
+    except Exception as error:  # noqa: BLE001 - any failure is a result here
+        return RunRecord(
+            spec=spec, status="failed", metrics={}, series={},
+            wall_time_s=time.perf_counter() - start,
+            error=_describe(error))
+    status = "ok" if _finite(metrics.get("J")) and _finite(metrics.get("cost_ratio")) \
+        else "diverged"
+    return RunRecord(spec=spec, status=status, metrics=metrics, series=series,
+                     wall_time_s=time.perf_counter() - start,
+                     noise_sha256=noise_sha256)
+
+
+def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
+    """The closed loop, imported on first use (workers pay Drake's import once)."""
+    from tlqr_drake.diagrams.simulate import simulate
+
+    return simulate(scenario, algorithm, epsilon, seed, **overrides)
+
+
+def noise_digest(noise: np.ndarray) -> str:
+    """sha256 of the actuator noise a run received (float64, C order)."""
+    array = np.ascontiguousarray(np.asarray(noise, dtype=np.float64))
+    return hashlib.sha256(array.tobytes()).hexdigest()
+
+
+def _positions(states: np.ndarray | None) -> list | None:
+    if states is None:
+        return None
+    states = np.asarray(states, dtype=float)
+    return np.round(states[..., :PATH_DIMENSIONS], 6).tolist()
+
+
+def _finite(value: Any) -> bool:
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def _describe(error: BaseException) -> str:
+    frames = traceback.extract_tb(error.__traceback__)
+    where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno})" if frames else ""
+    return f"{type(error).__name__}: {error}{where}"
