@@ -1,0 +1,122 @@
+"""Figures from a small store of synthetic runs: lines, bands, labels, files."""
+
+import numpy as np
+import pytest
+from matplotlib.collections import PolyCollection
+
+from tlqr_drake.figures import (
+    cost_ratio_figure, load_inputs, paths_figure, planning_time_figure, replans_figure,
+    threshold_study_figure, write_figures)
+from tlqr_drake.grid import RunSpec, run_seed
+from tlqr_drake.report import write_report
+from tlqr_drake.store import Manifest, ResultsStore, RunRecord
+
+ALGORITHMS = ["tlqr2", "mpc"]
+EPSILONS = [0.0, 0.2, 0.4, 0.7, 1.0]
+T = 5
+
+
+def _fill(path, *, thresholds=(0.02,), horizons=(7,)):
+    manifest = Manifest(
+        scenario_name="car", scenario_hash="c" * 64, scenario_text="robot: car\n",
+        default_threshold=0.02, default_horizon=7, package_version="0", drake_version="0",
+        solver_options={}, base_seed=0,
+        grid={"algorithms": ALGORITHMS, "epsilons": EPSILONS, "runs": 2}, command="test")
+    with ResultsStore(path) as store:
+        sweep = store.add_manifest(manifest)
+        for algorithm in ALGORITHMS:
+            for threshold in (thresholds if algorithm == "tlqr2" else (0.02,)):
+                for horizon in horizons:
+                    for epsilon in EPSILONS:
+                        for run in range(2):
+                            spec = RunSpec(algorithm, epsilon, run, run_seed(0, epsilon, run),
+                                           threshold, horizon)
+                            ratio = 1 + epsilon * (1.2 if algorithm == "tlqr2" else 1) + 0.01 * run
+                            path_xy = np.stack([np.linspace(3, 3.5 + epsilon, T + 1),
+                                                np.linspace(1, 7, T + 1)], axis=-1)[:, None, :]
+                            store.add_run(sweep, "c" * 64, RunRecord(
+                                spec=spec, status="ok",
+                                metrics={"J": ratio, "Jbar": 1.0, "cost_ratio": ratio,
+                                         "replans": T if algorithm == "mpc" else run,
+                                         "planning_time_s": 0.1 * T + threshold},
+                                series={"planning_time_per_step": [0.01] * T,
+                                        "replan_steps": [], "path": path_xy.tolist(),
+                                        "nominal_path": path_xy.tolist()},
+                                wall_time_s=0.2))
+
+
+@pytest.fixture
+def store_path(tmp_path):
+    path = tmp_path / "results.sqlite"
+    _fill(path)
+    return path
+
+
+def _legend(ax):
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_cost_ratio_figure_has_a_line_and_a_band_per_algorithm_in_both_panels(store_path):
+    with ResultsStore(store_path, readonly=True) as store:
+        figure = cost_ratio_figure(load_inputs(store).default_cells)
+    full, detail = figure.axes
+    for ax in (full, detail):
+        assert len(ax.get_lines()) == 2
+        assert sum(isinstance(c, PolyCollection) for c in ax.collections) == 2
+        assert _legend(ax) == ["T-LQR2", "MPC"]
+        assert ax.get_xlabel() == "noise level ε" and ax.get_ylabel() == "J / J̄"
+    assert list(full.get_lines()[1].get_xdata()) == EPSILONS
+    assert max(detail.get_lines()[0].get_xdata()) == pytest.approx(0.4)
+    assert list(full.get_lines()[1].get_ydata()) == pytest.approx([1.005 + e for e in EPSILONS])
+
+
+def test_replans_figure_shows_mean_replans(store_path):
+    with ResultsStore(store_path, readonly=True) as store:
+        (ax,) = replans_figure(load_inputs(store).default_cells).axes
+    assert ax.get_ylabel() == "replanning operations"
+    assert list(ax.get_lines()[1].get_ydata()) == [T] * len(EPSILONS)
+    assert list(ax.get_lines()[0].get_ydata()) == [0.5] * len(EPSILONS)
+
+
+def test_planning_time_figure_is_one_step_line_per_algorithm_in_milliseconds():
+    (ax,) = planning_time_figure({"mpc": [0.2, 0.1, 0.05], "tlqr2": [0.2, 0.0, 0.0]}, 0.4).axes
+    assert _legend(ax) == ["MPC", "T-LQR2"]
+    assert list(ax.get_lines()[0].get_ydata()) == pytest.approx([200, 100, 50])
+    assert ax.get_ylabel() == "planning time (ms)" and "0.4" in ax.get_title()
+
+
+def test_paths_figure_has_a_panel_per_algorithm_and_a_line_per_epsilon():
+    path = np.zeros((T + 1, 3, 2))  # three agents share one colour and label
+    figure = paths_figure({"tlqr": {0.1: path, 1.0: path}, "mpc": {0.1: path}}, nominal=path)
+    first, second = figure.axes
+    assert first.get_title() == "T-LQR" and second.get_title() == "MPC"
+    assert len(first.get_lines()) == 3 * 3 and _legend(first) == ["nominal", "ε = 0.1", "ε = 1"]
+    assert first.get_xlabel() == "x (m)" and first.get_ylabel() == "y (m)"
+
+
+def test_threshold_study_draws_lines_for_triggered_algorithms_and_mpc_as_markers(tmp_path):
+    path = tmp_path / "study.sqlite"
+    _fill(path, thresholds=(0.0, 0.02, 0.1), horizons=(7, 35))
+    with ResultsStore(path, readonly=True) as store:
+        inputs = load_inputs(store)
+    assert inputs.study
+    figure = threshold_study_figure(inputs.summaries, [0.2, 0.7])
+    assert len(figure.axes) == 4
+    cost_ax = figure.axes[0]
+    assert _legend(cost_ax) == ["MPC, H_c = 7", "MPC, H_c = 35",
+                                "T-LQR2, H_c = 7", "T-LQR2, H_c = 35"]
+    lines = {line.get_label(): line for line in cost_ax.get_lines()}
+    assert list(lines["T-LQR2, H_c = 7"].get_xdata()) == [0.0, 2.0, 10.0]
+    assert list(lines["MPC, H_c = 7"].get_xdata()) == [0.0]
+    assert cost_ax.get_xlabel() == "J_thresh (%)"
+
+
+def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_path):
+    written = write_figures(store_path, tmp_path / "figs")
+    assert sorted(p.name for p in written) == [
+        "cost_ratio.png", "paths.png", "planning_time.png", "replans.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
+    report = write_report(store_path, tmp_path).read_text()
+    assert "![cost_ratio](cost_ratio.png)" in report
+    assert report.count("| T-LQR2 |") == len(EPSILONS)
+    assert (tmp_path / "summary.csv").read_text().startswith("algorithm,epsilon,threshold")

@@ -1,0 +1,291 @@
+"""The paper's figures from a results store (matplotlib, headless, PNG).
+
+Figures are built on ``matplotlib.figure.Figure`` with the Agg canvas, never
+through pyplot, so they work without a display and leave no global state; each
+builder returns the Figure so tests can inspect its lines and labels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from tlqr_drake.aggregate import CellSummary, summarize
+from tlqr_drake.store import ResultsStore
+
+EPSILON_LABEL = "noise level ε"
+COST_LABEL = "J / J̄"
+DETAIL_MAX_EPSILON = 0.4
+#: Display names where the algorithm registry gives none.
+_FALLBACK_LABELS = {"tlqr": "T-LQR", "tlqr2": "T-LQR2", "mpc": "MPC", "mpc-sh": "MPC-SH"}
+
+
+def algorithm_label(name: str) -> str:
+    """The display name of an algorithm: the registry's label, else a default."""
+    try:
+        from tlqr_drake.algorithms import ALGORITHMS
+
+        entry = ALGORITHMS.get(name)
+        for attribute in ("label", "display_name", "title"):
+            value = getattr(entry, attribute, None)
+            if isinstance(value, str) and value:
+                return value
+    except ImportError:
+        pass
+    return _FALLBACK_LABELS.get(name, name)
+
+
+def _new_figure(columns: int = 1, rows: int = 1, width: float = 5.0, height: float = 3.6):
+    figure = Figure(figsize=(width * columns, height * rows), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(rows, columns, squeeze=False)
+    return figure, axes
+
+
+def _by_algorithm(summaries: Sequence[CellSummary]) -> dict[str, list[CellSummary]]:
+    groups: dict[str, list[CellSummary]] = {}
+    for cell in summaries:
+        groups.setdefault(cell.algorithm, []).append(cell)
+    return {a: sorted(cells, key=lambda c: c.epsilon) for a, cells in groups.items()}
+
+
+def _mean_band(ax, cells: Sequence[CellSummary], metric: str, label: str) -> None:
+    eps = np.array([c.epsilon for c in cells])
+    mean = np.array([c.metrics[metric].mean for c in cells])
+    std = np.nan_to_num(np.array([c.metrics[metric].std for c in cells]))
+    (line,) = ax.plot(eps, mean, marker="o", markersize=3, label=label)
+    ax.fill_between(eps, mean - std, mean + std, color=line.get_color(), alpha=0.2,
+                    linewidth=0)
+
+
+def cost_ratio_figure(summaries: Sequence[CellSummary]) -> Figure:
+    """J/Jbar against epsilon, mean and ±1 std band: full range and 0-0.4 detail.
+
+    Args:
+        summaries: the default-setting cells (one threshold and horizon).
+    """
+    figure, axes = _new_figure(columns=2)
+    for ax, detail in zip(axes[0], (False, True)):
+        for algorithm, cells in _by_algorithm(summaries).items():
+            shown = [c for c in cells if not detail or c.epsilon <= DETAIL_MAX_EPSILON + 1e-9]
+            if shown:
+                _mean_band(ax, shown, "cost_ratio", algorithm_label(algorithm))
+        ax.set_xlabel(EPSILON_LABEL)
+        ax.set_ylabel(COST_LABEL)
+        ax.set_title(f"detail, ε ≤ {DETAIL_MAX_EPSILON:g}" if detail else "cost evolution")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    return figure
+
+
+def replans_figure(summaries: Sequence[CellSummary]) -> Figure:
+    """Replanning operations per run against epsilon (mean, ±1 std band)."""
+    figure, axes = _new_figure()
+    ax = axes[0, 0]
+    for algorithm, cells in _by_algorithm(summaries).items():
+        _mean_band(ax, cells, "replans", algorithm_label(algorithm))
+    ax.set_xlabel(EPSILON_LABEL)
+    ax.set_ylabel("replanning operations")
+    ax.set_title("replanning against noise")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return figure
+
+
+def planning_time_figure(times: Mapping[str, Sequence[float]], epsilon: float) -> Figure:
+    """Planning time at each time step of one run, one line per algorithm (Fig. 1).
+
+    Args:
+        times: algorithm -> planning time per step, seconds.
+        epsilon: the run's noise level (for the title).
+    """
+    figure, axes = _new_figure()
+    ax = axes[0, 0]
+    for algorithm, series in times.items():
+        steps = np.arange(len(series))
+        ax.step(steps, 1e3 * np.asarray(series, dtype=float), where="mid",
+                label=algorithm_label(algorithm))
+    ax.set_xlabel("time step")
+    ax.set_ylabel("planning time (ms)")
+    ax.set_title(f"planning time per step, ε = {epsilon:g}")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return figure
+
+
+def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
+                 nominal: np.ndarray | None = None) -> Figure:
+    """Paths for several epsilons, one panel per algorithm (agents share a colour).
+
+    Args:
+        paths: algorithm -> epsilon -> positions, shape (T+1, M, 2), metres.
+        nominal: the initial nominal path (T+1, M, 2), drawn dashed in every panel.
+    """
+    figure, axes = _new_figure(columns=max(1, len(paths)), width=3.6, height=3.8)
+    for ax, (algorithm, by_epsilon) in zip(axes[0], paths.items()):
+        if nominal is not None:
+            nominal_xy = np.asarray(nominal, dtype=float)
+            for agent in range(nominal_xy.shape[1]):
+                ax.plot(nominal_xy[:, agent, 0], nominal_xy[:, agent, 1], "k--",
+                        linewidth=1, label="nominal" if agent == 0 else None)
+        for epsilon, path in sorted(by_epsilon.items()):
+            path = np.asarray(path, dtype=float)
+            color = None
+            for agent in range(path.shape[1]):
+                (line,) = ax.plot(path[:, agent, 0], path[:, agent, 1], color=color,
+                                  label=f"ε = {epsilon:g}" if agent == 0 else None)
+                color = line.get_color()
+        ax.set_title(algorithm_label(algorithm))
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    return figure
+
+
+def threshold_study_figure(summaries: Sequence[CellSummary],
+                           epsilons: Sequence[float]) -> Figure:
+    """J/Jbar and total compute time against J_thresh, one line per H_c.
+
+    Algorithms run at several thresholds are lines; those run at one threshold
+    (MPC, MPC-SH: they replan every step) are markers at J_thresh = 0, as in
+    the paper.
+
+    Args:
+        summaries: every cell of a --thresholds / --horizons study.
+        epsilons: the noise levels to show, one row each (paper: 0.1 and 0.7).
+    """
+    figure, axes = _new_figure(columns=2, rows=len(epsilons))
+    for row, epsilon in zip(axes, epsilons):
+        cells = [c for c in summaries if abs(c.epsilon - epsilon) < 1e-9]
+        groups: dict[tuple[str, int], list[CellSummary]] = {}
+        for cell in cells:
+            groups.setdefault((cell.algorithm, cell.horizon), []).append(cell)
+        for (algorithm, horizon), group in sorted(groups.items()):
+            group.sort(key=lambda c: c.threshold)
+            label = f"{algorithm_label(algorithm)}, H_c = {horizon}"
+            for ax, metric in zip(row, ("cost_ratio", "planning_time_s")):
+                means = [c.metrics[metric].mean for c in group]
+                if len(group) > 1:
+                    ax.plot([100 * c.threshold for c in group], means, marker="o",
+                            markersize=3, label=label)
+                else:
+                    ax.plot([0.0], means, linestyle="none", marker="s", label=label)
+        for ax, ylabel in zip(row, (COST_LABEL, "total planning time (s)")):
+            ax.set_xlabel("J_thresh (%)")
+            ax.set_ylabel(ylabel)
+            ax.set_title(f"ε = {epsilon:g}")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize="small")
+    return figure
+
+
+@dataclass(frozen=True)
+class FigureInputs:
+    """What the figures need, read once from a store."""
+
+    summaries: list[CellSummary]
+    default_cells: list[CellSummary]
+    study: bool
+    rows: list[dict[str, Any]]
+    algorithms: list[str]
+
+
+def load_inputs(store: ResultsStore) -> FigureInputs:
+    """Rows and summaries of the latest sweep's scenario."""
+    manifest = store.latest_manifest()
+    rows = store.runs(manifest["scenario_hash"])
+    algorithms = manifest["grid"]["algorithms"]
+    order = algorithms + sorted({r["algorithm"] for r in rows} - set(algorithms))
+    summaries = summarize(rows, algorithm_order=order)
+    default = [c for c in summaries
+               if abs(c.threshold - manifest["default_threshold"]) < 1e-9
+               and c.horizon == manifest["default_horizon"]]
+    study = len({(c.threshold, c.horizon) for c in summaries}) > 1
+    return FigureInputs(summaries, default, study, rows, order)
+
+
+def _nearest(values: Sequence[float], target: float) -> float | None:
+    values = sorted(set(values))
+    return min(values, key=lambda v: abs(v - target)) if values else None
+
+
+def write_figures(store_path: Path | str, out_dir: Path | str, *,
+                  run: int = 0, timing_epsilon: float = 0.4,
+                  timing_algorithms: Sequence[str] = ("mpc", "tlqr2"),
+                  study_epsilons: Sequence[float] = (0.1, 0.7),
+                  path_epsilons: int = 4) -> list[Path]:
+    """Write every figure the stored sweep supports; returns the PNG paths.
+
+    Args:
+        store_path: the results file.
+        out_dir: where the PNGs go.
+        run: which run index the per-run figures (timing, paths) show.
+        timing_epsilon: noise level of the planning-time figure (nearest stored).
+        timing_algorithms: algorithms compared in the planning-time figure.
+        study_epsilons: noise levels of the threshold study (nearest stored).
+        path_epsilons: how many noise levels the paths figure shows.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    def save(figure: Figure, name: str) -> None:
+        path = out_dir / name
+        figure.savefig(path, dpi=120)
+        written.append(path)
+
+    with ResultsStore(store_path, readonly=True) as store:
+        inputs = load_inputs(store)
+        manifest = store.latest_manifest()
+        default_rows = [r for r in inputs.rows
+                        if abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
+                        and r["horizon"] == manifest["default_horizon"]
+                        and r["run"] == run and r["status"] == "ok"]
+        if inputs.default_cells:
+            save(cost_ratio_figure(inputs.default_cells), "cost_ratio.png")
+            save(replans_figure(inputs.default_cells), "replans.png")
+        epsilon = _nearest([r["epsilon"] for r in default_rows], timing_epsilon)
+        times = {}
+        for algorithm in timing_algorithms:
+            match = [r for r in default_rows
+                     if r["algorithm"] == algorithm and r["epsilon"] == epsilon]
+            series = store.series(match[0]["id"])["planning_time_per_step"] if match else None
+            if series:
+                times[algorithm] = series
+        if times:
+            save(planning_time_figure(times, epsilon), "planning_time.png")
+        paths, nominal = _paths(store, default_rows, inputs.algorithms, path_epsilons)
+        if paths:
+            save(paths_figure(paths, nominal), "paths.png")
+        if inputs.study:
+            available = [c.epsilon for c in inputs.summaries]
+            shown = sorted({_nearest(available, e) for e in study_epsilons})
+            save(threshold_study_figure(inputs.summaries, shown), "threshold_study.png")
+    return written
+
+
+def _paths(store: ResultsStore, rows: Sequence[Mapping[str, Any]],
+           algorithms: Sequence[str], count: int):
+    epsilons = sorted({r["epsilon"] for r in rows})
+    if len(epsilons) > count:
+        picks = np.linspace(0, len(epsilons) - 1, count).round().astype(int)
+        epsilons = [epsilons[i] for i in sorted(set(picks))]
+    paths: dict[str, dict[float, np.ndarray]] = {}
+    nominal = None
+    for algorithm in algorithms:
+        for row in sorted(rows, key=lambda r: r["epsilon"]):
+            if row["algorithm"] == algorithm and row["epsilon"] in epsilons:
+                series = store.series(row["id"])
+                if series["path"] is None:
+                    continue
+                paths.setdefault(algorithm, {})[row["epsilon"]] = np.asarray(series["path"])
+                if nominal is None and series["nominal_path"] is not None:
+                    nominal = np.asarray(series["nominal_path"])
+    return paths, nominal
