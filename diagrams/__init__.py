@@ -1,0 +1,1 @@
+"""Diagram builders: a scenario and an algorithm wired into the closed loop."""

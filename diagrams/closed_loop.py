@@ -1,0 +1,190 @@
+"""Wires a scenario and an algorithm into the paper's closed loop (DESIGN.md).
+
+Always M agents: one robot, one noise source and one tracking controller per
+agent; one coordinator, one running cost and one trigger for the team.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import (Gain, LogVectorOutput, RandomSource,
+                                        VectorLogSink, ZeroOrderHold)
+
+from tlqr_drake.algorithms import Algorithm, get_algorithm
+from tlqr_drake.planner import NominalPlanner, Plan
+from tlqr_drake.scenario import Scenario, ScenarioError
+from tlqr_drake.systems.plan_coordinator import PlanCoordinator
+from tlqr_drake.systems.replan_trigger import ReplanTrigger
+from tlqr_drake.systems.robot import Robot
+from tlqr_drake.systems.running_cost import RunningCost
+from tlqr_drake.systems.tracking_controller import TrackingController
+
+MAX_SEED = 2**32 - 1
+
+
+@dataclass
+class ClosedLoop:
+    """A built closed loop: the Diagram and the handles a result needs.
+
+    The loggers record, at each step k before its updates: the robots' states
+    x_k, the previous applied controls u_{k-1}, the noise w_{k-1} (through a
+    zero-order hold that samples what the robot received) and J_{0:k-1}.
+    """
+
+    diagram: Diagram
+    scenario: Scenario
+    algorithm: Algorithm
+    epsilon: float
+    seed: int
+    nominal: Plan
+    coordinator: PlanCoordinator
+    robots: list
+    controllers: list[TrackingController]
+    state_logs: list[VectorLogSink]
+    control_logs: list[VectorLogSink]
+    noise_logs: list[VectorLogSink]
+    noise_holds: list[ZeroOrderHold]
+    running_cost: RunningCost
+    cost_log: VectorLogSink
+
+    def new_context(self) -> Context:
+        """A context whose noise sources are seeded from ``seed`` (common random numbers)."""
+        context = self.diagram.CreateDefaultContext()
+        self.diagram.SetRandomContext(context, RandomGenerator(self.seed))
+        return context
+
+
+def with_overrides(scenario: Scenario, threshold: float | None = None,
+                   horizon: int | None = None) -> Scenario:
+    """The scenario with J_thresh and/or H_c replaced, after checking them."""
+    if threshold is not None:
+        if not (threshold >= 0):
+            raise ScenarioError(f"threshold: J_thresh must be >= 0, got {threshold}")
+        scenario = dataclasses.replace(
+            scenario, trigger=dataclasses.replace(scenario.trigger, threshold=float(threshold)))
+    if horizon is not None:
+        if int(horizon) != horizon or horizon < 1:
+            raise ScenarioError(f"horizon: H_c must be an integer >= 1, got {horizon}")
+        scenario = dataclasses.replace(scenario, short_horizon=int(horizon))
+    return scenario
+
+
+@lru_cache(maxsize=8)
+def _planner(scenario: Scenario) -> NominalPlanner:
+    return NominalPlanner(scenario)
+
+
+@lru_cache(maxsize=32)
+def _initial_plans(scenario: Scenario, horizon_cap: int, feedback: bool) -> tuple[Plan, Plan]:
+    """(the full-horizon nominal that defines Jbar, the plan applied at step 0).
+
+    Deterministic given the scenario, so cached per process: a sweep solves
+    the nominal once per scenario, not once per run.
+    """
+    planner = _planner(scenario)
+    nominal = planner.nominal(with_gains=True)
+    if horizon_cap >= scenario.horizon:
+        first = nominal
+    else:
+        first = planner.nominal(with_gains=feedback, horizon=horizon_cap)
+    if not feedback:
+        first = dataclasses.replace(first, gains=np.zeros_like(first.gains))
+    return nominal, first
+
+
+def check_run_arguments(epsilon: float, seed: int) -> None:
+    if not (isinstance(epsilon, (int, float)) and math.isfinite(epsilon) and epsilon >= 0):
+        raise ValueError(f"epsilon: noise level must be a finite number >= 0, got {epsilon!r}")
+    if not (isinstance(seed, (int, np.integer)) and 0 <= seed <= MAX_SEED):
+        raise ValueError(f"seed: must be an integer in [0, {MAX_SEED}], got {seed!r}")
+
+
+def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: float,
+                      seed: int, *, threshold: float | None = None,
+                      horizon: int | None = None) -> ClosedLoop:
+    """Build the closed-loop Diagram of ``algorithm`` on ``scenario``.
+
+    Args:
+        scenario: a validated scenario.
+        algorithm: a registry name (``tlqr``, ``tlqr2``, ``mpc``, ``mpc-sh``) or entry.
+        epsilon: noise level; w = eps * u_max * N(0, I) on the actuators.
+        seed: seeds the noise sources; equal seeds give equal noise for every algorithm.
+        threshold: overrides the scenario's J_thresh.
+        horizon: overrides the scenario's H_c (MPC-SH's plan horizon).
+
+    Raises:
+        ValueError: bad algorithm, epsilon, seed, threshold or horizon (before
+            anything is solved).
+    """
+    if not isinstance(algorithm, Algorithm):
+        algorithm = get_algorithm(algorithm)
+    check_run_arguments(epsilon, seed)
+    base = scenario
+    scenario = with_overrides(scenario, threshold, horizon)
+    horizon_cap = scenario.short_horizon if algorithm.short_horizon else scenario.horizon
+    # Overrides change only the trigger and H_c: plans are cached per base scenario.
+    nominal, first = _initial_plans(base, horizon_cap, algorithm.feedback)
+
+    model, dt, M = scenario.model, scenario.dt, scenario.num_agents
+    n, m = model.num_states, model.num_inputs
+    builder = DiagramBuilder()
+    coordinator = builder.AddNamedSystem("coordinator", PlanCoordinator(
+        _planner(base), first, horizon_cap, algorithm.feedback))
+    running_cost = builder.AddNamedSystem("running_cost", RunningCost(scenario))
+    trigger = builder.AddNamedSystem("replan_trigger", ReplanTrigger(
+        algorithm.replan, scenario.trigger, dt, nominal))
+    robots, controllers, state_logs, control_logs, noise_logs, holds = [], [], [], [], [], []
+    for j in range(M):
+        robot = builder.AddNamedSystem(f"robot_{j}", Robot(
+            model, scenario.parameters, dt, scenario.starts[j]))
+        controller = builder.AddNamedSystem(f"controller_{j}", TrackingController(
+            n, m, dt, scenario.control_lower, scenario.control_upper, scenario.rate_limit,
+            first.agent(j)))
+        noise = builder.AddNamedSystem(
+            f"noise_{j}", RandomSource(RandomDistribution.kGaussian, m, dt))
+        scale = builder.AddNamedSystem(
+            f"noise_gain_{j}", Gain(epsilon * scenario.noise_scale))
+        builder.Connect(noise.get_output_port(0), scale.get_input_port())
+        builder.Connect(scale.get_output_port(), robot.get_actuator_noise_input_port())
+        builder.Connect(controller.get_control_output_port(), robot.get_control_input_port())
+        builder.Connect(robot.get_state_output_port(), controller.get_state_input_port())
+        builder.Connect(coordinator.get_agent_plan_output_port(j),
+                        controller.get_plan_input_port())
+        builder.Connect(robot.get_state_output_port(),
+                        coordinator.get_agent_state_input_port(j))
+        builder.Connect(controller.get_previous_control_output_port(),
+                        coordinator.get_previous_control_input_port(j))
+        builder.Connect(robot.get_state_output_port(),
+                        running_cost.get_agent_state_input_port(j))
+        builder.Connect(controller.get_control_output_port(),
+                        running_cost.get_agent_control_input_port(j))
+        # The hold samples the noise the robot uses at step k, for the logger.
+        hold = builder.AddNamedSystem(f"noise_record_{j}", ZeroOrderHold(dt, m))
+        builder.Connect(scale.get_output_port(), hold.get_input_port())
+        state_logs.append(LogVectorOutput(robot.get_state_output_port(), builder, dt))
+        control_logs.append(LogVectorOutput(
+            controller.get_previous_control_output_port(), builder, dt))
+        noise_logs.append(LogVectorOutput(hold.get_output_port(), builder, dt))
+        holds.append(hold)
+        robots.append(robot)
+        controllers.append(controller)
+    builder.Connect(running_cost.get_accumulated_cost_output_port(),
+                    trigger.get_accumulated_cost_input_port())
+    builder.Connect(running_cost.get_accumulated_cost_output_port(),
+                    coordinator.get_accumulated_cost_input_port())
+    builder.Connect(coordinator.get_plan_output_port(), trigger.get_plan_input_port())
+    builder.Connect(trigger.get_replan_requested_output_port(),
+                    coordinator.get_replan_requested_input_port())
+    cost_log = LogVectorOutput(running_cost.get_accumulated_cost_output_port(), builder, dt)
+    diagram = builder.Build()
+    diagram.set_name(f"{scenario.name}_{algorithm.name}")
+    return ClosedLoop(diagram, scenario, algorithm, float(epsilon), int(seed), nominal,
+                      coordinator, robots, controllers, state_logs, control_logs,
+                      noise_logs, holds, running_cost, cost_log)

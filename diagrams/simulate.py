@@ -1,0 +1,157 @@
+"""Run one closed loop and collect its result from the loggers and the context."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from tlqr_drake import costs, metrics
+from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
+from tlqr_drake.scenario import Scenario
+from tlqr_drake.systems.plan_coordinator import PlanEvent
+
+
+@dataclass
+class SimulationResult:
+    """Everything one run produced. Arrays are (step, agent, component).
+
+    Attributes:
+        states: (T + 1, M, n) actual states, states[0] = x_0.
+        controls: (T, M, m) applied controls u_t (bounded, before noise).
+        noise: (T, M, m) the actuator noise eps * w_t each robot received.
+        stage_costs: (T + 1,) running costs c(x_t, u_t), then the terminal cost.
+        nominal_states, nominal_controls: the full-horizon nominal plan.
+        nominal_stage_costs: (T + 1,) the same for the nominal; its sum is Jbar.
+        plan_events: every replanning attempt (step, wall time, success).
+        initial_plan_time_s: wall time of the plan(s) made before step 0.
+        wall_time_s: wall time of the simulation (excluding the initial plan).
+    """
+
+    scenario_name: str
+    algorithm: str
+    epsilon: float
+    seed: int
+    states: np.ndarray
+    controls: np.ndarray
+    noise: np.ndarray
+    stage_costs: np.ndarray
+    nominal_states: np.ndarray
+    nominal_controls: np.ndarray
+    nominal_stage_costs: np.ndarray
+    plan_events: tuple[PlanEvent, ...]
+    initial_plan_time_s: float
+    wall_time_s: float
+    goals: np.ndarray = field(repr=False, default=None)
+    position_indices: tuple[int, ...] = (0, 1)
+    interagent_radius: float = 0.0
+
+    @property
+    def J(self) -> float:
+        return float(self.stage_costs.sum())
+
+    @property
+    def Jbar(self) -> float:
+        return float(self.nominal_stage_costs.sum())
+
+    @property
+    def num_agents(self) -> int:
+        return self.states.shape[1]
+
+    @property
+    def replan_steps(self) -> list[int]:
+        """Steps at which a new plan was adopted (failed attempts excluded)."""
+        return [e.step for e in self.plan_events if e.success]
+
+    @property
+    def solver_failures(self) -> list[PlanEvent]:
+        return [e for e in self.plan_events if not e.success]
+
+    @property
+    def planning_time_per_step(self) -> np.ndarray:
+        """(T,) planning wall time at each step; step 0 includes the initial plan."""
+        per_step = np.zeros(len(self.controls))
+        per_step[0] += self.initial_plan_time_s
+        for event in self.plan_events:
+            per_step[event.step] += event.wall_time_s
+        return per_step
+
+    def metrics(self) -> dict:
+        """The run's figures as one JSON-able dict."""
+        out = {
+            "scenario": self.scenario_name,
+            "algorithm": self.algorithm,
+            "epsilon": self.epsilon,
+            "seed": self.seed,
+            "J": self.J,
+            "Jbar": self.Jbar,
+            "cost_ratio": metrics.cost_ratio(self.J, self.Jbar),
+            "replans": len(self.replan_steps),
+            "replan_steps": self.replan_steps,
+            "planning_time_s": float(self.planning_time_per_step.sum()),
+            "planning_time_per_step": self.planning_time_per_step.tolist(),
+            "wall_time_s": self.wall_time_s,
+            "final_goal_error": metrics.final_goal_error(
+                self.states, self.goals, self.position_indices),
+            "solver_failures": len(self.solver_failures),
+        }
+        if self.num_agents > 1:
+            out["min_interagent_distance"] = metrics.min_interagent_distance(
+                self.states, self.position_indices)
+            out["close_steps"] = metrics.close_steps(
+                self.states, self.position_indices, self.interagent_radius)
+            out["communication_rounds"] = len(self.plan_events)
+        return out
+
+
+def run_closed_loop(loop: ClosedLoop) -> SimulationResult:
+    """Simulate a built closed loop over the scenario's horizon."""
+    scenario = loop.scenario
+    T, dt = scenario.horizon, scenario.dt
+    context = loop.new_context()
+    simulator = Simulator(loop.diagram, context)
+    start = time.perf_counter()
+    # Events fire at k dt for k = 0 .. T-1; stop half a step later.
+    simulator.AdvanceTo((T - 0.5) * dt)
+    wall = time.perf_counter() - start
+
+    # A periodic publish at k dt sees the values before that step's updates:
+    # x_k, u_{k-1}, w_{k-1}, J_{0:k-1}. The final context holds the last ones.
+    def series(sink, system):
+        before = sink.FindLog(context).data().T[:T]
+        last = system.GetMyContextFromRoot(context).get_discrete_state_vector().value()
+        return np.concatenate([before, last[None]])
+
+    states = np.stack([series(log, robot) for log, robot in
+                       zip(loop.state_logs, loop.robots)], axis=1)
+    controls = np.stack([series(log, controller)[1:] for log, controller in
+                         zip(loop.control_logs, loop.controllers)], axis=1)
+    noise = np.stack([series(log, hold)[1:] for log, hold in
+                      zip(loop.noise_logs, loop.noise_holds)], axis=1)
+    accumulated = series(loop.cost_log, loop.running_cost)[1:, 0]
+    running = np.diff(np.concatenate([[0.0], accumulated]))
+    stage_costs = np.append(running, costs.terminal_cost(states[-1], scenario))
+    coordinator_context = loop.coordinator.GetMyContextFromRoot(context)
+    events = loop.coordinator.coordinator_state(coordinator_context).events
+    first_plan = loop.coordinator.coordinator_state(
+        loop.coordinator.CreateDefaultContext()).plan
+    initial_time = loop.nominal.solve_time_s + (
+        first_plan.solve_time_s if first_plan is not loop.nominal else 0.0)
+    return SimulationResult(
+        scenario_name=scenario.name, algorithm=loop.algorithm.name, epsilon=loop.epsilon,
+        seed=loop.seed, states=states, controls=controls, noise=noise,
+        stage_costs=stage_costs, nominal_states=loop.nominal.states,
+        nominal_controls=loop.nominal.controls,
+        nominal_stage_costs=loop.nominal.stage_costs, plan_events=events,
+        initial_plan_time_s=initial_time, wall_time_s=wall, goals=scenario.goals,
+        position_indices=scenario.model.position_indices,
+        interagent_radius=scenario.interagent_radius)
+
+
+def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int, *,
+             threshold: float | None = None, horizon: int | None = None) -> SimulationResult:
+    """Build and run one closed loop (see ``build_closed_loop`` for the arguments)."""
+    return run_closed_loop(build_closed_loop(scenario, algorithm, epsilon, seed,
+                                             threshold=threshold, horizon=horizon))

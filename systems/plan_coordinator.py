@@ -1,0 +1,138 @@
+"""The team's planner in the loop: holds the current plan, replans on request."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from tlqr_drake.planner import NominalPlanner, Plan, PlanningError
+
+
+@dataclass(frozen=True)
+class PlanEvent:
+    """One replanning attempt: the step, its wall time and its outcome."""
+
+    step: int
+    wall_time_s: float
+    success: bool
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class CoordinatorState:
+    """The coordinator's abstract state: the current plan and every attempt."""
+
+    plan: Plan
+    events: tuple[PlanEvent, ...] = ()
+
+
+class PlanCoordinator(LeafSystem):
+    """Replans for the whole team in an unrestricted update when asked.
+
+    At step k (time k dt) the Simulator runs this update before the robots'
+    discrete updates, so a plan made here from x_k, with u_{k-1} as the rate
+    limit's reference, is the one the controllers apply at step k: the
+    paper's "replan from x_{t+1}" after step t = k - 1. A failed solve keeps
+    the previous plan and is recorded; the run goes on. Each successful or
+    failed replan is one communication round of the team.
+
+    Args:
+        planner: solves the OCP (holds only built programs, no run state).
+        initial_plan: the plan at step 0 (the nominal, or its short version).
+        horizon_cap: the plan horizon is min(horizon_cap, T - k).
+        with_gains: design LQR gains on each new plan (False: open loop, MPC).
+
+    .. pydrake_system::
+
+        name: PlanCoordinator
+        input_ports:
+        - agent_state_0
+        - previous_control_0
+        - replan_requested
+        - accumulated_cost
+        output_ports:
+        - plan
+        - agent_plan_0
+    """
+
+    def __init__(self, planner: NominalPlanner, initial_plan: Plan, horizon_cap: int,
+                 with_gains: bool):
+        super().__init__()
+        scenario = planner.scenario
+        self._planner = planner
+        self._dt = scenario.dt
+        self._horizon = scenario.horizon
+        self._horizon_cap = int(horizon_cap)
+        self._with_gains = bool(with_gains)
+        n, m = scenario.model.num_states, scenario.model.num_inputs
+        M = scenario.num_agents
+        self._state_ports = [self.DeclareVectorInputPort(f"agent_state_{j}", n)
+                             for j in range(M)]
+        self._previous_ports = [self.DeclareVectorInputPort(f"previous_control_{j}", m)
+                                for j in range(M)]
+        self._request_port = self.DeclareVectorInputPort("replan_requested", 1)
+        self._cost_port = self.DeclareVectorInputPort("accumulated_cost", 1)
+        self._state_index = self.DeclareAbstractState(
+            AbstractValue.Make(CoordinatorState(initial_plan)))
+        self._plan_port = self.DeclareAbstractOutputPort(
+            "plan", lambda: AbstractValue.Make(initial_plan), self._calc_plan,
+            {self.abstract_state_ticket(self._state_index)})
+        self._agent_ports = [
+            self.DeclareAbstractOutputPort(
+                f"agent_plan_{j}", lambda j=j: AbstractValue.Make(initial_plan.agent(j)),
+                lambda context, output, j=j: output.set_value(
+                    self._current(context).plan.agent(j)),
+                {self.abstract_state_ticket(self._state_index)})
+            for j in range(M)]
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._maybe_replan)
+
+    def get_agent_state_input_port(self, j: int):
+        return self._state_ports[j]
+
+    def get_previous_control_input_port(self, j: int):
+        return self._previous_ports[j]
+
+    def get_replan_requested_input_port(self):
+        return self._request_port
+
+    def get_accumulated_cost_input_port(self):
+        return self._cost_port
+
+    def get_plan_output_port(self):
+        return self._plan_port
+
+    def get_agent_plan_output_port(self, j: int):
+        return self._agent_ports[j]
+
+    def coordinator_state(self, context) -> CoordinatorState:
+        """The plan and the replanning record in this system's context."""
+        return self._current(context)
+
+    def _current(self, context) -> CoordinatorState:
+        return context.get_abstract_state(self._state_index).get_value()
+
+    def _calc_plan(self, context, output):
+        output.set_value(self._current(context).plan)
+
+    def _maybe_replan(self, context, state):
+        step = int(round(context.get_time() / self._dt))
+        if step >= self._horizon or self._request_port.Eval(context)[0] < 0.5:
+            return EventStatus.DidNothing()
+        current = self._current(context)
+        x = np.array([port.Eval(context) for port in self._state_ports])
+        u_prev = np.array([port.Eval(context) for port in self._previous_ports])
+        horizon = min(self._horizon_cap, self._horizon - step)
+        try:
+            plan = self._planner.replan(current.plan, step, x, u_prev, horizon,
+                                        self._with_gains,
+                                        float(self._cost_port.Eval(context)[0]))
+            event = PlanEvent(step, plan.solve_time_s, True)
+        except PlanningError as error:
+            plan = current.plan
+            event = PlanEvent(step, getattr(error, "wall_time_s", 0.0), False, str(error))
+        state.get_mutable_abstract_state(self._state_index).set_value(
+            CoordinatorState(plan, current.events + (event,)))
+        return EventStatus.Succeeded()

@@ -1,0 +1,76 @@
+"""The paper's cost c(x, u) for a team, written once for every scalar type.
+
+Every function takes the team's stacked states ``X`` (M, n) and controls ``U``
+(M, m) and uses numpy operations only, so the planner can call the penalty
+terms on symbolic decision variables and the simulation on floats.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tlqr_drake.scenario import Scenario
+
+
+def obstacle_penalty(position: np.ndarray, scenario: Scenario):
+    """M * sum_k exp(-[(p - o_k)' E_k (p - o_k) - 1]) for one agent's position p."""
+    total = 0.0
+    for obstacle in scenario.obstacles:
+        d = position - obstacle.center
+        total = total + np.exp(-(d @ obstacle.matrix @ d - 1.0))
+    return scenario.obstacle_scale * total
+
+
+def interagent_penalty(p_i: np.ndarray, p_j: np.ndarray, scenario: Scenario):
+    """M * exp(-(|p_i - p_j|^2 - r_thresh^2)) for one pair of agents."""
+    d = p_i - p_j
+    return scenario.interagent_scale * np.exp(
+        -(d @ d - scenario.interagent_radius ** 2))
+
+
+def penalties(X: np.ndarray, scenario: Scenario):
+    """Obstacle and inter-agent penalties of one team configuration."""
+    positions = X[:, list(scenario.model.position_indices)]
+    total = 0.0
+    if scenario.obstacles and scenario.obstacle_scale > 0:
+        for p in positions:
+            total = total + obstacle_penalty(p, scenario)
+    if scenario.interagent_scale > 0:
+        for i in range(len(positions)):
+            for j in range(i + 1, len(positions)):
+                total = total + interagent_penalty(positions[i], positions[j], scenario)
+    return total
+
+
+def has_penalties(scenario: Scenario) -> bool:
+    """Whether ``penalties`` can be non-zero (the planner skips them otherwise)."""
+    return bool(scenario.obstacles and scenario.obstacle_scale > 0) or (
+        scenario.interagent_scale > 0 and scenario.num_agents > 1)
+
+
+def stage_cost(X: np.ndarray, U: np.ndarray, scenario: Scenario):
+    """c(x_t, u_t) = sum_j (x_j - g_j)' W^x (x_j - g_j) + u_j' W^u u_j + penalties."""
+    E = X - scenario.goals
+    quadratic = np.einsum("ji,ik,jk->", E, scenario.state_weight, E) + np.einsum(
+        "ji,ik,jk->", U, scenario.control_weight, U)
+    return quadratic + penalties(X, scenario)
+
+
+def terminal_cost(X: np.ndarray, scenario: Scenario):
+    """c_T(x_T) = sum_j (x_j - g_j)' W^x_f (x_j - g_j) + penalties."""
+    E = X - scenario.goals
+    return np.einsum("ji,ik,jk->", E, scenario.terminal_weight, E) + penalties(X, scenario)
+
+
+def trajectory_stage_costs(states: np.ndarray, controls: np.ndarray,
+                           scenario: Scenario) -> np.ndarray:
+    """Per-step costs of a trajectory: H running costs, then the terminal cost.
+
+    Args:
+        states: (H + 1, M, n).
+        controls: (H, M, m).
+    Returns:
+        (H + 1,) array; its sum is the trajectory's cost J.
+    """
+    running = [stage_cost(states[t], controls[t], scenario) for t in range(len(controls))]
+    return np.array(running + [terminal_cost(states[-1], scenario)], dtype=float)

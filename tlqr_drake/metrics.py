@@ -1,0 +1,40 @@
+"""Metrics of a run: pure functions of logged data, apart from the simulation."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def cost_ratio(J: float, Jbar: float) -> float:
+    """J / Jbar, the paper's performance measure."""
+    return float(J / Jbar)
+
+
+def final_goal_error(states: np.ndarray, goals: np.ndarray,
+                     position_indices: tuple[int, ...]) -> float:
+    """Largest distance [m] of any agent's final position from its goal.
+
+    Args:
+        states: (T + 1, M, n). goals: (M, n).
+    """
+    idx = list(position_indices)
+    return float(np.max(np.linalg.norm(states[-1][:, idx] - goals[:, idx], axis=1)))
+
+
+def pairwise_distances(states: np.ndarray, position_indices: tuple[int, ...]) -> np.ndarray:
+    """(T + 1, P) distances of every pair of agents at every step (P = M(M-1)/2)."""
+    p = states[:, :, list(position_indices)]
+    i, j = np.triu_indices(states.shape[1], k=1)
+    return np.linalg.norm(p[:, i] - p[:, j], axis=2)
+
+
+def min_interagent_distance(states: np.ndarray, position_indices: tuple[int, ...]) -> float:
+    """Smallest distance between any two agents over the run (inf for one agent)."""
+    d = pairwise_distances(states, position_indices)
+    return float(d.min()) if d.size else float("inf")
+
+
+def close_steps(states: np.ndarray, position_indices: tuple[int, ...], radius: float) -> int:
+    """Number of steps at which some pair of agents is closer than ``radius``."""
+    d = pairwise_distances(states, position_indices)
+    return int(np.any(d < radius, axis=1).sum()) if d.size else 0

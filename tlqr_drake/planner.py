@@ -1,0 +1,264 @@
+"""The nominal planner: the paper's deterministic OCP (DOCP) on MathematicalProgram.
+
+Direct multiple shooting over the whole team: states and controls are decision
+variables, the dynamics are symbolic constraints built from the robot's one
+step function, x_0 and the first rate limit are bounds changed per solve. One
+program is built per horizon length and re-solved with new bounds and a
+shifted initial guess, so an MPC run builds at most T programs and re-solves
+them, never rebuilding one per step.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import eq
+from pydrake.solvers import (IpoptSolver, MathematicalProgram, SnoptSolver,
+                             SolverOptions)
+
+from tlqr_drake import costs
+from tlqr_drake.gains import plan_gains
+from tlqr_drake.limits import constrain_sequence
+from tlqr_drake.scenario import Scenario, SolverSpec
+
+
+class PlanningError(RuntimeError):
+    """A solve failed; carries the solver status and the violated constraints."""
+
+    def __init__(self, message: str, status: str, violated: list[str]):
+        super().__init__(message)
+        self.status = status
+        self.violated = violated
+        self.wall_time_s = 0.0
+
+
+@dataclass(frozen=True)
+class AgentPlan:
+    """One agent's slice of a team plan: all its tracking controller sees."""
+
+    start_step: int
+    states: np.ndarray  # (H + 1, n)
+    controls: np.ndarray  # (H, m)
+    gains: np.ndarray  # (H, m, n)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A team plan from absolute step ``start_step`` over ``horizon`` steps.
+
+    Attributes:
+        start_step: the absolute time step of states[0].
+        states: (H + 1, M, n) noise-free rollout of ``controls`` from states[0]
+            (re-rolled with the dynamics, as the paper's Plan() does).
+        controls: (H, M, m).
+        gains: (H, M, m, n) per-agent feedback gains (zeros for open loop).
+        stage_costs: (H + 1,) running costs then the terminal cost.
+        cost_at_start: actual cost accumulated before start_step.
+        solve_time_s: wall time of the solve (and gain design).
+        solver: the solver's name.
+    """
+
+    start_step: int
+    states: np.ndarray
+    controls: np.ndarray
+    gains: np.ndarray
+    stage_costs: np.ndarray
+    cost_at_start: float
+    solve_time_s: float
+    solver: str
+
+    @property
+    def horizon(self) -> int:
+        return len(self.controls)
+
+    @property
+    def cost(self) -> float:
+        return float(self.stage_costs.sum())
+
+    def agent(self, j: int) -> AgentPlan:
+        """Agent j's own slice."""
+        return AgentPlan(self.start_step, self.states[:, j], self.controls[:, j],
+                         self.gains[:, j])
+
+
+def rollout(scenario: Scenario, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    """Noise-free team states (H + 1, M, n) from x0 (M, n) under controls (H, M, m)."""
+    states = np.empty((len(controls) + 1,) + x0.shape)
+    states[0] = x0
+    for t, u in enumerate(controls):
+        for j in range(len(x0)):
+            states[t + 1, j] = scenario.model.step(
+                states[t, j], u[j], scenario.parameters, scenario.dt)
+    return states
+
+
+class _Program:
+    """One OCP of a fixed horizon, built once and re-solved."""
+
+    def __init__(self, scenario: Scenario, horizon: int):
+        model = scenario.model
+        M, n, m, H = scenario.num_agents, model.num_states, model.num_inputs, horizon
+        prog = MathematicalProgram()
+        self.x = prog.NewContinuousVariables((H + 1) * M * n, "x").reshape(H + 1, M, n)
+        self.u = prog.NewContinuousVariables(H * M * m, "u").reshape(H, M, m)
+        self.prog = prog
+
+        self.initial_state = prog.AddBoundingBoxConstraint(
+            np.zeros(M * n), np.zeros(M * n), self.x[0].ravel())
+        self.initial_state.evaluator().set_description("initial_state")
+        for t in range(H):
+            for j in range(M):
+                c = prog.AddConstraint(eq(self.x[t + 1, j], model.step(
+                    self.x[t, j], self.u[t, j], scenario.parameters, scenario.dt)))
+                c.evaluator().set_description(f"dynamics[t={t},agent={j}]")
+        lower = np.tile(scenario.control_lower, H * M)
+        upper = np.tile(scenario.control_upper, H * M)
+        prog.AddBoundingBoxConstraint(lower, upper, self.u.ravel()).evaluator(
+        ).set_description("control_bounds")
+        self.first_rate_limit = None
+        if scenario.rate_limit is not None:
+            du = np.tile(scenario.rate_limit, M)
+            self.first_rate_limit = prog.AddBoundingBoxConstraint(-du, du, self.u[0].ravel())
+            self.first_rate_limit.evaluator().set_description("rate_limit[t=0]")
+            if H > 1:
+                k, width = (H - 1) * M * m, H * M * m
+                A = np.eye(k, width, M * m) - np.eye(k, width)  # u[t] - u[t-1]
+                du_all = np.tile(scenario.rate_limit, (H - 1) * M)
+                prog.AddLinearConstraint(
+                    A, -du_all, du_all, self.u.ravel()).evaluator().set_description(
+                    "rate_limit[t>0]")
+
+        # Quadratic goal tracking and control effort: one QuadraticCost each.
+        # Drake's QuadraticCost is 0.5 z'Qz + b'z + c.
+        Wx = np.kron(np.eye(H * M), scenario.state_weight)
+        Wf = np.kron(np.eye(M), scenario.terminal_weight)
+        W = np.block([[Wx, np.zeros((Wx.shape[0], Wf.shape[0]))],
+                      [np.zeros((Wf.shape[0], Wx.shape[0])), Wf]])
+        goal = np.tile(scenario.goals.ravel(), H + 1)
+        prog.AddQuadraticCost(2 * W, -2 * W @ goal, goal @ W @ goal, self.x.ravel(),
+                              is_convex=True).evaluator().set_description("goal_tracking")
+        Wu = np.kron(np.eye(H * M), scenario.control_weight)
+        prog.AddQuadraticCost(2 * Wu, np.zeros(H * M * m), 0.0, self.u.ravel(),
+                              is_convex=True).evaluator().set_description("control_effort")
+        if costs.has_penalties(scenario):
+            for t in range(H + 1):
+                prog.AddCost(costs.penalties(self.x[t], scenario)).evaluator(
+                ).set_description(f"penalties[t={t}]")
+
+
+class NominalPlanner:
+    """Solves the team's DOCP from any state, step and horizon.
+
+    Args:
+        scenario: the validated scenario.
+    """
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self._programs: dict[int, _Program] = {}
+        self._solvers = {role: _make_solver(getattr(scenario.solvers, role))
+                         for role in ("initial", "replan")}
+
+    def program(self, horizon: int) -> _Program:
+        """The (cached) program of this horizon length."""
+        if horizon not in self._programs:
+            self._programs[horizon] = _Program(self.scenario, horizon)
+        return self._programs[horizon]
+
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, horizon: int,
+              guess_states: np.ndarray, guess_controls: np.ndarray,
+              role: str) -> tuple[np.ndarray, float, str]:
+        """Solve the OCP; returns (controls (H, M, m), wall time [s], solver name).
+
+        Raises:
+            PlanningError: the solver did not report success.
+        """
+        program = self.program(horizon)
+        program.initial_state.evaluator().set_bounds(x0.ravel(), x0.ravel())
+        if program.first_rate_limit is not None:
+            du = np.tile(self.scenario.rate_limit, self.scenario.num_agents)
+            program.first_rate_limit.evaluator().set_bounds(
+                u_prev.ravel() - du, u_prev.ravel() + du)
+        guess = np.zeros(program.prog.num_vars())
+        program.prog.SetDecisionVariableValueInVector(program.x.ravel(), guess_states.ravel(),
+                                                      guess)
+        program.prog.SetDecisionVariableValueInVector(program.u.ravel(),
+                                                      guess_controls.ravel(), guess)
+        solver, options, name = self._solvers[role]
+        start = time.perf_counter()
+        result = solver.Solve(program.prog, guess, options)
+        elapsed = time.perf_counter() - start
+        if not result.is_success():
+            status = str(result.get_solution_result())
+            violated = list(result.GetInfeasibleConstraintNames(program.prog, 1e-6))
+            error = PlanningError(
+                f"{name} failed on a {horizon}-step plan: {status}"
+                + (f"; violated: {', '.join(violated[:5])}" if violated else ""),
+                status, violated)
+            error.wall_time_s = elapsed
+            raise error
+        return result.GetSolution(program.u.ravel()).reshape(guess_controls.shape), elapsed, name
+
+    def plan(self, x0: np.ndarray, u_prev: np.ndarray, start_step: int, horizon: int,
+             guess_states: np.ndarray, guess_controls: np.ndarray, role: str,
+             with_gains: bool, cost_at_start: float = 0.0) -> Plan:
+        """Solve, re-roll the states with the dynamics, and design the gains.
+
+        The wall time counts the solve, the rollout and the gains, not the
+        one-off building of this horizon's program.
+        """
+        s = self.scenario
+        self.program(horizon)
+        start = time.perf_counter()
+        controls, _, name = self.solve(x0, u_prev, horizon, guess_states, guess_controls,
+                                       role)
+        controls = constrain_sequence(controls, u_prev, s.control_lower, s.control_upper,
+                                      s.rate_limit)
+        states = rollout(s, x0, controls)
+        if with_gains:
+            gains = plan_gains(self.scenario, states, controls)
+        else:
+            gains = np.zeros(controls.shape + (states.shape[2],))
+        return Plan(start_step=start_step, states=states, controls=controls, gains=gains,
+                    stage_costs=costs.trajectory_stage_costs(states, controls, self.scenario),
+                    cost_at_start=float(cost_at_start),
+                    solve_time_s=time.perf_counter() - start, solver=name)
+
+    def nominal(self, with_gains: bool = True, horizon: int | None = None) -> Plan:
+        """The first plan from the scenario's starts, with the ``initial`` solver.
+
+        The initial guess holds every agent at its start with zero controls.
+        """
+        s = self.scenario
+        H = s.horizon if horizon is None else horizon
+        M, m = s.num_agents, s.model.num_inputs
+        guess_states = np.repeat(s.starts[None], H + 1, axis=0)
+        return self.plan(s.starts, np.zeros((M, m)), 0, H, guess_states,
+                         np.zeros((H, M, m)), "initial", with_gains)
+
+    def replan(self, previous: Plan, step: int, x: np.ndarray, u_prev: np.ndarray,
+               horizon: int, with_gains: bool, cost_at_start: float) -> Plan:
+        """Re-solve from state x at absolute ``step``, warm-started from ``previous``.
+
+        The guess is the previous plan shifted to ``step`` (its last control
+        held where it runs out), with x as its first state.
+        """
+        offset = step - previous.start_step
+        index = np.minimum(np.arange(offset, offset + horizon), previous.horizon - 1)
+        guess_controls = previous.controls[index]
+        guess_states = np.concatenate(
+            [x[None], previous.states[np.minimum(index + 1, previous.horizon)]])
+        return self.plan(x, u_prev, step, horizon, guess_states, guess_controls, "replan",
+                         with_gains, cost_at_start)
+
+
+def _make_solver(spec: SolverSpec):
+    solver = {"ipopt": IpoptSolver, "snopt": SnoptSolver}[spec.solver]()
+    if not solver.available():
+        raise RuntimeError(f"solver {spec.solver!r} is not available in this Drake build")
+    options = SolverOptions()
+    for key, value in spec.options.items():
+        options.SetOption(solver.solver_id(), key, value)
+    return solver, options, spec.solver

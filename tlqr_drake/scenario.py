@@ -1,0 +1,364 @@
+"""Scenario files: typed YAML schema, loading and validation.
+
+A scenario is everything a run needs besides the algorithm, epsilon and seed:
+the robot, its team (M agents), the cost, the bounds, the LQR weights, the
+trigger and the solvers. Files are read with Drake's ``yaml_load_typed``
+(strict about unknown keys) and validated here once, so that bad input fails
+with one error naming the field before anything is simulated.
+"""
+
+
+import hashlib
+from functools import lru_cache
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_load_typed
+
+from tlqr_drake.models import RobotModel, get_model
+
+
+class ScenarioError(ValueError):
+    """A scenario field is missing, malformed or out of range."""
+
+
+# ----------------------------------------------------------------------------
+# The YAML schema (what a file may say).
+
+
+@dataclass
+class AgentSpec:
+    start: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    goal: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class CostSpec:
+    """Weights W^x, W^u, W^x_f: a list is a diagonal, a list of lists a matrix."""
+
+    state_weight: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    control_weight: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    terminal_weight: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class LqrSpec:
+    """The T-LQR weights, separate from the cost (the paper's Q, R, Q_f)."""
+
+    Q: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    R: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    Qf: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class EllipsoidSpec:
+    """The set (p - center)' matrix (p - center) <= 1."""
+
+    center: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    matrix: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class ObstacleSpec:
+    """Penalty scale * sum_k exp(-[(p - o_k)' E_k (p - o_k) - 1])."""
+
+    scale: float = 0.0
+    ellipsoids: list[EllipsoidSpec] = field(default_factory=list)
+
+
+@dataclass
+class InteragentSpec:
+    """Penalty scale * exp(-(|p_i - p_j|^2 - radius^2)) for each pair of agents."""
+
+    scale: float = 0.0
+    radius: float = 0.0
+
+
+@dataclass
+class TriggerSpec:
+    """When T-LQR2 replans: the relative deviation of the accumulated cost.
+
+    Attributes:
+        threshold: J_thresh, e.g. 0.02 for 2%.
+        criterion: ``two_sided`` |J - Jbar| / Jbar (the reference code) or
+            ``one_sided`` (J - Jbar) / Jbar (Algorithm 1 as printed).
+        reference: ``initial`` compares with the first nominal plan's
+            cumulative cost curve (never reset, as the reference code);
+            ``current`` with the current plan's curve, offset by the cost
+            already incurred when it was made.
+    """
+
+    threshold: float = 0.02
+    criterion: str = "two_sided"
+    reference: str = "initial"
+
+
+@dataclass
+class SolverSpec:
+    """One solver and its options, passed to Drake's SolverOptions as given."""
+
+    solver: str = "ipopt"
+    options: dict[str, float | int | str] = field(default_factory=dict)
+
+
+def _default_initial_solver() -> SolverSpec:
+    # SPRAL without scaling and with a small supernode size is 3-5x faster
+    # than Ipopt's defaults on these small banded problems (REFERENCE-FACTS).
+    return SolverSpec("ipopt", {"spral_scaling": "none", "spral_nemin": 8})
+
+
+def _default_replan_solver() -> SolverSpec:
+    return SolverSpec("snopt", {})
+
+
+@dataclass
+class SolverSettings:
+    """``initial`` solves the first nominal plan; ``replan`` every later plan."""
+
+    initial: SolverSpec = field(default_factory=_default_initial_solver)
+    replan: SolverSpec = field(default_factory=_default_replan_solver)
+
+
+@dataclass
+class ScenarioSpec:
+    """The file's top level."""
+
+    robot: str = ""
+    description: str = ""
+    dt: float = 0.1
+    horizon: int = 0
+    parameters: dict[str, float] = field(default_factory=dict)
+    agents: list[AgentSpec] = field(default_factory=list)
+    control_lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    control_upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rate_limit: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cost: CostSpec = field(default_factory=CostSpec)
+    lqr: LqrSpec = field(default_factory=LqrSpec)
+    obstacles: ObstacleSpec = field(default_factory=ObstacleSpec)
+    interagent: InteragentSpec = field(default_factory=InteragentSpec)
+    trigger: TriggerSpec = field(default_factory=TriggerSpec)
+    short_horizon: int = 7
+    solvers: SolverSettings = field(default_factory=SolverSettings)
+
+
+# ----------------------------------------------------------------------------
+# The validated scenario (what the code uses).
+
+
+@dataclass(frozen=True)
+class Ellipsoid:
+    center: np.ndarray
+    matrix: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario: full matrices, checked shapes and ranges.
+
+    Arrays are indexed by agent first: ``starts[j]`` is agent j's x_0.
+    Equality and hashing are by identity (planners are cached per object);
+    ``parse_scenario`` returns the same object for the same text.
+    """
+
+    name: str
+    text: str
+    hash: str
+    description: str
+    model: RobotModel
+    parameters: np.ndarray
+    dt: float
+    horizon: int
+    starts: np.ndarray
+    goals: np.ndarray
+    control_lower: np.ndarray
+    control_upper: np.ndarray
+    rate_limit: np.ndarray | None
+    state_weight: np.ndarray
+    control_weight: np.ndarray
+    terminal_weight: np.ndarray
+    lqr_Q: np.ndarray
+    lqr_R: np.ndarray
+    lqr_Qf: np.ndarray
+    obstacle_scale: float
+    obstacles: tuple[Ellipsoid, ...]
+    interagent_scale: float
+    interagent_radius: float
+    trigger: TriggerSpec
+    short_horizon: int
+    solvers: SolverSettings
+
+    @property
+    def num_agents(self) -> int:
+        return self.starts.shape[0]
+
+    @property
+    def noise_scale(self) -> np.ndarray:
+        """u_max per input: noise is eps * u_max * N(0, I) (the paper's w_t)."""
+        return np.maximum(np.abs(self.control_lower), np.abs(self.control_upper))
+
+
+SOLVERS = ("ipopt", "snopt")
+CRITERIA = ("two_sided", "one_sided")
+REFERENCES = ("initial", "current")
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped in tlqr_drake/scenarios."""
+    folder = resources.files("tlqr_drake.scenarios")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a shipped scenario by name (``car``) or any scenario file by path."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"scenario: no such file {str(path)!r}")
+        return parse_scenario(path.read_text(), name=path.stem)
+    name = str(name_or_path)
+    if name not in list_scenarios():
+        raise ScenarioError(
+            f"scenario: unknown scenario {name!r}; shipped: {list_scenarios()}")
+    text = resources.files("tlqr_drake.scenarios").joinpath(name + ".yaml").read_text()
+    return parse_scenario(text, name=name)
+
+
+@lru_cache(maxsize=32)
+def parse_scenario(text: str, name: str = "scenario") -> Scenario:
+    """Parse and validate scenario YAML text."""
+    try:
+        spec = yaml_load_typed(schema=ScenarioSpec, data=text)
+    except (RuntimeError, ValueError, TypeError) as error:
+        raise ScenarioError(f"scenario {name}: {error}") from None
+    return _validate(spec, text, name)
+
+
+def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
+    try:
+        model = get_model(spec.robot)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    n, m = model.num_states, model.num_inputs
+
+    given, expected = set(spec.parameters), set(model.parameter_names)
+    if given != expected:
+        raise ScenarioError(
+            f"parameters: robot {model.name!r} takes exactly {sorted(expected)}, "
+            f"got {sorted(given)}")
+    for key in model.positive_parameters:
+        if not spec.parameters[key] > 0:
+            raise ScenarioError(
+                f"parameters.{key}: must be > 0, got {spec.parameters[key]}")
+    parameters = np.array([float(spec.parameters[k]) for k in model.parameter_names])
+
+    if not spec.dt > 0:
+        raise ScenarioError(f"dt: must be > 0 seconds, got {spec.dt}")
+    if spec.horizon < 1:
+        raise ScenarioError(f"horizon: must be >= 1 steps, got {spec.horizon}")
+    if not 1 <= spec.short_horizon:
+        raise ScenarioError(f"short_horizon: must be >= 1 steps, got {spec.short_horizon}")
+
+    if not spec.agents:
+        raise ScenarioError("agents: a team needs at least one agent, got none")
+    starts = np.array([_vector(f"agents[{j}].start", a.start, n)
+                       for j, a in enumerate(spec.agents)])
+    goals = np.array([_vector(f"agents[{j}].goal", a.goal, n)
+                      for j, a in enumerate(spec.agents)])
+    positions = starts[:, list(model.position_indices)]
+    for i in range(len(starts)):
+        for j in range(i):
+            if np.allclose(positions[i], positions[j]):
+                raise ScenarioError(
+                    f"agents[{i}].start: same position as agents[{j}].start "
+                    f"({positions[i].tolist()}); agents must start apart")
+
+    lower = _vector("control_lower", spec.control_lower, m)
+    upper = _vector("control_upper", spec.control_upper, m)
+    bad = np.flatnonzero(lower > upper)
+    if bad.size:
+        k = bad[0]
+        raise ScenarioError(
+            f"control_lower[{k}] ({model.input_names[k]}): {lower[k]} exceeds "
+            f"control_upper[{k}] = {upper[k]}")
+    rate = None
+    if np.size(spec.rate_limit):
+        rate = _vector("rate_limit", spec.rate_limit, m)
+        if np.any(rate <= 0):
+            raise ScenarioError(f"rate_limit: every entry must be > 0, got {rate.tolist()}")
+
+    wx = _weight("cost.state_weight", spec.cost.state_weight, n, definite=False)
+    wu = _weight("cost.control_weight", spec.cost.control_weight, m, definite=True)
+    wf = _weight("cost.terminal_weight", spec.cost.terminal_weight, n, definite=False)
+    q = _weight("lqr.Q", spec.lqr.Q, n, definite=False)
+    r = _weight("lqr.R", spec.lqr.R, m, definite=True)
+    qf = _weight("lqr.Qf", spec.lqr.Qf, n, definite=False)
+
+    obstacles = []
+    if spec.obstacles.scale < 0:
+        raise ScenarioError(f"obstacles.scale: must be >= 0, got {spec.obstacles.scale}")
+    dim = len(model.position_indices)
+    for k, e in enumerate(spec.obstacles.ellipsoids):
+        center = _vector(f"obstacles.ellipsoids[{k}].center", e.center, dim)
+        matrix = _weight(f"obstacles.ellipsoids[{k}].matrix", e.matrix, dim, definite=True)
+        obstacles.append(Ellipsoid(center, matrix))
+    if spec.interagent.scale < 0 or spec.interagent.radius < 0:
+        raise ScenarioError(
+            f"interagent: scale and radius must be >= 0, got "
+            f"{spec.interagent.scale} and {spec.interagent.radius}")
+
+    trigger = spec.trigger
+    if not trigger.threshold >= 0:
+        raise ScenarioError(f"trigger.threshold: must be >= 0, got {trigger.threshold}")
+    if trigger.criterion not in CRITERIA:
+        raise ScenarioError(f"trigger.criterion: {trigger.criterion!r} not in {CRITERIA}")
+    if trigger.reference not in REFERENCES:
+        raise ScenarioError(f"trigger.reference: {trigger.reference!r} not in {REFERENCES}")
+    for role in ("initial", "replan"):
+        solver = getattr(spec.solvers, role).solver
+        if solver not in SOLVERS:
+            raise ScenarioError(f"solvers.{role}.solver: {solver!r} not in {SOLVERS}")
+
+    return Scenario(
+        name=name, text=text, hash=hashlib.sha256(text.encode()).hexdigest(),
+        description=spec.description, model=model, parameters=parameters,
+        dt=float(spec.dt), horizon=int(spec.horizon), starts=starts, goals=goals,
+        control_lower=lower, control_upper=upper, rate_limit=rate,
+        state_weight=wx, control_weight=wu, terminal_weight=wf,
+        lqr_Q=q, lqr_R=r, lqr_Qf=qf,
+        obstacle_scale=float(spec.obstacles.scale), obstacles=tuple(obstacles),
+        interagent_scale=float(spec.interagent.scale),
+        interagent_radius=float(spec.interagent.radius),
+        trigger=trigger, short_horizon=int(spec.short_horizon), solvers=spec.solvers)
+
+
+def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (size,):
+        raise ScenarioError(f"{name}: expected {size} numbers, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ScenarioError(f"{name}: entries must be finite, got {array.tolist()}")
+    return array
+
+
+def _weight(name: str, value: np.ndarray, size: int, definite: bool) -> np.ndarray:
+    """A weight matrix from a diagonal (list) or a full matrix (list of lists)."""
+    array = np.asarray(value, dtype=float)
+    if array.shape == (size,):
+        array = np.diag(array)
+    if array.shape != (size, size):
+        raise ScenarioError(
+            f"{name}: expected {size} diagonal entries or a {size}x{size} matrix, "
+            f"got shape {array.shape}")
+    if not np.allclose(array, array.T):
+        raise ScenarioError(f"{name}: must be symmetric")
+    smallest = float(np.linalg.eigvalsh(array).min())
+    tolerance = 1e-12 * max(1.0, float(np.abs(array).max()))
+    if definite and smallest <= tolerance:
+        raise ScenarioError(
+            f"{name}: must be positive definite, smallest eigenvalue {smallest:g}")
+    if not definite and smallest < -tolerance:
+        raise ScenarioError(
+            f"{name}: must be positive semidefinite, smallest eigenvalue {smallest:g}")
+    return array
