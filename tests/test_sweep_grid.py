@@ -79,3 +79,12 @@ def test_horizons_must_be_positive_integers():
         parse_int_list("0,7", option="--horizons")
     with pytest.raises(ValueError, match="not an integer"):
         parse_int_list("7.5", option="--horizons")
+
+
+def test_an_algorithm_blind_to_a_knob_runs_once_at_its_default():
+    specs = build_grid(algorithms=["tlqr2", "mpc"], epsilons=[0.1], runs=1, base_seed=0,
+                       thresholds=[0.0, 0.05], horizons=[3, 35],
+                       default_threshold=0.02, default_horizon=7,
+                       uses_threshold=lambda a: a == "tlqr2", uses_horizon=lambda a: a == "mpc")
+    assert sorted((s.algorithm, s.threshold, s.horizon) for s in specs) == [
+        ("mpc", 0.02, 3), ("mpc", 0.02, 35), ("tlqr2", 0.0, 7), ("tlqr2", 0.05, 7)]

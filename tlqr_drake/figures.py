@@ -25,19 +25,17 @@ DETAIL_MAX_EPSILON = 0.4
 _FALLBACK_LABELS = {"tlqr": "T-LQR", "tlqr2": "T-LQR2", "mpc": "MPC", "mpc-sh": "MPC-SH"}
 
 
-def algorithm_label(name: str) -> str:
-    """The display name of an algorithm: the registry's label, else a default."""
+def algorithm_label(name: str, num_agents: int = 1) -> str:
+    """The display name of an algorithm: the registry's (MT- prefix for teams)."""
     try:
         from tlqr_drake.algorithms import ALGORITHMS
-
-        entry = ALGORITHMS.get(name)
-        for attribute in ("label", "display_name", "title"):
-            value = getattr(entry, attribute, None)
-            if isinstance(value, str) and value:
-                return value
     except ImportError:
-        pass
-    return _FALLBACK_LABELS.get(name, name)
+        return _FALLBACK_LABELS.get(name, name)
+    entry = ALGORITHMS.get(name)
+    if entry is not None and callable(getattr(entry, "display_name", None)):
+        return entry.display_name(num_agents)
+    label = getattr(entry, "label", None)
+    return label if isinstance(label, str) else _FALLBACK_LABELS.get(name, name)
 
 
 def _new_figure(columns: int = 1, rows: int = 1, width: float = 5.0, height: float = 3.6):
@@ -63,7 +61,7 @@ def _mean_band(ax, cells: Sequence[CellSummary], metric: str, label: str) -> Non
                     linewidth=0)
 
 
-def cost_ratio_figure(summaries: Sequence[CellSummary]) -> Figure:
+def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1) -> Figure:
     """J/Jbar against epsilon, mean and ±1 std band: full range and 0-0.4 detail.
 
     Args:
@@ -74,7 +72,7 @@ def cost_ratio_figure(summaries: Sequence[CellSummary]) -> Figure:
         for algorithm, cells in _by_algorithm(summaries).items():
             shown = [c for c in cells if not detail or c.epsilon <= DETAIL_MAX_EPSILON + 1e-9]
             if shown:
-                _mean_band(ax, shown, "cost_ratio", algorithm_label(algorithm))
+                _mean_band(ax, shown, "cost_ratio", algorithm_label(algorithm, num_agents))
         ax.set_xlabel(EPSILON_LABEL)
         ax.set_ylabel(COST_LABEL)
         ax.set_title(f"detail, ε ≤ {DETAIL_MAX_EPSILON:g}" if detail else "cost evolution")
@@ -83,12 +81,12 @@ def cost_ratio_figure(summaries: Sequence[CellSummary]) -> Figure:
     return figure
 
 
-def replans_figure(summaries: Sequence[CellSummary]) -> Figure:
+def replans_figure(summaries: Sequence[CellSummary], num_agents: int = 1) -> Figure:
     """Replanning operations per run against epsilon (mean, ±1 std band)."""
     figure, axes = _new_figure()
     ax = axes[0, 0]
     for algorithm, cells in _by_algorithm(summaries).items():
-        _mean_band(ax, cells, "replans", algorithm_label(algorithm))
+        _mean_band(ax, cells, "replans", algorithm_label(algorithm, num_agents))
     ax.set_xlabel(EPSILON_LABEL)
     ax.set_ylabel("replanning operations")
     ax.set_title("replanning against noise")
@@ -97,7 +95,8 @@ def replans_figure(summaries: Sequence[CellSummary]) -> Figure:
     return figure
 
 
-def planning_time_figure(times: Mapping[str, Sequence[float]], epsilon: float) -> Figure:
+def planning_time_figure(times: Mapping[str, Sequence[float]], epsilon: float,
+                         num_agents: int = 1) -> Figure:
     """Planning time at each time step of one run, one line per algorithm (Fig. 1).
 
     Args:
@@ -109,7 +108,7 @@ def planning_time_figure(times: Mapping[str, Sequence[float]], epsilon: float) -
     for algorithm, series in times.items():
         steps = np.arange(len(series))
         ax.step(steps, 1e3 * np.asarray(series, dtype=float), where="mid",
-                label=algorithm_label(algorithm))
+                label=algorithm_label(algorithm, num_agents))
     ax.set_xlabel("time step")
     ax.set_ylabel("planning time (ms)")
     ax.set_title(f"planning time per step, ε = {epsilon:g}")
@@ -119,7 +118,7 @@ def planning_time_figure(times: Mapping[str, Sequence[float]], epsilon: float) -
 
 
 def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
-                 nominal: np.ndarray | None = None) -> Figure:
+                 nominal: np.ndarray | None = None, num_agents: int = 1) -> Figure:
     """Paths for several epsilons, one panel per algorithm (agents share a colour).
 
     Args:
@@ -140,7 +139,7 @@ def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
                 (line,) = ax.plot(path[:, agent, 0], path[:, agent, 1], color=color,
                                   label=f"ε = {epsilon:g}" if agent == 0 else None)
                 color = line.get_color()
-        ax.set_title(algorithm_label(algorithm))
+        ax.set_title(algorithm_label(algorithm, num_agents))
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal", adjustable="datalim")
@@ -150,7 +149,7 @@ def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
 
 
 def threshold_study_figure(summaries: Sequence[CellSummary],
-                           epsilons: Sequence[float]) -> Figure:
+                           epsilons: Sequence[float], num_agents: int = 1) -> Figure:
     """J/Jbar and total compute time against J_thresh, one line per H_c.
 
     Algorithms run at several thresholds are lines; those run at one threshold
@@ -169,7 +168,7 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
             groups.setdefault((cell.algorithm, cell.horizon), []).append(cell)
         for (algorithm, horizon), group in sorted(groups.items()):
             group.sort(key=lambda c: c.threshold)
-            label = f"{algorithm_label(algorithm)}, H_c = {horizon}"
+            label = f"{algorithm_label(algorithm, num_agents)}, H_c = {horizon}"
             for ax, metric in zip(row, ("cost_ratio", "planning_time_s")):
                 means = [c.metrics[metric].mean for c in group]
                 if len(group) > 1:
@@ -195,6 +194,7 @@ class FigureInputs:
     study: bool
     rows: list[dict[str, Any]]
     algorithms: list[str]
+    num_agents: int
 
 
 def load_inputs(store: ResultsStore) -> FigureInputs:
@@ -208,7 +208,8 @@ def load_inputs(store: ResultsStore) -> FigureInputs:
                if abs(c.threshold - manifest["default_threshold"]) < 1e-9
                and c.horizon == manifest["default_horizon"]]
     study = len({(c.threshold, c.horizon) for c in summaries}) > 1
-    return FigureInputs(summaries, default, study, rows, order)
+    return FigureInputs(summaries, default, study, rows, order,
+                        int(manifest["grid"].get("num_agents", 1)))
 
 
 def _nearest(values: Sequence[float], target: float) -> float | None:
@@ -243,14 +244,15 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 
     with ResultsStore(store_path, readonly=True) as store:
         inputs = load_inputs(store)
+        m = inputs.num_agents
         manifest = store.latest_manifest()
         default_rows = [r for r in inputs.rows
                         if abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
                         and r["horizon"] == manifest["default_horizon"]
                         and r["run"] == run and r["status"] == "ok"]
         if inputs.default_cells:
-            save(cost_ratio_figure(inputs.default_cells), "cost_ratio.png")
-            save(replans_figure(inputs.default_cells), "replans.png")
+            save(cost_ratio_figure(inputs.default_cells, m), "cost_ratio.png")
+            save(replans_figure(inputs.default_cells, m), "replans.png")
         epsilon = _nearest([r["epsilon"] for r in default_rows], timing_epsilon)
         times = {}
         for algorithm in timing_algorithms:
@@ -260,14 +262,15 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             if series:
                 times[algorithm] = series
         if times:
-            save(planning_time_figure(times, epsilon), "planning_time.png")
+            save(planning_time_figure(times, epsilon, m), "planning_time.png")
         paths, nominal = _paths(store, default_rows, inputs.algorithms, path_epsilons)
         if paths:
-            save(paths_figure(paths, nominal), "paths.png")
+            save(paths_figure(paths, nominal, m), "paths.png")
         if inputs.study:
             available = [c.epsilon for c in inputs.summaries]
             shown = sorted({_nearest(available, e) for e in study_epsilons})
-            save(threshold_study_figure(inputs.summaries, shown), "threshold_study.png")
+            save(threshold_study_figure(inputs.summaries, shown, m),
+                 "threshold_study.png")
     return written
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -82,11 +82,17 @@ def build_grid(
     base_seed: int,
     thresholds: Sequence[float],
     horizons: Sequence[int],
+    default_threshold: float | None = None,
+    default_horizon: int | None = None,
+    uses_threshold: Callable[[str], bool] = lambda algorithm: True,
+    uses_horizon: Callable[[str], bool] = lambda algorithm: True,
 ) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order (epsilon, run, then the rest).
 
     Ordered by run index before algorithm so that a sweep interrupted midway has
-    complete algorithm pairs for the runs it finished.
+    complete algorithm pairs for the runs it finished. An algorithm that ignores
+    a knob (MPC has no trigger threshold) runs only at the knob's default, not
+    once per value with identical results.
 
     Args:
         algorithms: algorithm names (registry keys).
@@ -95,18 +101,32 @@ def build_grid(
         base_seed: the sweep's seed, >= 0.
         thresholds: J_thresh values (relative, 0.02 = 2%).
         horizons: H_c values (steps).
+        default_threshold: J_thresh of algorithms that ignore it (default: the
+            first of ``thresholds``).
+        default_horizon: H_c of algorithms that ignore it (default: the first
+            of ``horizons``).
+        uses_threshold: whether an algorithm's result depends on J_thresh.
+        uses_horizon: whether an algorithm's result depends on H_c.
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1 (got {runs})")
+    threshold_values = _unique(canonical(t) for t in thresholds)
+    horizon_values = _unique(int(h) for h in horizons)
+    blind_threshold = [canonical(threshold_values[0] if default_threshold is None
+                                 else default_threshold)]
+    blind_horizon = [int(horizon_values[0] if default_horizon is None else default_horizon)]
+    settings = [
+        (algorithm, threshold, horizon)
+        for algorithm in _unique(algorithms)
+        for threshold in (threshold_values if uses_threshold(algorithm) else blind_threshold)
+        for horizon in (horizon_values if uses_horizon(algorithm) else blind_horizon)
+    ]
     specs = []
     for epsilon in _unique(canonical(e) for e in epsilons):
         for run in range(runs):
             seed = run_seed(base_seed, epsilon, run)
-            for threshold in _unique(canonical(t) for t in thresholds):
-                for horizon in _unique(int(h) for h in horizons):
-                    for algorithm in _unique(algorithms):
-                        specs.append(RunSpec(algorithm, epsilon, run, seed,
-                                             threshold, horizon))
+            specs.extend(RunSpec(algorithm, epsilon, run, seed, threshold, horizon)
+                         for algorithm, threshold, horizon in settings)
     return specs
 
 

@@ -30,7 +30,7 @@ def summary_cells(store_path: Path | str) -> tuple[list[CellSummary], dict[str, 
     """Every cell of the latest sweep's scenario, with the algorithms' labels."""
     with ResultsStore(store_path, readonly=True) as store:
         inputs = load_inputs(store)
-    return inputs.summaries, {a: algorithm_label(a) for a in inputs.algorithms}
+    return inputs.summaries, {a: algorithm_label(a, inputs.num_agents) for a in inputs.algorithms}
 
 
 def write_summary(store_path: Path | str, out_dir: Path | str) -> str:

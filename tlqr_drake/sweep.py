@@ -47,12 +47,31 @@ class SweepRequest:
     horizons: Sequence[int] | None = None
 
     def grid(self, scenario: Any) -> list[RunSpec]:
-        """Every run of the sweep, with the scenario's defaults filled in."""
+        """Every run of the sweep, with the scenario's defaults filled in.
+
+        Algorithms that ignore a knob (per the registry) run once, at the
+        scenario's J_thresh or H_c.
+        """
         return build_grid(
             algorithms=self.algorithms, epsilons=self.epsilons, runs=self.runs,
             base_seed=self.base_seed,
             thresholds=self.thresholds or [scenario.trigger.threshold],
-            horizons=self.horizons or [scenario.short_horizon])
+            horizons=self.horizons or [scenario.short_horizon],
+            default_threshold=scenario.trigger.threshold,
+            default_horizon=scenario.short_horizon,
+            uses_threshold=_uses_threshold, uses_horizon=_uses_horizon)
+
+
+def _uses_threshold(algorithm: str) -> bool:
+    from tlqr_drake.algorithms import get_algorithm
+
+    return get_algorithm(algorithm).replan == "threshold"
+
+
+def _uses_horizon(algorithm: str) -> bool:
+    from tlqr_drake.algorithms import get_algorithm
+
+    return bool(get_algorithm(algorithm).short_horizon)
 
 
 @dataclass
@@ -79,6 +98,7 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
         "algorithms": list(request.algorithms),
         "epsilons": [canonical(e) for e in request.epsilons],
         "runs": request.runs,
+        "num_agents": int(scenario.num_agents),
         "thresholds": list(request.thresholds or [scenario.trigger.threshold]),
         "horizons": list(request.horizons or [scenario.short_horizon]),
         "seed_rule": "SeedSequence([base_seed, round(epsilon*1e6), run]) -> uint32",

@@ -1,0 +1,245 @@
+"""The ``sweep``, ``plot``, ``report`` and ``export`` commands of ``tlqr-drake``.
+
+Every check that can fail (the epsilon range, the run count, the scenario,
+the results file, the scheduler) happens before the first run starts and
+before anything is written, so a mistyped command never costs a sweep or
+overwrites one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from tlqr_drake.executors import (
+    START_METHODS, SchedulerUnreachable, default_workers, make_executor)
+from tlqr_drake.grid import parse_float_list, parse_int_list
+from tlqr_drake.store import StoreError, check_store
+from tlqr_drake.sweep import RESULTS_FILE, SweepRequest, run_sweep
+
+DEFAULT_ALGORITHMS = ("tlqr", "tlqr2", "mpc", "mpc-sh")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the sweep, plot, report and export commands to ``tlqr-drake``."""
+    sweep = subparsers.add_parser(
+        "sweep", help="Monte Carlo sweep over algorithm x epsilon x run",
+        description="Run a Monte Carlo sweep, store every run in OUT/results.sqlite "
+                    "(rerunning skips finished runs), then print and save the summary "
+                    "table and write the figures.")
+    sweep.add_argument("--scenario", required=True,
+                       help="shipped scenario name (see `tlqr-drake scenarios`) or YAML path")
+    sweep.add_argument("--epsilons", type=_option_type(_epsilons, "--epsilons"),
+                       default="0:1:0.1",
+                       help="noise levels: start:stop:step (stop included) or a list "
+                            "0.05,0.4,1 (default 0:1:0.1)")
+    sweep.add_argument("--runs", type=_option_type(_positive_int, "--runs"), default=100,
+                       help="Monte Carlo runs per algorithm and epsilon (default 100)")
+    sweep.add_argument("--out", type=Path, required=True, help="results folder")
+    sweep.add_argument("--algorithms", type=_option_type(_algorithms, "--algorithms"),
+                       default=",".join(DEFAULT_ALGORITHMS),
+                       help="comma-separated (default tlqr,tlqr2,mpc,mpc-sh)")
+    sweep.add_argument("--workers", type=_option_type(_non_negative_int, "--workers"),
+                       default=None,
+                       help=f"local worker processes (default: one per core, here "
+                            f"{default_workers()}; 0 runs in this process)")
+    sweep.add_argument("--scheduler", default=None,
+                       help="Dask scheduler address tcp://HOST:PORT (replaces --workers)")
+    sweep.add_argument("--scheduler-timeout", type=float, default=5.0,
+                       help="seconds to wait for the scheduler (default 5)")
+    sweep.add_argument("--seed", type=_option_type(_non_negative_int, "--seed"), default=0,
+                       help="base seed; a run's seed derives from (seed, epsilon, run)")
+    sweep.add_argument("--thresholds", type=_option_type(_thresholds, "--thresholds"),
+                       default=None, help="J_thresh values for a study, e.g. 0,0.02,0.05")
+    sweep.add_argument("--horizons", type=_option_type(_horizons, "--horizons"),
+                       default=None, help="H_c values for a study, e.g. 3,7,35")
+    sweep.add_argument("--retry-failed", action="store_true",
+                       help="rerun runs stored as failed (default: skip them)")
+    sweep.add_argument("--start-method", choices=START_METHODS, default="spawn",
+                       help="multiprocessing start method of the local pool")
+    sweep.add_argument("--no-figures", action="store_true", help="skip the figures")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=sweep_command)
+
+    plot = subparsers.add_parser("plot", help="write the figures of a results folder")
+    plot.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
+    plot.set_defaults(func=plot_command)
+
+    report = subparsers.add_parser(
+        "report", help="one Markdown page with the summary table and the figures")
+    report.add_argument("dir", type=Path, help="results folder")
+    report.set_defaults(func=report_command)
+
+    export = subparsers.add_parser("export", help="one row a run as CSV / Parquet")
+    export.add_argument("dir", type=Path, help="results folder")
+    export.add_argument("--csv", type=Path, default=None, help="CSV file to write")
+    export.add_argument("--parquet", type=Path, default=None,
+                        help="Parquet file to write (needs pyarrow)")
+    export.set_defaults(func=export_command)
+
+
+def _option_type(parse, option: str):
+    """An argparse type that turns ValueError into argparse's one-line error."""
+    def convert(text: str):
+        try:
+            return parse(text, option)
+        except ValueError as error:
+            message = str(error)
+            prefix = f"{option}: "
+            raise argparse.ArgumentTypeError(
+                message[len(prefix):] if message.startswith(prefix) else message) from None
+    convert.__name__ = option.lstrip("-")
+    return convert
+
+
+def _epsilons(text: str, option: str) -> list[float]:
+    return parse_float_list(text, option=option, minimum=0.0)
+
+
+def _thresholds(text: str, option: str) -> list[float]:
+    return parse_float_list(text, option=option, minimum=0.0)
+
+
+def _horizons(text: str, option: str) -> list[int]:
+    return parse_int_list(text, option=option, minimum=1)
+
+
+def _positive_int(text: str, option: str) -> int:
+    return _int_at_least(text, option, 1)
+
+
+def _non_negative_int(text: str, option: str) -> int:
+    return _int_at_least(text, option, 0)
+
+
+def _int_at_least(text: str, option: str, minimum: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise ValueError(f"{text!r} is not an integer") from None
+    if value < minimum:
+        raise ValueError(f"must be >= {minimum} (got {value})")
+    return value
+
+
+def _algorithms(text: str, option: str) -> list[str]:
+    from tlqr_drake.algorithms import get_algorithm
+
+    names = [name.strip() for name in text.split(",")]
+    for name in names:
+        get_algorithm(name)
+    if len(set(names)) != len(names):
+        raise ValueError(f"repeated algorithm in {text!r}")
+    return names
+
+
+def _fail(command: str, message: str) -> SystemExit:
+    return SystemExit(f"tlqr-drake {command}: error: {message}")
+
+
+def _store_path(directory: Path, command: str) -> Path:
+    path = directory / RESULTS_FILE
+    try:
+        check_store(path)
+    except StoreError as error:
+        raise _fail(command, str(error)) from None
+    if not path.exists():
+        raise _fail(command, f"{directory}: no {RESULTS_FILE} (run `tlqr-drake sweep` first)")
+    return path
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """Validate everything, connect the executor, run, then table and figures."""
+    from tlqr_drake.scenario import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except (ValueError, OSError) as error:
+        raise _fail("sweep", f"--scenario {args.scenario}: {error}") from None
+    if args.out.exists() and not args.out.is_dir():
+        raise _fail("sweep", f"--out {args.out} exists and is not a folder")
+    store_path = args.out / RESULTS_FILE
+    try:
+        check_store(store_path)
+    except StoreError as error:
+        raise _fail("sweep", f"--out: {error}") from None
+    request = SweepRequest(algorithms=args.algorithms, epsilons=args.epsilons,
+                           runs=args.runs, base_seed=args.seed,
+                           thresholds=args.thresholds, horizons=args.horizons)
+    command = shlex.join(["tlqr-drake", *sys.argv[1:]])
+    try:
+        with make_executor(workers=args.workers, scheduler=args.scheduler,
+                           start_method=args.start_method,
+                           scheduler_timeout_s=args.scheduler_timeout) as (executor, what):
+            print(f"{scenario.name}: {len(request.grid(scenario))} runs on {what}",
+                  file=sys.stderr)
+            outcome = run_sweep(scenario, request, store_path, executor, command=command,
+                                executor_description=what, progress=not args.no_progress,
+                                retry_failed=args.retry_failed)
+    except SchedulerUnreachable as error:
+        raise _fail("sweep", str(error)) from None
+    print(f"{outcome.completed} run(s) done, {outcome.skipped} already stored, "
+          f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s", file=sys.stderr)
+    from tlqr_drake.report import write_summary
+
+    print(write_summary(store_path, args.out))
+    if not args.no_figures:
+        from tlqr_drake.figures import write_figures
+
+        for path in write_figures(store_path, args.out):
+            print(f"wrote {path}", file=sys.stderr)
+    if outcome.statuses.get("failed", 0):
+        print(f"warning: {outcome.statuses['failed']} run(s) failed; their errors are in "
+              f"the store (`tlqr-drake export`), --retry-failed reruns them", file=sys.stderr)
+    return 0
+
+
+def plot_command(args: argparse.Namespace) -> int:
+    """Write the summary table and every figure the store supports."""
+    from tlqr_drake.figures import write_figures
+    from tlqr_drake.report import write_summary
+
+    store_path = _store_path(args.dir, "plot")
+    write_summary(store_path, args.dir)
+    for path in write_figures(store_path, args.dir):
+        print(path)
+    return 0
+
+
+def report_command(args: argparse.Namespace) -> int:
+    """Write DIR/report.md (table, figures, manifest) and print its path."""
+    from tlqr_drake.report import write_report
+
+    print(write_report(_store_path(args.dir, "report"), args.dir))
+    return 0
+
+
+def export_command(args: argparse.Namespace) -> int:
+    """Write one row a run to --csv and/or --parquet."""
+    from tlqr_drake import export
+
+    if args.csv is None and args.parquet is None:
+        raise _fail("export", "give --csv FILE and/or --parquet FILE")
+    if args.parquet is not None and not export.parquet_available():
+        raise _fail("export", "--parquet needs pyarrow: pip install 'tlqr-drake[parquet]'")
+    columns, rows = export.export_rows(_store_path(args.dir, "export"))
+    if args.csv is not None:
+        export.write_csv(args.csv, columns, rows)
+    if args.parquet is not None:
+        export.write_parquet(args.parquet, columns, rows)
+    print(f"{len(rows)} run(s) exported", file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """These commands alone (``python -m tlqr_drake.sweep_cli``), as in tlqr-drake."""
+    parser = argparse.ArgumentParser(prog="tlqr-drake", description=__doc__)
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
