@@ -1,0 +1,106 @@
+"""The ``tlqr-drake`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from tlqr_drake.algorithms import ALGORITHMS
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from tlqr_drake.diagrams.simulate import simulate
+    from tlqr_drake.path_figure import save_paths_figure
+    from tlqr_drake.planner import PlanningError
+    from tlqr_drake.scenario import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+        result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
+                          threshold=args.threshold, horizon=args.horizon)
+    except PlanningError as error:
+        print(f"tlqr-drake simulate: the nominal plan failed: {error}", file=sys.stderr)
+        return 1
+    except ValueError as error:
+        print(f"tlqr-drake simulate: error: {error}", file=sys.stderr)
+        return 2
+    metrics = result.metrics()
+    label = ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
+    figure = Path(args.plot or (
+        f"results/simulate/{scenario.name}-{args.algorithm}-eps{args.epsilon:g}"
+        f"-seed{args.seed}.png"))
+    save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
+                      f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}")
+    metrics["figure"] = str(figure)
+    if args.json:
+        metrics.pop("planning_time_per_step")
+        print(json.dumps(metrics))
+        return 0
+    print(f"{scenario.name} / {label} / eps = {args.epsilon:g} / seed {args.seed}")
+    rows = [("J", f"{metrics['J']:.2f}"), ("Jbar", f"{metrics['Jbar']:.2f}"),
+            ("J/Jbar", f"{metrics['cost_ratio']:.4f}"),
+            ("replans", f"{metrics['replans']} at steps {metrics['replan_steps']}"),
+            ("planning time", f"{metrics['planning_time_s'] * 1e3:.1f} ms"),
+            ("final goal error", f"{metrics['final_goal_error']:.3f} m"),
+            ("solver failures", str(metrics["solver_failures"]))]
+    for key in ("min_interagent_distance", "close_steps", "communication_rounds"):
+        if key in metrics:
+            rows.append((key.replace("_", " "), f"{metrics[key]:.3g}"))
+    rows.append(("figure", str(figure)))
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"  {key:<{width}}  {value}")
+    return 0
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    from tlqr_drake.scenario import list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        s = load_scenario(name)
+        print(f"{name:<16} {s.model.name:<13} M={s.num_agents}  T={s.horizon}  "
+              f"dt={s.dt:g}  {s.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="tlqr-drake",
+        description="Decoupled feedback (T-LQR, T-LQR2, MT-LQR) against MPC under "
+                    "actuator noise, on Drake.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    sim = commands.add_parser("simulate", help="run one closed loop and print its metrics")
+    sim.add_argument("--scenario", default="car", help="shipped name or YAML path")
+    sim.add_argument("--algorithm", default="tlqr2", choices=list(ALGORITHMS),
+                     help="tlqr, tlqr2, mpc, mpc-sh (MT-LQR etc. on a team)")
+    sim.add_argument("--epsilon", type=float, default=0.4, help="noise level (>= 0)")
+    sim.add_argument("--seed", type=int, default=0, help="noise seed in [0, 2^32 - 1]")
+    sim.add_argument("--threshold", type=float, default=None,
+                     help="override J_thresh (relative cost deviation, e.g. 0.02)")
+    sim.add_argument("--horizon", type=int, default=None, help="override H_c for MPC-SH")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.add_argument("--plot", default=None, help="path of the PNG path figure")
+    sim.set_defaults(func=_simulate)
+
+    listing = commands.add_parser("scenarios", help="list the shipped scenarios")
+    listing.set_defaults(func=_scenarios)
+
+    try:
+        from tlqr_drake import sweep_cli
+    except ImportError:  # the sweep commands arrive with their module
+        sweep_cli = None
+    if sweep_cli is not None:
+        sweep_cli.register(commands)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

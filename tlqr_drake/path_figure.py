@@ -1,0 +1,63 @@
+"""Figures of single runs: the paths the robots took against the nominal."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Ellipse  # noqa: E402
+
+from tlqr_drake.scenario import Scenario  # noqa: E402
+
+
+def draw_obstacles(ax, scenario: Scenario) -> None:
+    """Draw each ellipse (p - o)' E (p - o) = 1 of the scenario."""
+    for obstacle in scenario.obstacles:
+        values, vectors = np.linalg.eigh(obstacle.matrix)
+        angle = np.degrees(np.arctan2(vectors[1, 0], vectors[0, 0]))
+        ax.add_patch(Ellipse(obstacle.center, 2 / np.sqrt(values[0]), 2 / np.sqrt(values[1]),
+                             angle=angle, color="0.6", alpha=0.6, label="_obstacle"))
+
+
+def draw_run(ax, scenario: Scenario, states: np.ndarray, label: str, color=None,
+             nominal: np.ndarray | None = None) -> None:
+    """Each agent's path (states (T + 1, M, n)), and the nominal dashed."""
+    ix, iy = scenario.model.position_indices[:2]
+    for j in range(states.shape[1]):
+        suffix = f" (agent {j})" if states.shape[1] > 1 else ""
+        line, = ax.plot(states[:, j, ix], states[:, j, iy], color=color, lw=1.6,
+                        label=label + suffix)
+        if nominal is not None:
+            ax.plot(nominal[:, j, ix], nominal[:, j, iy], "--", color="k", lw=1,
+                    label="nominal" + suffix)
+        ax.plot(*scenario.starts[j, [ix, iy]], "o", color=line.get_color(), ms=5,
+                label="_start")
+        ax.plot(*scenario.goals[j, [ix, iy]], "*", color=line.get_color(), ms=10,
+                label="_goal")
+
+
+def save_paths_figure(path: Path, scenario: Scenario,
+                      runs: Sequence[tuple[str, np.ndarray]], nominal: np.ndarray,
+                      title: str) -> Path:
+    """One axes with several labelled runs over the nominal; writes a PNG."""
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    draw_obstacles(ax, scenario)
+    for k, (label, states) in enumerate(runs):
+        draw_run(ax, scenario, states, label, color=f"C{k}",
+                 nominal=nominal if k == 0 else None)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
