@@ -1,0 +1,102 @@
+"""The sweep commands' input checks: one clear error, nothing written, no run started."""
+
+import csv
+
+import pytest
+
+from tlqr_drake.export import parquet_available
+from tlqr_drake.sweep_cli import main
+from test_figures import _fill
+
+
+def _error(capsys, argv):
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    err = capsys.readouterr().err + (stop.value.code if isinstance(stop.value.code, str) else "")
+    return stop.value.code, err
+
+
+@pytest.mark.parametrize("epsilons, message", [
+    ("0:1", "a range is start:stop:step"),
+    ("1:0:0.1", "stop < start"),
+    ("a,b", "'a' is not a number"),
+    ("0:1:-0.1", "step must be > 0"),
+])
+def test_malformed_epsilons_stop_argparse_naming_the_option(tmp_path, capsys, epsilons, message):
+    code, err = _error(capsys, ["sweep", "--scenario", "car", "--epsilons", epsilons,
+                                "--out", str(tmp_path / "out")])
+    assert code == 2
+    assert "argument --epsilons" in err and message in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--runs", "0"], "argument --runs: must be >= 1 (got 0)"),
+    (["--runs", "ten"], "argument --runs: 'ten' is not an integer"),
+    (["--algorithms", "tlqr,lqg"], "argument --algorithms: algorithm: unknown 'lqg'"),
+    (["--horizons", "0"], "argument --horizons: 0 is below the minimum 1"),
+])
+def test_bad_counts_and_names_stop_argparse(tmp_path, capsys, argv, message):
+    code, err = _error(capsys, ["sweep", "--scenario", "car", "--out", str(tmp_path / "o"),
+                                *argv])
+    assert code == 2 and message in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_unknown_scenario_names_the_option(tmp_path, capsys):
+    code, err = _error(capsys, ["sweep", "--scenario", "no-such-robot", "--runs", "1",
+                                "--out", str(tmp_path / "o")])
+    assert "--scenario no-such-robot" in str(code)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_results_file_that_is_not_ours_is_refused_untouched(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "results.sqlite").write_text("algorithm,epsilon\nmpc,0.1\n")
+    code, _ = _error(capsys, ["sweep", "--scenario", "car", "--runs", "1", "--epsilons", "0",
+                              "--out", str(out), "--workers", "0"])
+    assert "--out" in str(code) and "not an SQLite file" in str(code)
+    assert (out / "results.sqlite").read_text() == "algorithm,epsilon\nmpc,0.1\n"
+    assert sorted(p.name for p in out.iterdir()) == ["results.sqlite"]
+    for command in (["plot", str(out)], ["report", str(out)],
+                    ["export", str(out), "--csv", str(tmp_path / "x.csv")]):
+        code, _ = _error(capsys, command)
+        assert "not an SQLite file" in str(code)
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_an_unreachable_scheduler_fails_fast_before_any_file(tmp_path, capsys):
+    code, _ = _error(capsys, ["sweep", "--scenario", "car", "--runs", "1", "--epsilons", "0",
+                              "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9",
+                              "--scheduler-timeout", "1"])
+    assert "--scheduler tcp://127.0.0.1:9: no Dask scheduler answered within 1 s" in str(code)
+    assert not (tmp_path / "o").exists()
+
+
+def test_export_writes_one_row_a_run_with_the_documented_columns(tmp_path, capsys):
+    _fill(tmp_path / "results.sqlite")
+    assert main(["export", str(tmp_path), "--csv", str(tmp_path / "runs.csv")]) == 0
+    with open(tmp_path / "runs.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 2 * 5 * 2
+    assert list(rows[0])[:10] == ["algorithm", "epsilon", "run", "seed", "J", "Jbar",
+                                  "cost_ratio", "replans", "planning_time_s", "status"]
+    assert {r["status"] for r in rows} == {"ok"}
+    assert "min_interagent_distance" not in rows[0]
+
+
+def test_export_without_a_target_or_without_pyarrow_says_so(tmp_path, capsys):
+    _fill(tmp_path / "results.sqlite")
+    code, _ = _error(capsys, ["export", str(tmp_path)])
+    assert "--csv FILE and/or --parquet FILE" in str(code)
+    if not parquet_available():
+        code, _ = _error(capsys, ["export", str(tmp_path), "--parquet", str(tmp_path / "r.pq"),
+                                  "--csv", str(tmp_path / "r.csv")])
+        assert "--parquet needs pyarrow" in str(code)
+        assert not (tmp_path / "r.csv").exists()
+
+
+def test_plot_on_a_folder_without_results_says_so(tmp_path, capsys):
+    code, _ = _error(capsys, ["plot", str(tmp_path)])
+    assert "no results.sqlite" in str(code)
