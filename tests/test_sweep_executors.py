@@ -1,0 +1,118 @@
+"""Same sweep, same numbers: 1 worker, 2 workers, a Dask LocalCluster, in-process.
+
+Also: common random numbers (every algorithm sees run k's noise) and runs that
+raise or diverge are stored with their status while the others complete.
+"""
+
+import numpy as np
+import pytest
+
+from tlqr_drake import worker
+from tlqr_drake.executors import InlineExecutor, make_executor
+from tlqr_drake.grid import run_seed
+from tlqr_drake.scenario import load_scenario
+from tlqr_drake.store import ResultsStore
+from tlqr_drake.sweep import SweepRequest, run_sweep
+
+TINY = SweepRequest(algorithms=["tlqr", "tlqr2"], epsilons=[0.2, 0.7], runs=2, base_seed=5)
+#: What must not depend on the executor (timings may).
+DETERMINISTIC = ("seed", "status", "J", "Jbar", "cost_ratio", "replans",
+                 "final_goal_error", "solver_failures", "noise_sha256")
+
+
+@pytest.fixture(scope="module")
+def car():
+    return load_scenario("car")
+
+
+def _stored(path):
+    with ResultsStore(path, readonly=True) as store:
+        rows = store.runs()
+        paths = {r["id"]: store.series(r["id"])["path"] for r in rows}
+    return {(r["algorithm"], r["epsilon"], r["run"], r["threshold"], r["horizon"]):
+            tuple(r[c] for c in DETERMINISTIC) + (str(paths[r["id"]]),) for r in rows}
+
+
+def _sweep(car, path, **executor_options):
+    with make_executor(**executor_options) as (executor, _):
+        outcome = run_sweep(car, TINY, path, executor, progress=False)
+    assert outcome.statuses == {"ok": 8}
+    return _stored(path)
+
+
+def test_one_worker_two_workers_and_dask_store_identical_numbers(car, tmp_path):
+    from distributed import LocalCluster
+
+    one = _sweep(car, tmp_path / "one.sqlite", workers=1)
+    two = _sweep(car, tmp_path / "two.sqlite", workers=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        dask = _sweep(car, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address)
+    assert len(one) == 8
+    assert one == two == dask
+    # the seeds are the documented ones, whatever ran them
+    assert {k[1:3]: v[0] for k, v in one.items()} == {
+        (e, r): run_seed(5, e, r) for e in (0.2, 0.7) for r in range(2)}
+
+
+def test_every_algorithm_sees_the_same_noise_for_the_same_epsilon_and_run(car):
+    records = {(algorithm, run): worker.run_task(
+                   worker.ScenarioSource.from_scenario(car), spec)
+               for spec in SweepRequest(algorithms=["tlqr", "mpc-sh", "mpc"], epsilons=[0.4],
+                                        runs=2).grid(car)
+               for algorithm, run in [(spec.algorithm, spec.run)]}
+    assert {r.status for r in records.values()} == {"ok"}
+    for run in range(2):
+        digests = {records[(a, run)].noise_sha256 for a in ("tlqr", "mpc-sh", "mpc")}
+        assert len(digests) == 1
+    assert records[("tlqr", 0)].noise_sha256 != records[("tlqr", 1)].noise_sha256
+    # and the digest is the noise itself: same seed, same array from simulate
+    spec = next(s for s in TINY.grid(car) if s.epsilon == 0.7 and s.run == 1)
+    from tlqr_drake.diagrams.simulate import simulate
+    first = simulate(car, "tlqr", 0.7, spec.seed).noise
+    second = simulate(car, "tlqr2", 0.7, spec.seed).noise
+    np.testing.assert_array_equal(first, second)
+    assert np.std(first) > 0
+
+
+def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
+        car, tmp_path, monkeypatch):
+    real = worker._simulate
+
+    class Diverged:
+        """A real result whose cost is reported as infinite."""
+
+        def __init__(self, result):
+            self._result = result
+            self.states, self.noise = result.states, result.noise
+            self.nominal_states = result.nominal_states
+
+        def metrics(self):
+            return {**self._result.metrics(), "J": float("inf"), "cost_ratio": float("inf")}
+
+    def flaky(scenario, algorithm, epsilon, seed, **overrides):
+        if algorithm == "tlqr2" and epsilon == 0.7 and seed == run_seed(5, 0.7, 1):
+            raise RuntimeError("planner exploded (forced)")
+        result = real(scenario, algorithm, epsilon, seed, **overrides)
+        if algorithm == "tlqr" and epsilon == 0.2 and seed == run_seed(5, 0.2, 0):
+            return Diverged(result)
+        return result
+
+    monkeypatch.setattr(worker, "_simulate", flaky)
+    outcome = run_sweep(car, TINY, tmp_path / "r.sqlite", InlineExecutor(), progress=False)
+    assert outcome.statuses == {"ok": 6, "failed": 1, "diverged": 1}
+    with ResultsStore(tmp_path / "r.sqlite", readonly=True) as store:
+        rows = {(r["algorithm"], r["epsilon"], r["run"]): r for r in store.runs()}
+    failed = rows[("tlqr2", 0.7, 1)]
+    assert failed["status"] == "failed" and failed["J"] is None
+    assert failed["error"].startswith("RuntimeError: planner exploded (forced)")
+    diverged = rows[("tlqr", 0.2, 0)]
+    assert diverged["status"] == "diverged" and diverged["J"] == float("inf")
+    assert diverged["Jbar"] > 0
+    # a rerun skips all of them; --retry-failed reruns only the failed one
+    monkeypatch.setattr(worker, "_simulate", real)
+    again = run_sweep(car, TINY, tmp_path / "r.sqlite", InlineExecutor(), progress=False)
+    assert (again.skipped, again.completed) == (8, 0)
+    retry = run_sweep(car, TINY, tmp_path / "r.sqlite", InlineExecutor(), progress=False,
+                      retry_failed=True)
+    assert retry.statuses == {"ok": 1}
