@@ -1,0 +1,38 @@
+# The paper's labelled point-to-point problem with three car-like robots
+# (Table 2). Each agent has a fixed goal it cannot swap with another. The
+# numbers Table 2 leaves out come from the authors' reference code
+# (REFERENCE-FACTS.md): wheelbase, rate limits, LQR weights, and the
+# inter-agent penalty M exp(-(|p_i - p_j|^2 - r_thresh^2)) with M = 1000,
+# r_thresh = 2 L = 1.0 m, added to every stage and the terminal cost.
+robot: car
+description: "Three car-like robots swapping across a 6 x 7 m field (Table 2)"
+dt: 0.1
+horizon: 35
+parameters:
+  wheelbase: 0.5            # L [m], reference code
+agents:
+  - start: [3.0, 1.0, 1.5707963267948966, 0.0]  # agent 1, theta = pi/2
+    goal: [3.5, 7.0, 0.0, 0.0]
+  - start: [5.0, 1.0, 0.0, 0.0]                 # agent 2
+    goal: [2.0, 8.0, 0.0, 0.0]
+  - start: [6.0, 8.0, 0.0, 0.0]                 # agent 3
+    goal: [8.0, 1.5, 0.0, 0.0]
+control_lower: [-4.0, -0.2617993877991494]      # v [m/s], omega = -pi/12 [rad/s]
+control_upper: [4.0, 0.2617993877991494]
+rate_limit: [2.0, 0.1308996938995747]           # per step: |dv| <= 2, |domega| <= pi/24
+cost:
+  state_weight: [20, 20, 0, 0]
+  control_weight: [20, 200]
+  terminal_weight: [7000, 7000, 10000, 1000]
+lqr:
+  Q: [10, 10, 100, 100]
+  R: [1000, 10000]                               # 100 * diag(10, 100)
+  Qf: [15000, 15000, 3000, 3000]                 # 100 * diag(150, 150, 30, 30)
+interagent:
+  scale: 1000.0             # M, reference code
+  radius: 1.0               # r_thresh = 2 L [m], reference code
+trigger:
+  threshold: 0.02           # J_thresh = 2% (figure captions)
+  criterion: two_sided
+  reference: initial
+short_horizon: 7            # H_c for MPC-SH (figure captions)
