@@ -120,3 +120,27 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
     assert "![cost_ratio](cost_ratio.png)" in report
     assert report.count("| T-LQR2 |") == len(EPSILONS)
     assert (tmp_path / "summary.csv").read_text().startswith("algorithm,epsilon,threshold")
+
+
+def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horizon(tmp_path):
+    from tlqr_drake.executors import InlineExecutor
+    from tlqr_drake.scenario import load_scenario
+    from tlqr_drake.sweep import SweepRequest, run_sweep
+
+    car = load_scenario("car")
+    request = SweepRequest(algorithms=["tlqr2", "mpc"], epsilons=[0.1, 0.4], runs=2)
+    run_sweep(car, request, tmp_path / "results.sqlite", InlineExecutor(), progress=False)
+    written = write_figures(tmp_path / "results.sqlite", tmp_path)
+    assert sorted(p.name for p in written) == [
+        "cost_ratio.png", "paths.png", "planning_time.png", "replans.png"]
+    with ResultsStore(tmp_path / "results.sqlite", readonly=True) as store:
+        inputs = load_inputs(store)
+        rows = [r for r in store.runs() if r["epsilon"] == 0.4 and r["run"] == 0]
+        times = {r["algorithm"]: store.series(r["id"])["planning_time_per_step"] for r in rows}
+    full, detail = cost_ratio_figure(inputs.default_cells).axes
+    assert _legend(full) == _legend(detail) == ["T-LQR2", "MPC"]
+    assert [list(line.get_xdata()) for line in full.get_lines()] == [[0.1, 0.4]] * 2
+    (replans,) = replans_figure(inputs.default_cells).axes
+    assert list(replans.get_lines()[1].get_ydata()) == [car.horizon] * 2  # MPC: every step
+    (timing,) = planning_time_figure(times, 0.4).axes
+    assert [len(line.get_xdata()) for line in timing.get_lines()] == [car.horizon] * 2

@@ -1,0 +1,87 @@
+"""Sweep throughput: 1 vs 2 local workers, a 2-worker Dask LocalCluster, the full sweep.
+
+Prints medians over repeats of a fixed sub-sweep (each into a fresh store, pool
+start-up included, since a user pays it), and with --full the wall time of the
+paper's car sweep (4 algorithms x 11 epsilons x 100 runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from tlqr_drake.executors import make_executor
+from tlqr_drake.scenario import load_scenario
+from tlqr_drake.sweep import RESULTS_FILE, SweepRequest, run_sweep
+
+ALGORITHMS = ("tlqr", "tlqr2", "mpc", "mpc-sh")
+
+
+def time_sweep(scenario, request: SweepRequest, store: Path, **executor_options) -> float:
+    """Wall time (s) of one sweep into ``store`` with the given executor."""
+    start = time.perf_counter()
+    with make_executor(**executor_options) as (executor, _):
+        outcome = run_sweep(scenario, request, store, executor, progress=False)
+    elapsed = time.perf_counter() - start
+    if outcome.statuses.get("ok", 0) != outcome.total:
+        print(f"  warning: statuses {dict(outcome.statuses)}", file=sys.stderr)
+    return elapsed
+
+
+def throughput(scenario, request: SweepRequest, repeats: int) -> dict[str, float]:
+    """Median runs/s for each backend, interleaved so drift hits all alike."""
+    from distributed import LocalCluster
+
+    runs = len(request.grid(scenario))
+    times: dict[str, list[float]] = {"1 worker": [], "2 workers": [], "Dask 2 workers": []}
+    with tempfile.TemporaryDirectory() as folder:
+        for repeat in range(repeats):
+            for name, options in (("1 worker", {"workers": 1}), ("2 workers", {"workers": 2})):
+                store = Path(folder) / f"{name}-{repeat}.sqlite"
+                times[name].append(time_sweep(scenario, request, store, **options))
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                              host="127.0.0.1", dashboard_address=None) as cluster:
+                store = Path(folder) / f"dask-{repeat}.sqlite"
+                times["Dask 2 workers"].append(time_sweep(
+                    scenario, request, store, scheduler=cluster.scheduler_address))
+            print(f"  repeat {repeat + 1}: " + ", ".join(
+                f"{n} {t[-1]:.1f} s" for n, t in times.items()), file=sys.stderr)
+    return {name: runs / statistics.median(values) for name, values in times.items()}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--scenario", default="car")
+    parser.add_argument("--runs", type=int, default=5, help="runs per cell of the sub-sweep")
+    parser.add_argument("--epsilons", default="0.1,0.4,0.7,1.0")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--full", type=Path, default=None,
+                        help="also run the full 4 x 11 x 100 sweep into this folder")
+    args = parser.parse_args()
+    if args.full is not None and (args.full / RESULTS_FILE).exists():
+        parser.error(f"--full {args.full}: folder already holds results; give a fresh one")
+    scenario = load_scenario(args.scenario)
+    request = SweepRequest(algorithms=ALGORITHMS, runs=args.runs,
+                           epsilons=[float(e) for e in args.epsilons.split(",")])
+    rates = throughput(scenario, request, args.repeats)
+    print(f"sub-sweep: {len(request.grid(scenario))} runs "
+          f"({', '.join(ALGORITHMS)} x eps {args.epsilons} x {args.runs}), "
+          f"median of {args.repeats}")
+    for name, rate in rates.items():
+        print(f"  {name:15s} {rate:6.2f} runs/s")
+    print(f"  speed-up 2 vs 1 worker: {rates['2 workers'] / rates['1 worker']:.2f}x; "
+          f"Dask vs pool: {rates['Dask 2 workers'] / rates['2 workers']:.2f}x")
+    if args.full is not None:
+        full = SweepRequest(algorithms=ALGORITHMS, runs=100,
+                            epsilons=[i / 10 for i in range(11)])
+        elapsed = time_sweep(scenario, full, args.full / RESULTS_FILE, workers=2)
+        print(f"full sweep (4 x 11 x 100 = 4400 runs), 2 workers: {elapsed:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
