@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any, Mapping, Sequence
 
-from tlqr_drake.aggregate import CellSummary, markdown_table, write_csv
+from tlqr_drake.aggregate import CellSummary, estimate, markdown_table, paired_difference, write_csv
 from tlqr_drake.figures import algorithm_label, load_inputs, write_figures
 from tlqr_drake.store import ResultsStore
 
@@ -43,6 +44,88 @@ def write_summary(store_path: Path | str, out_dir: Path | str) -> str:
     return table
 
 
+def _cell(rows: Sequence[Mapping[str, Any]], algorithm: str, epsilon: float,
+          metric: str) -> dict[int, float]:
+    return {int(r["run"]): float(r[metric]) for r in rows
+            if r["algorithm"] == algorithm and abs(r["epsilon"] - epsilon) < 1e-9
+            and r["status"] == "ok" and r[metric] is not None}
+
+
+def _nearest_epsilon(rows: Sequence[Mapping[str, Any]], target: float,
+                     tolerance: float = 0.026) -> float | None:
+    values = sorted({float(r["epsilon"]) for r in rows})
+    best = min(values, key=lambda v: abs(v - target), default=None)
+    return best if best is not None and abs(best - target) <= tolerance else None
+
+
+def claims_markdown(rows: Sequence[Mapping[str, Any]], horizon: int) -> str:
+    """The paper's claims for the car (REFERENCE-FACTS.md), measured, with 95% CIs.
+
+    Each claim is checked against an explicit criterion on its interval, not on
+    the mean alone; claims whose cells the store lacks are left out.
+
+    Args:
+        rows: runs at the scenario's default threshold and horizon.
+        horizon: T, the number of steps (MPC replans at each).
+    """
+    lines = ["| claim | ε | measured (mean [95% CI]) | criterion | holds |",
+             "|---|---|---|---|---|"]
+
+    def fmt(est, scale=1.0, unit=""):
+        return (f"{scale * est.mean:+.4g}{unit} [{scale * est.ci_low:+.4g}, "
+                f"{scale * est.ci_high:+.4g}]{unit}")
+
+    low = _nearest_epsilon(rows, 0.05)
+    if low is not None and _cell(rows, "tlqr", low, "cost_ratio") and \
+            _cell(rows, "mpc", low, "cost_ratio"):
+        mpc = estimate(_cell(rows, "mpc", low, "cost_ratio").values())
+        diff = paired_difference(_cell(rows, "tlqr", low, "cost_ratio"),
+                                 _cell(rows, "mpc", low, "cost_ratio"))
+        holds = abs(diff.ci_low) <= 0.01 * mpc.mean and abs(diff.ci_high) <= 0.01 * mpc.mean
+        lines.append(f"| T-LQR's J/J̄ within 1% of MPC's | {low:g} | "
+                     f"(T-LQR − MPC) / MPC: {fmt(diff, 100 / mpc.mean, '%')} | "
+                     f"CI inside ±1% | {'yes' if holds else 'no'} |")
+        replans = estimate(_cell(rows, "tlqr2", low, "replans").values())
+        if replans.n:
+            lines.append(f"| no replanning needed (T-LQR2's trigger) | {low:g} | "
+                         f"T-LQR2 replans: {replans.mean:.3g} per run "
+                         f"(max {max(_cell(rows, 'tlqr2', low, 'replans').values()):.0f}) | "
+                         f"mean < 1 | {'yes' if replans.mean < 1 else 'no'} |")
+    medium = _nearest_epsilon(rows, 0.4)
+    if medium is not None and _cell(rows, "tlqr2", medium, "cost_ratio"):
+        if _cell(rows, "tlqr", medium, "cost_ratio"):
+            diff = paired_difference(_cell(rows, "tlqr2", medium, "cost_ratio"),
+                                     _cell(rows, "tlqr", medium, "cost_ratio"))
+            lines.append(f"| T-LQR2 well below T-LQR's cost | {medium:g} | "
+                         f"J/J̄ T-LQR2 − T-LQR: {fmt(diff)} | CI below 0 | "
+                         f"{'yes' if diff.ci_high < 0 else 'no'} |")
+        replans = estimate(_cell(rows, "tlqr2", medium, "replans").values())
+        lines.append(f"| far fewer replans than MPC's one per step | {medium:g} | "
+                     f"T-LQR2 {replans.mean:.3g} [{replans.ci_low:.3g}, {replans.ci_high:.3g}]"
+                     f" vs MPC {horizon} | CI below T/2 | "
+                     f"{'yes' if replans.ci_high < horizon / 2 else 'no'} |")
+        if _cell(rows, "mpc", medium, "planning_time_s"):
+            ours = estimate(_cell(rows, "tlqr2", medium, "planning_time_s").values())
+            mpc = estimate(_cell(rows, "mpc", medium, "planning_time_s").values())
+            diff = paired_difference(_cell(rows, "tlqr2", medium, "planning_time_s"),
+                                     _cell(rows, "mpc", medium, "planning_time_s"))
+            lines.append(f"| a fraction of MPC's compute time | {medium:g} | "
+                         f"planning s T-LQR2 {ours.mean:.3g}, MPC {mpc.mean:.3g} "
+                         f"(ratio {ours.mean / mpc.mean:.2f}); paired diff {fmt(diff)} s | "
+                         f"ratio < 0.5 | {'yes' if ours.mean < 0.5 * mpc.mean else 'no'} |")
+    high = _nearest_epsilon(rows, 1.0)
+    if high is not None and _cell(rows, "mpc-sh", high, "cost_ratio") and \
+            _cell(rows, "mpc", high, "cost_ratio"):
+        mpc = estimate(_cell(rows, "mpc", high, "cost_ratio").values())
+        diff = paired_difference(_cell(rows, "mpc-sh", high, "cost_ratio"),
+                                 _cell(rows, "mpc", high, "cost_ratio"))
+        holds = diff.ci_high <= 0.05 * mpc.mean
+        lines.append(f"| MPC-SH (H_c = 7) close to full-horizon MPC | {high:g} | "
+                     f"(MPC-SH − MPC) / MPC: {fmt(diff, 100 / mpc.mean, '%')} | "
+                     f"CI upper bound ≤ +5% | {'yes' if holds else 'no'} |")
+    return "\n".join(lines) + "\n" if len(lines) > 2 else ""
+
+
 def write_report(store_path: Path | str, out_dir: Path | str) -> Path:
     """One Markdown page: what was run, the table, every figure; returns its path."""
     out_dir = Path(out_dir)
@@ -68,12 +151,24 @@ def write_report(store_path: Path | str, out_dir: Path | str) -> Path:
         "## Summary (95% t intervals; differences paired with MPC by run)",
         "",
         table,
-        "## Figures",
-        "",
     ]
+    claims = claims_markdown(
+        [r for r in rows if abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
+         and r["horizon"] == manifest["default_horizon"]],
+        horizon=_scenario_horizon(manifest))
+    if claims:
+        lines += ["## The paper's claims, measured", "", claims]
+    lines += ["## Figures", ""]
     for path in figures:
         relative = os.path.relpath(path, out_dir)
         lines += [f"![{path.stem}]({relative})", "", _FIGURE_CAPTIONS.get(path.name, ""), ""]
     report = out_dir / REPORT_MD
     report.write_text("\n".join(lines))
     return report
+
+
+def _scenario_horizon(manifest: Mapping[str, Any]) -> int:
+    """T of the sweep's scenario, parsed from its stored text."""
+    from tlqr_drake.scenario import parse_scenario
+
+    return int(parse_scenario(manifest["scenario_text"], name=manifest["scenario_name"]).horizon)
