@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.symbolic import Expression
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -61,13 +62,15 @@ def Robot_(T):
             return self._state_port
 
         def _step(self, context, discrete_state):
-            x = context.get_discrete_state_vector().value()
+            x = context.get_discrete_state_vector().CopyToVector()
             u = self._control_port.Eval(context)
             if self._noise_port.HasValue(context):
                 u = u + self._noise_port.Eval(context)
-            p = context.get_numeric_parameter(self._parameter_index).value()
-            discrete_state.get_mutable_vector().SetFromVector(
-                self.model.step(x, u, p, self.time_step))
+            p = context.get_numeric_parameter(self._parameter_index).CopyToVector()
+            # numpy raises spurious "invalid value" flags on symbolic object arrays.
+            with np.errstate(invalid="ignore" if T is Expression else "warn"):
+                x_next = self.model.step(x, u, p, self.time_step)
+            discrete_state.get_mutable_vector().SetFromVector(x_next)
 
     return Impl
 

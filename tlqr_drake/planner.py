@@ -164,7 +164,9 @@ class NominalPlanner:
     def program(self, horizon: int) -> _Program:
         """The (cached) program of this horizon length."""
         if horizon not in self._programs:
-            self._programs[horizon] = _Program(self.scenario, horizon)
+            # numpy raises spurious "invalid value" flags on symbolic object arrays.
+            with np.errstate(invalid="ignore"):
+                self._programs[horizon] = _Program(self.scenario, horizon)
         return self._programs[horizon]
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, horizon: int,

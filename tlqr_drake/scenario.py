@@ -225,9 +225,13 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return parse_scenario(text, name=name)
 
 
-@lru_cache(maxsize=32)
 def parse_scenario(text: str, name: str = "scenario") -> Scenario:
-    """Parse and validate scenario YAML text."""
+    """Parse and validate scenario YAML text (the same object for the same text)."""
+    return _parse(text, name)
+
+
+@lru_cache(maxsize=64)
+def _parse(text: str, name: str) -> Scenario:
     try:
         spec = yaml_load_typed(schema=ScenarioSpec, data=text)
     except (RuntimeError, ValueError, TypeError) as error:

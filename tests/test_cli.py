@@ -1,0 +1,60 @@
+"""The command line: simulate's JSON and its errors, the scenario list."""
+
+import json
+
+import pytest
+
+from tlqr_drake.cli import main
+from tlqr_drake.diagrams.simulate import simulate
+
+
+def test_simulate_json_has_the_documented_keys_and_the_library_numbers(car, tmp_path, capsys):
+    figure = tmp_path / "path.png"
+    assert main(["simulate", "--scenario", "car", "--algorithm", "tlqr2", "--epsilon", "0.4",
+                 "--seed", "3", "--json", "--plot", str(figure)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"J", "Jbar", "cost_ratio", "replans", "replan_steps", "planning_time_s",
+            "final_goal_error", "solver_failures"} <= set(out)
+    expected = simulate(car, "tlqr2", 0.4, 3).metrics()
+    for key in ("J", "Jbar", "cost_ratio", "replans", "replan_steps", "final_goal_error"):
+        assert out[key] == expected[key]
+    assert figure.stat().st_size > 10_000
+
+
+def test_threshold_and_horizon_overrides_reach_the_run(car, tmp_path, capsys):
+    main(["simulate", "--algorithm", "tlqr2", "--epsilon", "0.3", "--seed", "1",
+          "--threshold", "0", "--json", "--plot", str(tmp_path / "a.png")])
+    assert json.loads(capsys.readouterr().out)["replans"] == car.horizon - 2
+    main(["simulate", "--algorithm", "mpc-sh", "--epsilon", "0.3", "--seed", "1",
+          "--horizon", "3", "--json", "--plot", str(tmp_path / "b.png")])
+    assert json.loads(capsys.readouterr().out)["J"] == simulate(
+        car, "mpc-sh", 0.3, 1, horizon=3).J
+
+
+def test_human_readable_output(tmp_path, capsys):
+    assert main(["simulate", "--algorithm", "tlqr", "--epsilon", "0", "--plot",
+                 str(tmp_path / "c.png")]) == 0
+    out = capsys.readouterr().out
+    assert "J/Jbar            1.0000" in out and "replans           0 at steps []" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--epsilon", "-1"], "epsilon: noise level must be a finite number >= 0"),
+    (["--scenario", "nowhere"], "unknown scenario 'nowhere'"),
+    (["--horizon", "0"], "horizon: H_c must be an integer >= 1"),
+])
+def test_bad_input_exits_with_one_message(argv, message, capsys):
+    assert main(["simulate", *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_unknown_algorithm_is_an_argparse_error(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["simulate", "--algorithm", "lqg"])
+    assert exit_.value.code == 2
+    assert "invalid choice: 'lqg'" in capsys.readouterr().err
+
+
+def test_scenarios_lists_the_car(capsys):
+    assert main(["scenarios"]) == 0
+    assert capsys.readouterr().out.startswith("car ")

@@ -1,0 +1,22 @@
+"""The Drake diagram against a plain-numpy Algorithm 1 fed the same noise."""
+
+import numpy as np
+import pytest
+
+from oracle import run_algorithm_1
+from tlqr_drake.algorithms import ALGORITHMS
+from tlqr_drake.diagrams.closed_loop import _planner
+from tlqr_drake.diagrams.simulate import simulate
+
+
+@pytest.mark.parametrize("name", list(ALGORITHMS))
+def test_diagram_matches_plain_numpy_algorithm_1(car, name):
+    result = simulate(car, name, 0.3, seed=11)
+    oracle = run_algorithm_1(car, ALGORITHMS[name], 0.3, result.noise, _planner(car))
+    np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(result.controls, oracle.controls, rtol=0, atol=1e-6)
+    assert result.J == pytest.approx(oracle.J, rel=1e-6)
+    assert result.Jbar == pytest.approx(oracle.Jbar, rel=1e-9)
+    assert result.replan_steps == oracle.replan_steps
+    # The noise is real: the runs leave the nominal.
+    assert np.abs(result.states - result.nominal_states).max() > 0.05

@@ -1,0 +1,100 @@
+"""The nominal planner: optimum, solvers, goal, constraints, failures, reuse."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tlqr_drake import costs
+from tlqr_drake.planner import NominalPlanner, PlanningError, rollout
+from tlqr_drake.scenario import SolverSpec
+
+
+def _with_initial_solver(scenario, spec):
+    return dataclasses.replace(scenario, solvers=dataclasses.replace(
+        scenario.solvers, initial=spec))
+
+
+@pytest.fixture(scope="module")
+def ipopt_plan(car):
+    return NominalPlanner(car).nominal()
+
+
+def test_ipopt_and_snopt_reach_the_same_nominal_cost(car, ipopt_plan):
+    snopt = NominalPlanner(_with_initial_solver(car, SolverSpec("snopt", {}))).nominal()
+    default_ipopt = NominalPlanner(_with_initial_solver(car, SolverSpec("ipopt", {}))).nominal()
+    assert snopt.cost == pytest.approx(ipopt_plan.cost, rel=1e-4)
+    assert default_ipopt.cost == pytest.approx(ipopt_plan.cost, rel=1e-6)
+    assert (ipopt_plan.solver, snopt.solver) == ("ipopt", "snopt")
+
+
+def test_nominal_reaches_the_goal_position(car, ipopt_plan):
+    assert np.linalg.norm(ipopt_plan.states[-1, 0, :2] - car.goals[0, :2]) < 0.05
+
+
+def test_nominal_respects_bounds_and_rate_limits_exactly(car, ipopt_plan):
+    u = ipopt_plan.controls[:, 0]
+    assert np.all(u >= car.control_lower) and np.all(u <= car.control_upper)
+    steps = np.abs(np.diff(np.vstack([np.zeros(2), u]), axis=0))
+    assert np.all(steps <= car.rate_limit)
+    # The limits are active: the plan is not trivially inside them.
+    assert np.isclose(np.abs(u[:, 1]).max(), car.control_upper[1])
+    assert np.isclose(steps[:, 0].max(), car.rate_limit[0])
+
+
+def test_plan_states_are_the_noise_free_rollout_and_costs_add_up(car, ipopt_plan):
+    x = car.starts[0]
+    for t, u in enumerate(ipopt_plan.controls[:, 0]):
+        x = car.model.step(x, u, car.parameters, car.dt)
+        np.testing.assert_array_equal(ipopt_plan.states[t + 1, 0], x)
+    by_hand = sum(
+        (ipopt_plan.states[t, 0] - car.goals[0]) @ car.state_weight @ (
+            ipopt_plan.states[t, 0] - car.goals[0])
+        + ipopt_plan.controls[t, 0] @ car.control_weight @ ipopt_plan.controls[t, 0]
+        for t in range(car.horizon))
+    e = ipopt_plan.states[-1, 0] - car.goals[0]
+    assert ipopt_plan.cost == pytest.approx(by_hand + e @ car.terminal_weight @ e, rel=1e-12)
+    assert ipopt_plan.stage_costs[-1] == pytest.approx(
+        costs.terminal_cost(ipopt_plan.states[-1], car), rel=1e-12)
+
+
+def test_the_optimum_is_a_local_minimum_of_the_cost(car, ipopt_plan):
+    # Feasible perturbations of the controls (within bounds) never lower the cost.
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        u = np.clip(ipopt_plan.controls + 1e-3 * rng.standard_normal(ipopt_plan.controls.shape),
+                    car.control_lower, car.control_upper)
+        u = np.clip(u, ipopt_plan.controls - 1e-3, ipopt_plan.controls + 1e-3)
+        states = rollout(car, car.starts, u)
+        perturbed = costs.trajectory_stage_costs(states, u, car).sum()
+        assert perturbed >= ipopt_plan.cost * (1 - 1e-7)
+
+
+def test_programs_are_built_once_per_horizon_and_reused(car):
+    planner = NominalPlanner(car)
+    first = planner.program(20)
+    plan = planner.nominal()
+    replanned = planner.replan(plan, 15, plan.states[15], plan.controls[14], 20, False, 0.0)
+    assert planner.program(20) is first
+    assert sorted(planner._programs) == [20, 35]
+    # Re-solving the tail from the nominal's own state returns the nominal's tail.
+    np.testing.assert_allclose(replanned.controls, plan.controls[15:], atol=1e-4)
+
+
+def test_an_iteration_limit_of_one_raises_planning_error_with_names(car):
+    planner = NominalPlanner(_with_initial_solver(car, SolverSpec("ipopt", {"max_iter": 1})))
+    with pytest.raises(PlanningError) as failure:
+        planner.nominal()
+    assert "IterationLimit" in failure.value.status
+    assert "ipopt failed on a 35-step plan" in str(failure.value)
+    # The guess (standing still, zero controls) is feasible, only not optimal.
+    assert failure.value.violated == []
+
+
+def test_constraints_and_costs_are_named(car):
+    prog = NominalPlanner(car).program(5).prog
+    names = {b.evaluator().get_description() for b in prog.GetAllConstraints()}
+    assert {"initial_state", "control_bounds", "rate_limit[t=0]", "rate_limit[t>0]",
+            "dynamics[t=4,agent=0]"} <= names
+    assert {b.evaluator().get_description() for b in prog.GetAllCosts()} == {
+        "goal_tracking", "control_effort"}
