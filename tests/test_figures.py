@@ -21,7 +21,8 @@ def _fill(path, *, thresholds=(0.02,), horizons=(7,)):
         scenario_name="car", scenario_hash="c" * 64, scenario_text="robot: car\n",
         default_threshold=0.02, default_horizon=7, package_version="0", drake_version="0",
         solver_options={}, base_seed=0,
-        grid={"algorithms": ALGORITHMS, "epsilons": EPSILONS, "runs": 2}, command="test")
+        grid={"algorithms": ALGORITHMS, "epsilons": EPSILONS, "runs": 2, "horizon": T},
+        command="test")
     with ResultsStore(path) as store:
         sweep = store.add_manifest(manifest)
         for algorithm in ALGORITHMS:
@@ -120,6 +121,8 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
     assert "![cost_ratio](cost_ratio.png)" in report
     assert report.count("| T-LQR2 |") == len(EPSILONS)
     assert (tmp_path / "summary.csv").read_text().startswith("algorithm,epsilon,threshold")
+    # the synthetic T-LQR2 replans 0 or 1 times of T = 5 at eps 0.4: the replan claim is there
+    assert "| far fewer replans than MPC's one per step | 0.4 | T-LQR2 0.5" in report
 
 
 def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horizon(tmp_path):

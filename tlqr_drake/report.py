@@ -168,7 +168,9 @@ def write_report(store_path: Path | str, out_dir: Path | str) -> Path:
 
 
 def _scenario_horizon(manifest: Mapping[str, Any]) -> int:
-    """T of the sweep's scenario, parsed from its stored text."""
+    """T of the sweep's scenario: recorded in the grid, else parsed from its text."""
+    if "horizon" in manifest["grid"]:
+        return int(manifest["grid"]["horizon"])
     from tlqr_drake.scenario import parse_scenario
 
     return int(parse_scenario(manifest["scenario_text"], name=manifest["scenario_name"]).horizon)

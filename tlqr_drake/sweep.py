@@ -99,6 +99,7 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
         "epsilons": [canonical(e) for e in request.epsilons],
         "runs": request.runs,
         "num_agents": int(scenario.num_agents),
+        "horizon": int(scenario.horizon),
         "thresholds": list(request.thresholds or [scenario.trigger.threshold]),
         "horizons": list(request.horizons or [scenario.short_horizon]),
         "seed_rule": "SeedSequence([base_seed, round(epsilon*1e6), run]) -> uint32",
