@@ -2,8 +2,11 @@
 
 from tlqr_drake.models.base import RobotModel
 from tlqr_drake.models.car import CAR
+from tlqr_drake.models.car_trailers import CAR_TRAILERS
+from tlqr_drake.models.quadrotor import QUADROTOR
 
-ROBOT_MODELS: dict[str, RobotModel] = {model.name: model for model in (CAR,)}
+ROBOT_MODELS: dict[str, RobotModel] = {
+    model.name: model for model in (CAR, CAR_TRAILERS, QUADROTOR)}
 
 
 def get_model(name: str) -> RobotModel:

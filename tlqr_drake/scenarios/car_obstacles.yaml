@@ -1,0 +1,39 @@
+# The car of car.yaml (Table 1, reference-code numbers) among ellipsoidal
+# obstacles (supplement, "Car-like robot in the presence of obstacles").
+# The paper does not give its layout; this one is ours (REFERENCE-FACTS.md):
+# a unit circle centred on the straight segment from the start (3, 1) to the
+# goal (3.5, 7) blocks it, and an ellipse to its west closes the gap on the
+# side the car does not face at the start, so the nominal goes round east.
+robot: car
+description: "Car-like robot from (3, 1) to (3.5, 7) around two obstacles on the straight path"
+dt: 0.1
+horizon: 35
+parameters:
+  wheelbase: 0.5            # L [m], reference code
+agents:
+  - start: [3.0, 1.0, 0.0, 0.0]
+    goal: [3.5, 7.0, 1.5707963267948966, 0.0]   # theta = pi/2
+control_lower: [-4.0, -0.2617993877991494]      # v [m/s], omega = -pi/12 [rad/s]
+control_upper: [4.0, 0.2617993877991494]
+rate_limit: [2.0, 0.1308996938995747]           # per step: |dv| <= 2, |domega| <= pi/24
+cost:
+  state_weight: [20, 20, 0, 0]
+  control_weight: [20, 200]
+  terminal_weight: [7000, 7000, 10000, 1000]
+lqr:
+  Q: [10, 10, 100, 100]
+  R: [1000, 10000]                               # 100 * diag(10, 100)
+  Qf: [15000, 15000, 3000, 3000]                 # 100 * diag(150, 150, 30, 30)
+obstacles:
+  scale: 1000               # M, reference code
+  ellipsoids:
+    # (p - o)' E (p - o) <= 1. E = I is a circle of radius 1 m (reference code).
+    - center: [3.25, 4.0]   # on the straight path, halfway from start to goal
+      matrix: [[1.0, 0.0], [0.0, 1.0]]
+    - center: [1.5, 4.0]    # semi-axes 0.8 m (x) by 1.5 m (y): closes the west gap
+      matrix: [[1.5625, 0.0], [0.0, 0.4444444444444444]]
+trigger:
+  threshold: 0.02           # J_thresh = 2% (figure captions)
+  criterion: two_sided
+  reference: initial
+short_horizon: 7            # H_c for MPC-SH (figure captions)
