@@ -180,6 +180,10 @@ def sweep_command(args: argparse.Namespace) -> int:
                                 retry_failed=args.retry_failed)
     except SchedulerUnreachable as error:
         raise _fail("sweep", str(error)) from None
+    except KeyboardInterrupt:
+        print(f"interrupted: finished runs are in {store_path}; rerun the same command "
+              "to resume", file=sys.stderr)
+        return 130
     print(f"{outcome.completed} run(s) done, {outcome.skipped} already stored, "
           f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s", file=sys.stderr)
     from tlqr_drake.report import write_summary
