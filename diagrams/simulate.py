@@ -26,7 +26,9 @@ class SimulationResult:
         nominal_states, nominal_controls: the full-horizon nominal plan.
         nominal_stage_costs: (T + 1,) the same for the nominal; its sum is Jbar.
         plan_events: every replanning attempt (step, wall time, success).
-        initial_plan_time_s: wall time of the plan(s) made before step 0.
+        initial_plan_time_s: wall time of the plan(s) made before step 0 (the
+            nominal, and MPC-SH's short first plan), as first solved in this
+            process: plans are cached per scenario, so later runs reuse them.
         wall_time_s: wall time of the simulation (excluding the initial plan).
     """
 
@@ -71,9 +73,12 @@ class SimulationResult:
 
     @property
     def planning_time_per_step(self) -> np.ndarray:
-        """(T,) planning wall time at each step; step 0 includes the initial plan."""
+        """(T,) in-loop planning wall time at each step (solves and gain design).
+
+        The initial plan is made before the run starts, is the same for
+        every algorithm and is reported apart (``initial_plan_time_s``).
+        """
         per_step = np.zeros(len(self.controls))
-        per_step[0] += self.initial_plan_time_s
         for event in self.plan_events:
             per_step[event.step] += event.wall_time_s
         return per_step
@@ -92,6 +97,7 @@ class SimulationResult:
             "replan_steps": self.replan_steps,
             "planning_time_s": float(self.planning_time_per_step.sum()),
             "planning_time_per_step": self.planning_time_per_step.tolist(),
+            "initial_plan_time_s": self.initial_plan_time_s,
             "wall_time_s": self.wall_time_s,
             "final_goal_error": metrics.final_goal_error(
                 self.states, self.goals, self.position_indices),

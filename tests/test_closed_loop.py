@@ -126,5 +126,8 @@ def test_metrics_keys_and_values(car):
     assert m["replans"] == len(m["replan_steps"])
     assert m["planning_time_s"] == pytest.approx(sum(m["planning_time_per_step"]))
     assert len(m["planning_time_per_step"]) == car.horizon
+    # In-loop planning happens exactly at the replan steps.
+    assert [k for k, t in enumerate(m["planning_time_per_step"]) if t > 0] == m["replan_steps"]
+    assert m["initial_plan_time_s"] > 0
     final = result.states[-1, 0, :2]
     assert m["final_goal_error"] == pytest.approx(np.linalg.norm(final - car.goals[0, :2]))

@@ -42,7 +42,8 @@ def _simulate(args: argparse.Namespace) -> int:
     rows = [("J", f"{metrics['J']:.2f}"), ("Jbar", f"{metrics['Jbar']:.2f}"),
             ("J/Jbar", f"{metrics['cost_ratio']:.4f}"),
             ("replans", f"{metrics['replans']} at steps {metrics['replan_steps']}"),
-            ("planning time", f"{metrics['planning_time_s'] * 1e3:.1f} ms"),
+            ("planning time", f"{metrics['planning_time_s'] * 1e3:.1f} ms in the loop, "
+                              f"{metrics['initial_plan_time_s'] * 1e3:.1f} ms before it"),
             ("final goal error", f"{metrics['final_goal_error']:.3f} m"),
             ("solver failures", str(metrics["solver_failures"]))]
     for key in ("min_interagent_distance", "close_steps", "communication_rounds"):
