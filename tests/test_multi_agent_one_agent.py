@@ -12,7 +12,8 @@ from tlqr_drake.algorithms import ALGORITHMS
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.scenario import load_scenario, parse_scenario
 
-TIMING_KEYS = {"scenario", "planning_time_s", "planning_time_per_step", "wall_time_s"}
+TIMING_KEYS = {"scenario", "planning_time_s", "planning_time_per_step", "wall_time_s",
+               "initial_plan_time_s"}
 
 
 @pytest.fixture(scope="module")
