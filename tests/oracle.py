@@ -110,6 +110,9 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     u = np.empty((T, M, m))
     x[0] = scenario.starts
     J, previous, replans, replan_now = 0.0, np.zeros((M, m)), [], False
+    # The trigger's reference: J_bar_{0:t} of the initial nominal, or of the
+    # current plan (cost when it was made + its own running costs).
+    reference_curve, reference_start = curve, 0
     for t in range(T):
         if algorithm.replan == "every_step" or replan_now:
             try:
@@ -117,6 +120,11 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
                 gains = _lqr_gains(scenario, new) if algorithm.feedback else new.gains
                 plan = dataclasses.replace(new, gains=gains)
                 replans.append(t)
+                if scenario.trigger.reference == "current":
+                    reference_curve = J + np.concatenate([[0.0], np.cumsum(
+                        [_cost(scenario, plan.states[k], plan.controls[k])
+                         for k in range(plan.horizon)])])
+                    reference_start = t
             except PlanningError:
                 pass
         k = min(t - plan.start_step, plan.horizon - 1)
@@ -128,7 +136,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
         previous = u[t].copy()
         J += _cost(scenario, x[t], u[t])
         if algorithm.replan == "threshold":
-            reference = curve[t + 1]
+            reference = reference_curve[t + 1 - reference_start]
             deviation = (J - reference) / reference
             if scenario.trigger.criterion == "two_sided":
                 deviation = abs(deviation)
