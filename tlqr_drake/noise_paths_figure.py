@@ -1,0 +1,54 @@
+"""The supplement's obstacle path figure: one panel per algorithm, paths as epsilon grows.
+
+A sweep's stored paths carry no obstacles; this figure simulates the few runs
+it shows (same seed at every noise level and for every algorithm, so each
+panel differs only by the algorithm) and draws the scenario's ellipses under
+them, as the supplement's car-with-obstacles figure does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from tlqr_drake.algorithms import ALGORITHMS  # noqa: E402
+from tlqr_drake.diagrams.simulate import simulate  # noqa: E402
+from tlqr_drake.path_figure import draw_obstacles, draw_run  # noqa: E402
+from tlqr_drake.scenario import Scenario  # noqa: E402
+
+
+def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[float],
+                            seed: int, algorithms: Sequence[str] = tuple(ALGORITHMS)) -> Path:
+    """Write a PNG: a panel per algorithm, a path per noise level, ellipses drawn.
+
+    Args:
+        path: PNG file to write.
+        scenario: the validated scenario (its obstacles are drawn).
+        epsilons: noise levels, one path each.
+        seed: noise seed shared by every run.
+        algorithms: registry names, one panel each.
+    """
+    fig, axes = plt.subplots(1, len(algorithms), figsize=(4.2 * len(algorithms), 4.4),
+                             sharex=True, sharey=True)
+    for ax, name in zip(axes, algorithms):
+        draw_obstacles(ax, scenario)
+        for k, epsilon in enumerate(epsilons):
+            result = simulate(scenario, name, epsilon, seed)
+            draw_run(ax, scenario, result.states, f"eps = {epsilon:g}", color=f"C{k}",
+                     nominal=result.nominal_states if k == 0 else None)
+        ax.set_title(ALGORITHMS[name].display_name(scenario.num_agents))
+        ax.set_xlabel("x [m]")
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("y [m]")
+    axes[0].legend(fontsize=8)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
