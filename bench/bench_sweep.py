@@ -14,11 +14,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from tlqr_drake.algorithms import PAPER_ALGORITHMS
 from tlqr_drake.executors import make_executor
 from tlqr_drake.scenario import load_scenario
 from tlqr_drake.sweep import RESULTS_FILE, SweepRequest, run_sweep
 
-ALGORITHMS = ("tlqr", "tlqr2", "mpc", "mpc-sh")
+ALGORITHMS = PAPER_ALGORITHMS
 
 
 def time_sweep(scenario, request: SweepRequest, store: Path, **executor_options) -> float:

@@ -28,7 +28,9 @@ class ReplanTrigger(LeafSystem):
     plan's curve (``reference: initial``, never reset), or the current plan's
     curve offset by the cost already incurred when it was made
     (``reference: current``). ``policy`` is ``never`` (T-LQR), ``threshold``
-    (T-LQR2) or ``every_step`` (MPC, MPC-SH: also at step 0).
+    (T-LQR2) or ``every_step`` (MPC, MPC-SH: also at step 0). Under
+    ``threshold`` it also fires when the current plan has run out (a short
+    H_c-step plan, T-LQR2-SH), since there is nothing left to track.
 
     .. pydrake_system::
 
@@ -93,5 +95,8 @@ class ReplanTrigger(LeafSystem):
         elif self._policy == "never":
             fire = False
         else:
-            fire = self._deviation(context) > self._threshold
+            plan: Plan = self._plan_port.Eval(context)
+            step = int(round(context.get_time() / self._dt))
+            fire = (step - plan.start_step >= plan.horizon
+                    or self._deviation(context) > self._threshold)
         output.SetAtIndex(0, 1.0 if fire else 0.0)

@@ -140,6 +140,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
             deviation = (J - reference) / reference
             if scenario.trigger.criterion == "two_sided":
                 deviation = abs(deviation)
-            replan_now = deviation > scenario.trigger.threshold
+            exhausted = t + 1 - plan.start_step >= plan.horizon
+            replan_now = exhausted or deviation > scenario.trigger.threshold
     J += _cost(scenario, x[T])
     return OracleRun(x, u, J, Jbar, replans)

@@ -41,7 +41,13 @@ ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
     Algorithm("mpc", "MPC", "MPC", short_horizon=False, replan="every_step", feedback=False),
     Algorithm("mpc-sh", "MPC-SH", "MPC-SH", short_horizon=True, replan="every_step",
               feedback=False),
+    # T-LQR2 on H_c-step plans: the paper's J_thresh x H_c study varies both.
+    Algorithm("tlqr2-sh", "T-LQR2-SH", "MT-LQR2-SH", short_horizon=True,
+              replan="threshold", feedback=True),
 )}
+
+#: The paper's four algorithms, the default of examples and sweeps.
+PAPER_ALGORITHMS: tuple[str, ...] = ("tlqr", "tlqr2", "mpc", "mpc-sh")
 
 
 def get_algorithm(name: str) -> Algorithm:

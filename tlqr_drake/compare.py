@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tlqr_drake.algorithms import ALGORITHMS
+from tlqr_drake.algorithms import ALGORITHMS, PAPER_ALGORITHMS
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
 from tlqr_drake.path_figure import save_paths_figure
 from tlqr_drake.scenario import load_scenario
@@ -12,7 +12,7 @@ from tlqr_drake.scenario import load_scenario
 
 def compare_algorithms(*, scenario: str, epsilon: float, seed: int,
                        figure: Path) -> dict[str, SimulationResult]:
-    """Simulate every registered algorithm with the same noise; draw their paths.
+    """Simulate the paper's four algorithms with the same noise; draw their paths.
 
     Args:
         scenario: a shipped scenario name or a YAML path.
@@ -21,7 +21,7 @@ def compare_algorithms(*, scenario: str, epsilon: float, seed: int,
         figure: PNG path of the paths figure.
     """
     loaded = load_scenario(scenario)
-    results = {name: simulate(loaded, name, epsilon, seed) for name in ALGORITHMS}
+    results = {name: simulate(loaded, name, epsilon, seed) for name in PAPER_ALGORITHMS}
     runs = [(ALGORITHMS[name].display_name(loaded.num_agents), r.states)
             for name, r in results.items()]
     nominal = next(iter(results.values())).nominal_states

@@ -16,14 +16,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from tlqr_drake.algorithms import ALGORITHMS  # noqa: E402
+from tlqr_drake.algorithms import ALGORITHMS, PAPER_ALGORITHMS  # noqa: E402
 from tlqr_drake.diagrams.simulate import simulate  # noqa: E402
 from tlqr_drake.path_figure import draw_obstacles, draw_run  # noqa: E402
 from tlqr_drake.scenario import Scenario  # noqa: E402
 
 
 def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[float],
-                            seed: int, algorithms: Sequence[str] = tuple(ALGORITHMS)) -> Path:
+                            seed: int, algorithms: Sequence[str] = PAPER_ALGORITHMS) -> Path:
     """Write a PNG: a panel per algorithm, a path per noise level, ellipses drawn.
 
     Args:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import eq
+from pydrake.symbolic import Polynomial
 from pydrake.solvers import (IpoptSolver, MathematicalProgram, SnoptSolver,
                              SolverOptions)
 
@@ -108,11 +109,21 @@ class _Program:
         self.initial_state = prog.AddBoundingBoxConstraint(
             np.zeros(M * n), np.zeros(M * n), self.x[0].ravel())
         self.initial_state.evaluator().set_description("initial_state")
+        # Affine rows of the dynamics (e.g. positions from velocities) become
+        # linear equalities, which solvers never re-evaluate; the rest stay
+        # symbolic nonlinear constraints.
         for t in range(H):
             for j in range(M):
-                c = prog.AddConstraint(eq(self.x[t + 1, j], model.step(
-                    self.x[t, j], self.u[t, j], scenario.parameters, scenario.dt)))
-                c.evaluator().set_description(f"dynamics[t={t},agent={j}]")
+                residual = self.x[t + 1, j] - model.step(
+                    self.x[t, j], self.u[t, j], scenario.parameters, scenario.dt)
+                affine = np.array([_is_affine(e) for e in residual])
+                if affine.any():
+                    prog.AddLinearEqualityConstraint(
+                        residual[affine], np.zeros(affine.sum())).evaluator(
+                    ).set_description(f"dynamics_affine[t={t},agent={j}]")
+                if not affine.all():
+                    prog.AddConstraint(eq(residual[~affine], 0.0)).evaluator(
+                    ).set_description(f"dynamics[t={t},agent={j}]")
         lower = np.tile(scenario.control_lower, H * M)
         upper = np.tile(scenario.control_upper, H * M)
         prog.AddBoundingBoxConstraint(lower, upper, self.u.ravel()).evaluator(
@@ -254,6 +265,10 @@ class NominalPlanner:
             [x[None], previous.states[np.minimum(index + 1, previous.horizon)]])
         return self.plan(x, u_prev, step, horizon, guess_states, guess_controls, "replan",
                          with_gains, cost_at_start)
+
+
+def _is_affine(expression) -> bool:
+    return expression.is_polynomial() and Polynomial(expression).TotalDegree() <= 1
 
 
 def _make_solver(spec: SolverSpec):

@@ -13,13 +13,14 @@ import shlex
 import sys
 from pathlib import Path
 
+from tlqr_drake.algorithms import PAPER_ALGORITHMS
 from tlqr_drake.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
 from tlqr_drake.grid import parse_float_list, parse_int_list
 from tlqr_drake.store import StoreError, check_store
 from tlqr_drake.sweep import RESULTS_FILE, SweepRequest, run_sweep
 
-DEFAULT_ALGORITHMS = ("tlqr", "tlqr2", "mpc", "mpc-sh")
+DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
