@@ -12,7 +12,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
-import tempfile
 import time
 import traceback
 from dataclasses import dataclass
@@ -45,27 +44,14 @@ class ScenarioSource:
 
 @functools.lru_cache(maxsize=8)
 def rebuild_scenario(source: ScenarioSource) -> Any:
-    """Load the scenario from its text once per process and check its hash.
+    """Parse the scenario from its text once per process and check its hash.
 
-    Uses ``parse_scenario(text, name)`` when the scenario module has it, else
-    writes the text to a private temporary file for ``load_scenario``; the hash
-    check makes sure a remote worker ran exactly the scenario recorded in the
-    manifest.
+    The hash check makes sure a remote worker ran exactly the scenario
+    recorded in the manifest.
     """
-    from tlqr_drake import scenario as scenario_module
+    from tlqr_drake.scenario import parse_scenario
 
-    parse = getattr(scenario_module, "parse_scenario", None)
-    if parse is not None:
-        scenario = parse(source.text, name=source.name)
-    else:
-        folder = Path(tempfile.mkdtemp(prefix="tlqr-drake-scenario-"))
-        path = folder / f"{source.name}.yaml"
-        path.write_text(source.text)
-        try:
-            scenario = scenario_module.load_scenario(str(path))
-        finally:
-            path.unlink()
-            folder.rmdir()
+    scenario = parse_scenario(source.text, name=source.name)
     if scenario.hash != source.hash:
         raise RuntimeError(
             f"scenario {source.name!r} rebuilt with hash {scenario.hash[:12]}, "
