@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
+from collections.abc import Sequence
 from pathlib import Path
 
 from tlqr_drake.algorithms import ALGORITHMS, PAPER_ALGORITHMS
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
+from tlqr_drake.noise_paths_figure import save_noise_paths_figure
 from tlqr_drake.path_figure import save_paths_figure
 from tlqr_drake.scenario import load_scenario
 
@@ -31,9 +34,46 @@ def compare_algorithms(*, scenario: str, epsilon: float, seed: int,
 
 
 def print_comparison(results: dict[str, SimulationResult]) -> None:
-    """One line per algorithm: J/Jbar, replans, planning time."""
-    print(f"{'algorithm':<9} {'J/Jbar':>8} {'replans':>8} {'planning [s]':>13}")
+    """One line per algorithm: J/Jbar, replans, planning time (and team metrics)."""
+    team = next(iter(results.values())).num_agents > 1
+    header = f"{'algorithm':<9} {'J/Jbar':>8} {'replans':>8} {'planning [s]':>13}"
+    if team:
+        header += f" {'min dist [m]':>13} {'close steps':>12} {'comm rounds':>12}"
+    print(header)
     for name, result in results.items():
         m = result.metrics()
-        print(f"{name:<9} {m['cost_ratio']:>8.4f} {m['replans']:>8d} "
-              f"{m['planning_time_s']:>13.3f}")
+        line = (f"{name:<9} {m['cost_ratio']:>8.4f} {m['replans']:>8d} "
+                f"{m['planning_time_s']:>13.3f}")
+        if team:
+            line += (f" {m['min_interagent_distance']:>13.3f} {m['close_steps']:>12d} "
+                     f"{m['communication_rounds']:>12d}")
+        print(line)
+
+
+def run_example(scenario: str, description: str, argv: Sequence[str] | None = None) -> int:
+    """The examples' command line: compare the algorithms, print, draw.
+
+    Args:
+        scenario: the shipped scenario the example is about.
+        description: the example's docstring, for --help.
+        argv: arguments (default: sys.argv).
+    """
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--epsilon", type=float, default=0.4, help="noise level")
+    parser.add_argument("--seed", type=int, default=0, help="noise seed")
+    parser.add_argument("--out", type=Path,
+                        default=Path(f"results/examples/{scenario}-paths.png"),
+                        help="PNG of the paths of all algorithms at --epsilon")
+    parser.add_argument("--noise-paths", type=Path, default=None,
+                        help="also write a panel per algorithm, a path per eps in 0, 0.3, "
+                             "0.7, 1 (the paper's path figure)")
+    args = parser.parse_args(argv)
+    results = compare_algorithms(scenario=scenario, epsilon=args.epsilon, seed=args.seed,
+                                 figure=args.out)
+    print_comparison(results)
+    print(f"figure: {args.out}")
+    if args.noise_paths is not None:
+        save_noise_paths_figure(args.noise_paths, load_scenario(scenario),
+                                [0.0, 0.3, 0.7, 1.0], args.seed)
+        print(f"figure: {args.noise_paths}")
+    return 0
