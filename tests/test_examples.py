@@ -2,11 +2,14 @@
 
 import runpy
 import sys
+from pathlib import Path
 
 import pytest
 
 from tlqr_drake.algorithms import PAPER_ALGORITHMS
 from tlqr_drake.diagrams.simulate import simulate
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def test_car_example_prints_each_algorithms_cost_ratio(car, tmp_path, capsys, monkeypatch):
@@ -14,7 +17,7 @@ def test_car_example_prints_each_algorithms_cost_ratio(car, tmp_path, capsys, mo
     monkeypatch.setattr(sys, "argv", ["car.py", "--epsilon", "0.2", "--seed", "4",
                                       "--out", str(out)])
     with pytest.raises(SystemExit) as done:
-        runpy.run_path("examples/car.py", run_name="__main__")
+        runpy.run_path(str(EXAMPLES / "car.py"), run_name="__main__")
     assert done.value.code == 0
     lines = capsys.readouterr().out.splitlines()
     printed = {line.split()[0]: float(line.split()[1]) for line in lines[1:5]}
