@@ -166,6 +166,9 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
         groups: dict[tuple[str, int], list[CellSummary]] = {}
         for cell in cells:
             groups.setdefault((cell.algorithm, cell.horizon), []).append(cell)
+        # One colour per H_c, shared by the line (thresholds) and the marker
+        # (an every-step replanner at J_thresh = 0) of that horizon.
+        colours = {h: f"C{k}" for k, h in enumerate(sorted({h for _, h in groups}))}
         for (algorithm, horizon), group in sorted(groups.items()):
             group.sort(key=lambda c: c.threshold)
             label = f"{algorithm_label(algorithm, num_agents)}, H_c = {horizon}"
@@ -173,9 +176,10 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
                 means = [c.metrics[metric].mean for c in group]
                 if len(group) > 1:
                     ax.plot([100 * c.threshold for c in group], means, marker="o",
-                            markersize=3, label=label)
+                            markersize=3, label=label, color=colours[horizon])
                 else:
-                    ax.plot([0.0], means, linestyle="none", marker="s", label=label)
+                    ax.plot([0.0], means, linestyle="none", marker="s", label=label,
+                            color=colours[horizon])
         for ax, ylabel in zip(row, (COST_LABEL, "total planning time (s)")):
             ax.set_xlabel("J_thresh (%)")
             ax.set_ylabel(ylabel)
