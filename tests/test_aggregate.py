@@ -85,3 +85,21 @@ def test_markdown_table_has_one_line_per_cell_with_labels():
     assert len(lines) == 4
     assert lines[2].startswith("| MPC | 0.4 | 3 |") or lines[3].startswith("| MPC | 0.4 | 3 |")
     assert "J/Jbar − MPC" in lines[0]
+
+
+def test_team_metrics_are_summarized_when_runs_have_them():
+    from tlqr_drake.aggregate import markdown_table, summarize
+
+    rows = [{"algorithm": "mpc", "epsilon": 0.4, "threshold": 0.02, "horizon": 7, "run": k,
+             "status": "ok", "cost_ratio": 1.0 + k, "replans": 35, "planning_time_s": 0.5,
+             "min_interagent_distance": 1.5 + k, "close_steps": k, "communication_rounds": 35}
+            for k in range(3)]
+    (cell,) = summarize(rows)
+    assert cell.metrics["min_interagent_distance"].mean == pytest.approx(2.5)
+    assert cell.metrics["close_steps"].mean == pytest.approx(1.0)
+    table = markdown_table([cell])
+    assert "min distance m mean" in table.splitlines()[0]
+    assert table.splitlines()[2].endswith("| 2.5 | 1 | 35 |")
+    single = [dict(r, min_interagent_distance=None, close_steps=None,
+                   communication_rounds=None) for r in rows]
+    assert "min distance" not in markdown_table(summarize(single))

@@ -16,29 +16,30 @@ EPSILONS = [0.0, 0.2, 0.4, 0.7, 1.0]
 T = 5
 
 
-def _fill(path, *, thresholds=(0.02,), horizons=(7,)):
+def _fill(path, *, thresholds=(0.02,), horizons=(7,), algorithms=ALGORITHMS):
     manifest = Manifest(
         scenario_name="car", scenario_hash="c" * 64, scenario_text="robot: car\n",
         default_threshold=0.02, default_horizon=7, package_version="0", drake_version="0",
         solver_options={}, base_seed=0,
-        grid={"algorithms": ALGORITHMS, "epsilons": EPSILONS, "runs": 2, "horizon": T},
+        grid={"algorithms": list(algorithms), "epsilons": EPSILONS, "runs": 2, "horizon": T},
         command="test")
     with ResultsStore(path) as store:
         sweep = store.add_manifest(manifest)
-        for algorithm in ALGORITHMS:
-            for threshold in (thresholds if algorithm == "tlqr2" else (0.02,)):
+        for algorithm in algorithms:
+            triggered = algorithm.startswith("tlqr2")
+            for threshold in (thresholds if triggered else (0.02,)):
                 for horizon in horizons:
                     for epsilon in EPSILONS:
                         for run in range(2):
                             spec = RunSpec(algorithm, epsilon, run, run_seed(0, epsilon, run),
                                            threshold, horizon)
-                            ratio = 1 + epsilon * (1.2 if algorithm == "tlqr2" else 1) + 0.01 * run
+                            ratio = 1 + epsilon * (1.2 if triggered else 1) + 0.01 * run
                             path_xy = np.stack([np.linspace(3, 3.5 + epsilon, T + 1),
                                                 np.linspace(1, 7, T + 1)], axis=-1)[:, None, :]
                             store.add_run(sweep, "c" * 64, RunRecord(
                                 spec=spec, status="ok",
                                 metrics={"J": ratio, "Jbar": 1.0, "cost_ratio": ratio,
-                                         "replans": T if algorithm == "mpc" else run,
+                                         "replans": run if triggered else T,
                                          "planning_time_s": 0.1 * T + threshold},
                                 series={"planning_time_per_step": [0.01] * T,
                                         "replan_steps": [], "path": path_xy.tolist(),
@@ -97,18 +98,22 @@ def test_paths_figure_has_a_panel_per_algorithm_and_a_line_per_epsilon():
 
 def test_threshold_study_draws_lines_for_triggered_algorithms_and_mpc_as_markers(tmp_path):
     path = tmp_path / "study.sqlite"
-    _fill(path, thresholds=(0.0, 0.02, 0.1), horizons=(7, 35))
+    _fill(path, thresholds=(0.0, 0.02, 0.1), horizons=(7, 35),
+          algorithms=("tlqr2-sh", "mpc-sh"))
     with ResultsStore(path, readonly=True) as store:
         inputs = load_inputs(store)
     assert inputs.study
     figure = threshold_study_figure(inputs.summaries, [0.2, 0.7])
     assert len(figure.axes) == 4
     cost_ax = figure.axes[0]
-    assert _legend(cost_ax) == ["MPC, H_c = 7", "MPC, H_c = 35",
-                                "T-LQR2, H_c = 7", "T-LQR2, H_c = 35"]
+    assert _legend(cost_ax) == ["MPC-SH, H_c = 7", "MPC-SH, H_c = 35",
+                                "T-LQR2-SH, H_c = 7", "T-LQR2-SH, H_c = 35"]
     lines = {line.get_label(): line for line in cost_ax.get_lines()}
-    assert list(lines["T-LQR2, H_c = 7"].get_xdata()) == [0.0, 2.0, 10.0]
-    assert list(lines["MPC, H_c = 7"].get_xdata()) == [0.0]
+    assert list(lines["T-LQR2-SH, H_c = 7"].get_xdata()) == [0.0, 2.0, 10.0]
+    assert list(lines["MPC-SH, H_c = 7"].get_xdata()) == [0.0]
+    # One colour per H_c, shared by the line and the marker.
+    assert lines["T-LQR2-SH, H_c = 7"].get_color() == lines["MPC-SH, H_c = 7"].get_color()
+    assert lines["T-LQR2-SH, H_c = 35"].get_color() != lines["MPC-SH, H_c = 7"].get_color()
     assert cost_ax.get_xlabel() == "J_thresh (%)"
 
 

@@ -36,8 +36,7 @@ def test_an_agent_missing_its_goal_is_named():
     message = _error("agents:\n"
                      "  - start: [3.0, 1.0, 0.0, 0.0]\n    goal: [3.5, 7.0, 0.0, 0.0]\n"
                      "  - start: [5.0, 1.0, 0.0, 0.0]\n")
-    assert message.startswith("agents[1].goal:")
-    assert "expected 4 numbers" in message
+    assert message == "agents[1].goal: missing; expected 4 numbers"
 
 
 def test_an_agent_missing_its_start_is_named():
@@ -59,6 +58,13 @@ def test_a_duplicate_start_position_names_both_agents():
                      "  - start: [3.0, 1.0, 1.0, 0.0]\n    goal: [8.0, 1.5, 0.0, 0.0]\n")
     assert message.startswith("agents[2].start: same position as agents[0].start")
     assert "[3.0, 1.0]" in message
+
+
+def test_a_shared_goal_position_names_both_agents():
+    message = _error("agents:\n"
+                     "  - start: [3.0, 1.0, 0.0, 0.0]\n    goal: [3.5, 7.0, 0.0, 0.0]\n"
+                     "  - start: [5.0, 1.0, 0.0, 0.0]\n    goal: [3.5, 7.0, 1.0, 0.0]\n")
+    assert message.startswith("agents[1].goal: same position as agents[0].goal")
 
 
 @pytest.mark.parametrize("block", ["agents: []\n", ""], ids=["empty_list", "omitted"])

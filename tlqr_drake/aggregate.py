@@ -23,6 +23,8 @@ from scipy import stats
 REFERENCE_ALGORITHM = "mpc"
 #: Metrics summarized per cell (store column names).
 SUMMARY_METRICS = ("cost_ratio", "replans", "planning_time_s")
+#: Team metrics, summarized too where the runs have them (M > 1).
+TEAM_METRICS = ("min_interagent_distance", "close_steps", "communication_rounds")
 #: Metrics compared with the reference algorithm run by run.
 PAIRED_METRICS = ("cost_ratio", "planning_time_s")
 
@@ -137,7 +139,7 @@ def summarize(
 
     def by_run(cell_rows: Sequence[Mapping[str, Any]], metric: str) -> dict[int, float]:
         return {int(r["run"]): float(r[metric]) for r in cell_rows
-                if r["status"] == "ok" and r[metric] is not None}
+                if r["status"] == "ok" and r.get(metric) is not None}
 
     order = {name: i for i, name in enumerate(algorithm_order)}
     summaries = []
@@ -145,8 +147,10 @@ def summarize(
         algorithm, epsilon, threshold, horizon = key
         cell_rows = cells[key]
         statuses = [r["status"] for r in cell_rows]
+        present = [m for m in TEAM_METRICS
+                   if any(r.get(m) is not None for r in cell_rows)]
         metrics = {m: estimate(by_run(cell_rows, m).values(), confidence)
-                   for m in SUMMARY_METRICS}
+                   for m in (*SUMMARY_METRICS, *present)}
         versus: dict[str, Estimate] = {}
         reference_rows = _reference_rows(cells, key, reference)
         if reference_rows is not None and algorithm != reference:
@@ -196,9 +200,12 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
     """
     labels = labels or {}
     studied = len({(s.threshold, s.horizon) for s in summaries}) > 1
+    team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
     head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
         "runs ok", "J/Jbar mean ± std", "J/Jbar 95% CI", "replans mean",
         "planning s mean [95% CI]", f"J/Jbar − {labels.get(REFERENCE_ALGORITHM, 'MPC')} [95% CI]"]
+    if team:
+        head += ["min distance m mean", "close steps mean", "communication rounds mean"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in summaries:
         cost, replans, time_s = (s.metrics[m] for m in SUMMARY_METRICS)
@@ -211,6 +218,9 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         cells += [runs_ok, f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
                   _num(replans.mean, 2), f"{_num(time_s.mean)} {_interval(time_s)}",
                   "—" if diff is None else f"{_signed(diff.mean)} {_interval(diff, signed=True)}"]
+        if team:
+            cells += [_num(s.metrics[m].mean, 3) if m in s.metrics else "—"
+                      for m in TEAM_METRICS]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

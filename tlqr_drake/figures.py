@@ -16,26 +16,16 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from tlqr_drake.aggregate import CellSummary, summarize
+from tlqr_drake.algorithms import ALGORITHMS
 from tlqr_drake.store import ResultsStore
 
 EPSILON_LABEL = "noise level ε"
 COST_LABEL = "J / J̄"
 DETAIL_MAX_EPSILON = 0.4
-#: Display names where the algorithm registry gives none.
-_FALLBACK_LABELS = {"tlqr": "T-LQR", "tlqr2": "T-LQR2", "mpc": "MPC", "mpc-sh": "MPC-SH"}
-
-
 def algorithm_label(name: str, num_agents: int = 1) -> str:
-    """The display name of an algorithm: the registry's (MT- prefix for teams)."""
-    try:
-        from tlqr_drake.algorithms import ALGORITHMS
-    except ImportError:
-        return _FALLBACK_LABELS.get(name, name)
+    """The registry's display name (MT- prefix for teams); the name if unknown."""
     entry = ALGORITHMS.get(name)
-    if entry is not None and callable(getattr(entry, "display_name", None)):
-        return entry.display_name(num_agents)
-    label = getattr(entry, "label", None)
-    return label if isinstance(label, str) else _FALLBACK_LABELS.get(name, name)
+    return entry.display_name(num_agents) if entry is not None else name
 
 
 def _new_figure(columns: int = 1, rows: int = 1, width: float = 5.0, height: float = 3.6):
@@ -171,7 +161,10 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
         colours = {h: f"C{k}" for k, h in enumerate(sorted({h for _, h in groups}))}
         for (algorithm, horizon), group in sorted(groups.items()):
             group.sort(key=lambda c: c.threshold)
-            label = f"{algorithm_label(algorithm, num_agents)}, H_c = {horizon}"
+            # A full-horizon algorithm ignores H_c: its plans reach the end.
+            uses_horizon = algorithm in ALGORITHMS and ALGORITHMS[algorithm].short_horizon
+            label = (f"{algorithm_label(algorithm, num_agents)}, "
+                     + (f"H_c = {horizon}" if uses_horizon else "H_c = T - t"))
             for ax, metric in zip(row, ("cost_ratio", "planning_time_s")):
                 means = [c.metrics[metric].mean for c in group]
                 if len(group) > 1:

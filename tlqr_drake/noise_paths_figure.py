@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from tlqr_drake.algorithms import ALGORITHMS, PAPER_ALGORITHMS  # noqa: E402
 from tlqr_drake.diagrams.simulate import simulate  # noqa: E402
-from tlqr_drake.path_figure import draw_obstacles, draw_run  # noqa: E402
+from tlqr_drake.path_figure import draw_endpoints, draw_obstacles, draw_run  # noqa: E402
 from tlqr_drake.scenario import Scenario  # noqa: E402
 
 
@@ -41,6 +41,7 @@ def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[f
             result = simulate(scenario, name, epsilon, seed)
             draw_run(ax, scenario, result.states, f"eps = {epsilon:g}", color=f"C{k}",
                      nominal=result.nominal_states if k == 0 else None)
+        draw_endpoints(ax, scenario)
         ax.set_title(ALGORITHMS[name].display_name(scenario.num_agents))
         ax.set_xlabel("x [m]")
         ax.set_aspect("equal", adjustable="box")

@@ -24,21 +24,33 @@ def draw_obstacles(ax, scenario: Scenario) -> None:
                              angle=angle, color="0.6", alpha=0.6, label="_obstacle"))
 
 
+def draw_endpoints(ax, scenario: Scenario) -> None:
+    """Each agent's start (circle) and goal (star), numbered for a team."""
+    ix, iy = scenario.model.position_indices[:2]
+    team = scenario.num_agents > 1
+    for j in range(scenario.num_agents):
+        ax.plot(*scenario.starts[j, [ix, iy]], "o", color="k", ms=5,
+                label="start" if j == 0 else "_start")
+        ax.plot(*scenario.goals[j, [ix, iy]], "*", color="k", ms=10,
+                label="goal" if j == 0 else "_goal")
+        if team:
+            ax.annotate(str(j), scenario.starts[j, [ix, iy]], textcoords="offset points",
+                        xytext=(4, 4), fontsize=8)
+
+
 def draw_run(ax, scenario: Scenario, states: np.ndarray, label: str, color=None,
              nominal: np.ndarray | None = None) -> None:
-    """Each agent's path (states (T + 1, M, n)), and the nominal dashed."""
+    """Every agent's path (states (T + 1, M, n)) in one colour, one legend entry.
+
+    The nominal, if given, is drawn dashed black, also with one legend entry.
+    """
     ix, iy = scenario.model.position_indices[:2]
     for j in range(states.shape[1]):
-        suffix = f" (agent {j})" if states.shape[1] > 1 else ""
-        line, = ax.plot(states[:, j, ix], states[:, j, iy], color=color, lw=1.6,
-                        label=label + suffix)
+        ax.plot(states[:, j, ix], states[:, j, iy], color=color, lw=1.6,
+                label=label if j == 0 else "_" + label)
         if nominal is not None:
             ax.plot(nominal[:, j, ix], nominal[:, j, iy], "--", color="k", lw=1,
-                    label="nominal" + suffix)
-        ax.plot(*scenario.starts[j, [ix, iy]], "o", color=line.get_color(), ms=5,
-                label="_start")
-        ax.plot(*scenario.goals[j, [ix, iy]], "*", color=line.get_color(), ms=10,
-                label="_goal")
+                    label="nominal" if j == 0 else "_nominal")
 
 
 def save_paths_figure(path: Path, scenario: Scenario,
@@ -50,6 +62,7 @@ def save_paths_figure(path: Path, scenario: Scenario,
     for k, (label, states) in enumerate(runs):
         draw_run(ax, scenario, states, label, color=f"C{k}",
                  nominal=nominal if k == 0 else None)
+    draw_endpoints(ax, scenario)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(title)

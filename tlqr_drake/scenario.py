@@ -270,13 +270,15 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
                        for j, a in enumerate(spec.agents)])
     goals = np.array([_vector(f"agents[{j}].goal", a.goal, n)
                       for j, a in enumerate(spec.agents)])
-    positions = starts[:, list(model.position_indices)]
-    for i in range(len(starts)):
-        for j in range(i):
-            if np.allclose(positions[i], positions[j]):
-                raise ScenarioError(
-                    f"agents[{i}].start: same position as agents[{j}].start "
-                    f"({positions[i].tolist()}); agents must start apart")
+    # Labelled point-to-point: no two agents may start, or end, at one place.
+    for field_name, points in (("start", starts), ("goal", goals)):
+        positions = points[:, list(model.position_indices)]
+        for i in range(len(points)):
+            for j in range(i):
+                if np.allclose(positions[i], positions[j]):
+                    raise ScenarioError(
+                        f"agents[{i}].{field_name}: same position as agents[{j}]."
+                        f"{field_name} ({positions[i].tolist()}); agents must be apart")
 
     lower = _vector("control_lower", spec.control_lower, m)
     upper = _vector("control_upper", spec.control_upper, m)
@@ -339,6 +341,8 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
 
 def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:
     array = np.asarray(value, dtype=float)
+    if array.size == 0:
+        raise ScenarioError(f"{name}: missing; expected {size} numbers")
     if array.shape != (size,):
         raise ScenarioError(f"{name}: expected {size} numbers, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
