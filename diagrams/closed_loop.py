@@ -44,6 +44,7 @@ class ClosedLoop:
     epsilon: float
     seed: int
     nominal: Plan
+    initial_plan_time_s: float
     coordinator: PlanCoordinator
     robots: list
     controllers: list[TrackingController]
@@ -81,22 +82,26 @@ def _planner(scenario: Scenario) -> NominalPlanner:
     return NominalPlanner(scenario)
 
 
-@lru_cache(maxsize=32)
-def _initial_plans(scenario: Scenario, horizon_cap: int, feedback: bool) -> tuple[Plan, Plan]:
-    """(the full-horizon nominal that defines Jbar, the plan applied at step 0).
+@lru_cache(maxsize=8)
+def nominal_plan(scenario: Scenario) -> Plan:
+    """The full-horizon nominal that defines Jbar, with its LQR gains.
 
     Deterministic given the scenario, so cached per process: a sweep solves
-    the nominal once per scenario, not once per run.
+    it once per scenario, not once per run.
     """
-    planner = _planner(scenario)
-    nominal = planner.nominal(with_gains=True)
+    return _planner(scenario).nominal(with_gains=True)
+
+
+@lru_cache(maxsize=32)
+def _first_plan(scenario: Scenario, horizon_cap: int, feedback: bool) -> Plan:
+    """The plan applied at step 0: the nominal, or its H_c-step version."""
     if horizon_cap >= scenario.horizon:
-        first = nominal
+        first = nominal_plan(scenario)
     else:
-        first = planner.nominal(with_gains=feedback, horizon=horizon_cap)
+        first = _planner(scenario).nominal(with_gains=feedback, horizon=horizon_cap)
     if not feedback:
         first = dataclasses.replace(first, gains=np.zeros_like(first.gains))
-    return nominal, first
+    return first
 
 
 def check_run_arguments(epsilon: float, seed: int) -> None:
@@ -130,7 +135,8 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
     scenario = with_overrides(scenario, threshold, horizon)
     horizon_cap = scenario.short_horizon if algorithm.short_horizon else scenario.horizon
     # Overrides change only the trigger and H_c: plans are cached per base scenario.
-    nominal, first = _initial_plans(base, horizon_cap, algorithm.feedback)
+    nominal = nominal_plan(base)
+    first = _first_plan(base, horizon_cap, algorithm.feedback)
 
     model, dt, M = scenario.model, scenario.dt, scenario.num_agents
     n, m = model.num_states, model.num_inputs
@@ -185,6 +191,9 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
     cost_log = LogVectorOutput(running_cost.get_accumulated_cost_output_port(), builder, dt)
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}_{algorithm.name}")
+    # The nominal, plus MPC-SH's own short first plan when there is one.
+    initial_time = nominal.solve_time_s + (
+        first.solve_time_s if horizon_cap < scenario.horizon else 0.0)
     return ClosedLoop(diagram, scenario, algorithm, float(epsilon), int(seed), nominal,
-                      coordinator, robots, controllers, state_logs, control_logs,
+                      initial_time, coordinator, robots, controllers, state_logs, control_logs,
                       noise_logs, holds, running_cost, cost_log)

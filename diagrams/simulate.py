@@ -141,17 +141,13 @@ def run_closed_loop(loop: ClosedLoop) -> SimulationResult:
     stage_costs = np.append(running, costs.terminal_cost(states[-1], scenario))
     coordinator_context = loop.coordinator.GetMyContextFromRoot(context)
     events = loop.coordinator.coordinator_state(coordinator_context).events
-    first_plan = loop.coordinator.coordinator_state(
-        loop.coordinator.CreateDefaultContext()).plan
-    initial_time = loop.nominal.solve_time_s + (
-        first_plan.solve_time_s if first_plan is not loop.nominal else 0.0)
     return SimulationResult(
         scenario_name=scenario.name, algorithm=loop.algorithm.name, epsilon=loop.epsilon,
         seed=loop.seed, states=states, controls=controls, noise=noise,
         stage_costs=stage_costs, nominal_states=loop.nominal.states,
         nominal_controls=loop.nominal.controls,
         nominal_stage_costs=loop.nominal.stage_costs, plan_events=events,
-        initial_plan_time_s=initial_time, wall_time_s=wall, goals=scenario.goals,
+        initial_plan_time_s=loop.initial_plan_time_s, wall_time_s=wall, goals=scenario.goals,
         position_indices=scenario.model.position_indices,
         interagent_radius=scenario.interagent_radius)
 

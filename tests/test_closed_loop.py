@@ -131,3 +131,14 @@ def test_metrics_keys_and_values(car):
     assert m["initial_plan_time_s"] > 0
     final = result.states[-1, 0, :2]
     assert m["final_goal_error"] == pytest.approx(np.linalg.norm(final - car.goals[0, :2]))
+
+
+def test_initial_plan_time_counts_each_plan_made_before_step_0_once(car):
+    from tlqr_drake.diagrams.closed_loop import _first_plan, nominal_plan
+
+    nominal = nominal_plan(car)
+    short = _first_plan(car, car.short_horizon, False)
+    for name in ("tlqr", "tlqr2", "mpc"):
+        assert simulate(car, name, 0.1, 0).initial_plan_time_s == nominal.solve_time_s
+    assert simulate(car, "mpc-sh", 0.1, 0).initial_plan_time_s == pytest.approx(
+        nominal.solve_time_s + short.solve_time_s)

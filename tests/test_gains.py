@@ -6,13 +6,13 @@ from pydrake.systems.controllers import (FiniteHorizonLinearQuadraticRegulator,
                                          FiniteHorizonLinearQuadraticRegulatorOptions)
 from pydrake.trajectories import PiecewisePolynomial
 
-from tlqr_drake.diagrams.closed_loop import _initial_plans
+from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.gains import riccati_gains
 from tlqr_drake.systems.robot import Robot
 
 
 def test_tlqr_gains_equal_drakes_finite_horizon_lqr(car):
-    nominal, _ = _initial_plans(car, car.horizon, True)
+    nominal = nominal_plan(car)
     T, dt = car.horizon, car.dt
     robot = Robot(car.model, car.parameters, dt, car.starts[0])
     context = robot.CreateDefaultContext()

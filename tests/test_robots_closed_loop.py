@@ -17,7 +17,7 @@ import pytest
 
 from oracle import run_algorithm_1
 from tlqr_drake.algorithms import ALGORITHMS
-from tlqr_drake.diagrams.closed_loop import _initial_plans, _planner
+from tlqr_drake.diagrams.closed_loop import _planner, nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.scenario import load_scenario
 
@@ -26,7 +26,7 @@ ALL = FAST + [pytest.param("quadrotor", marks=pytest.mark.slow)]
 
 
 def _nominal(s):
-    return _initial_plans(s, s.horizon, True)[0]
+    return nominal_plan(s)
 
 
 @pytest.mark.parametrize("name", FAST)
