@@ -152,3 +152,13 @@ def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horiz
     assert list(replans.get_lines()[1].get_ydata()) == [car.horizon] * 2  # MPC: every step
     (timing,) = planning_time_figure(times, 0.4).axes
     assert [len(line.get_xdata()) for line in timing.get_lines()] == [car.horizon] * 2
+
+
+def test_paths_figure_draws_the_scenarios_obstacles():
+    from tlqr_drake.scenario import load_scenario
+
+    path = np.zeros((T + 1, 1, 2))
+    obstacles = load_scenario("car_obstacles")
+    figure = paths_figure({"tlqr": {0.1: path}}, nominal=path, scenario=obstacles)
+    assert len(figure.axes[0].patches) == len(obstacles.obstacles) == 2
+    assert len(paths_figure({"tlqr": {0.1: path}}, nominal=path).axes[0].patches) == 0

@@ -17,6 +17,8 @@ from matplotlib.figure import Figure
 
 from tlqr_drake.aggregate import CellSummary, summarize
 from tlqr_drake.algorithms import ALGORITHMS
+from tlqr_drake.path_figure import draw_obstacles
+from tlqr_drake.scenario import ScenarioError, parse_scenario
 from tlqr_drake.store import ResultsStore
 
 EPSILON_LABEL = "noise level ε"
@@ -108,15 +110,19 @@ def planning_time_figure(times: Mapping[str, Sequence[float]], epsilon: float,
 
 
 def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
-                 nominal: np.ndarray | None = None, num_agents: int = 1) -> Figure:
+                 nominal: np.ndarray | None = None, num_agents: int = 1,
+                 scenario: Any = None) -> Figure:
     """Paths for several epsilons, one panel per algorithm (agents share a colour).
 
     Args:
         paths: algorithm -> epsilon -> positions, shape (T+1, M, 2), metres.
         nominal: the initial nominal path (T+1, M, 2), drawn dashed in every panel.
+        scenario: if given, its obstacles are drawn under the paths.
     """
     figure, axes = _new_figure(columns=max(1, len(paths)), width=3.6, height=3.8)
     for ax, (algorithm, by_epsilon) in zip(axes[0], paths.items()):
+        if scenario is not None:
+            draw_obstacles(ax, scenario)
         if nominal is not None:
             nominal_xy = np.asarray(nominal, dtype=float)
             for agent in range(nominal_xy.shape[1]):
@@ -262,13 +268,21 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             save(planning_time_figure(times, epsilon, m), "planning_time.png")
         paths, nominal = _paths(store, default_rows, inputs.algorithms, path_epsilons)
         if paths:
-            save(paths_figure(paths, nominal, m), "paths.png")
+            save(paths_figure(paths, nominal, m, _stored_scenario(manifest)), "paths.png")
         if inputs.study:
             available = [c.epsilon for c in inputs.summaries]
             shown = sorted({_nearest(available, e) for e in study_epsilons})
             save(threshold_study_figure(inputs.summaries, shown, m),
                  "threshold_study.png")
     return written
+
+
+def _stored_scenario(manifest: Mapping[str, Any]) -> Any:
+    """The sweep's scenario, for its obstacles; None if the stored text no longer parses."""
+    try:
+        return parse_scenario(manifest["scenario_text"], manifest["scenario_name"])
+    except ScenarioError:
+        return None
 
 
 def _paths(store: ResultsStore, rows: Sequence[Mapping[str, Any]],
