@@ -257,10 +257,14 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             save(cost_ratio_figure(inputs.default_cells, m), "cost_ratio.png")
             save(replans_figure(inputs.default_cells, m), "replans.png")
         epsilon = _nearest([r["epsilon"] for r in default_rows], timing_epsilon)
+        timing_run = _median_replans_run(inputs.rows, manifest, timing_algorithms[-1], epsilon)
         times = {}
         for algorithm in timing_algorithms:
-            match = [r for r in default_rows
-                     if r["algorithm"] == algorithm and r["epsilon"] == epsilon]
+            match = [r for r in inputs.rows
+                     if r["algorithm"] == algorithm and r["epsilon"] == epsilon
+                     and r["run"] == timing_run and r["status"] == "ok"
+                     and abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
+                     and r["horizon"] == manifest["default_horizon"]]
             series = store.series(match[0]["id"])["planning_time_per_step"] if match else None
             if series:
                 times[algorithm] = series
@@ -275,6 +279,17 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             save(threshold_study_figure(inputs.summaries, shown, m),
                  "threshold_study.png")
     return written
+
+
+def _median_replans_run(rows: Sequence[Mapping[str, Any]], manifest: Mapping[str, Any],
+                        algorithm: str, epsilon: float) -> int:
+    """The run whose replan count is the cell's median: a typical run to show."""
+    cell = sorted(((r["replans"], r["run"]) for r in rows
+                   if r["algorithm"] == algorithm and r["epsilon"] == epsilon
+                   and r["status"] == "ok"
+                   and abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
+                   and r["horizon"] == manifest["default_horizon"]))
+    return cell[len(cell) // 2][1] if cell else 0
 
 
 def _stored_scenario(manifest: Mapping[str, Any]) -> Any:
