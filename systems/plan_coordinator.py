@@ -132,7 +132,7 @@ class PlanCoordinator(LeafSystem):
             event = PlanEvent(step, plan.solve_time_s, True)
         except PlanningError as error:
             plan = current.plan
-            event = PlanEvent(step, getattr(error, "wall_time_s", 0.0), False, str(error))
+            event = PlanEvent(step, error.wall_time_s, False, str(error))
         state.get_mutable_abstract_state(self._state_index).set_value(
             CoordinatorState(plan, current.events + (event,)))
         return EventStatus.Succeeded()

@@ -7,7 +7,6 @@ import subprocess
 import sys
 import time
 
-import pytest
 
 COMMAND = [sys.executable, "-m", "tlqr_drake.sweep_cli", "sweep", "--scenario", "car",
            "--algorithms", "tlqr,tlqr2", "--epsilons", "0.3,0.6", "--runs", "6",

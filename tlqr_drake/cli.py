@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from tlqr_drake import sweep_cli
 from tlqr_drake.algorithms import ALGORITHMS
 
 
@@ -89,12 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")
     listing.set_defaults(func=_scenarios)
 
-    try:
-        from tlqr_drake import sweep_cli
-    except ImportError:  # the sweep commands arrive with their module
-        sweep_cli = None
-    if sweep_cli is not None:
-        sweep_cli.register(commands)
+    sweep_cli.register(commands)
     return parser
 
 
