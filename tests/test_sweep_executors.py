@@ -116,3 +116,23 @@ def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
     retry = run_sweep(car, TINY, tmp_path / "r.sqlite", InlineExecutor(), progress=False,
                       retry_failed=True)
     assert retry.statuses == {"ok": 1}
+
+
+def test_resuming_with_changed_code_counts_the_runs_other_code_made(car, tmp_path, monkeypatch):
+    from tlqr_drake import sweep as sweep_module
+
+    real = sweep_module.code_digest()
+    assert len(real) == 64 and real == sweep_module.code_digest()
+    store = tmp_path / "r.sqlite"
+    one = SweepRequest(algorithms=["tlqr"], epsilons=[0.2], runs=2, base_seed=5)
+    first = run_sweep(car, one, store, InlineExecutor(), progress=False)
+    assert first.reused_from_other_code == 0
+    # Same code, wider sweep: nothing flagged.
+    two = SweepRequest(algorithms=["tlqr"], epsilons=[0.2], runs=3, base_seed=5)
+    assert run_sweep(car, two, store, InlineExecutor(), progress=False).reused_from_other_code == 0
+    monkeypatch.setattr(sweep_module, "code_digest", lambda: "edited")
+    three = SweepRequest(algorithms=["tlqr"], epsilons=[0.2], runs=4, base_seed=5)
+    outcome = run_sweep(car, three, store, InlineExecutor(), progress=False)
+    assert (outcome.skipped, outcome.completed, outcome.reused_from_other_code) == (3, 1, 3)
+    with ResultsStore(store, readonly=True) as results:
+        assert results.runs_by_code_digest(car.hash) == {real: 3, "edited": 1}

@@ -21,7 +21,7 @@ from typing import Any, Iterator, Mapping, Sequence
 from tlqr_drake.grid import RunSpec, value_key
 
 FORMAT_NAME = "tlqr-drake-results"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 STATUSES = ("ok", "failed", "diverged")
 
 #: Scalar metric columns of the runs table, in export order.
@@ -46,6 +46,7 @@ CREATE TABLE sweeps (
     default_horizon INTEGER NOT NULL,
     package_version TEXT NOT NULL,
     drake_version TEXT NOT NULL,
+    code_digest TEXT NOT NULL,
     solver_options TEXT NOT NULL,
     base_seed INTEGER NOT NULL,
     grid TEXT NOT NULL,
@@ -110,6 +111,8 @@ class Manifest:
     base_seed: int
     grid: Mapping[str, Any]
     command: str
+    #: sha256 of the package's source files: runs made by other code are flagged.
+    code_digest: str = "unknown"
 
 
 def check_store(path: Path) -> None:
@@ -196,14 +199,23 @@ class ResultsStore:
             cursor = self._db.execute(
                 "INSERT INTO sweeps (created_at, scenario_name, scenario_hash, "
                 "scenario_text, default_threshold, default_horizon, package_version, "
-                "drake_version, solver_options, base_seed, grid, command) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "drake_version, code_digest, solver_options, base_seed, grid, command) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (_now(), manifest.scenario_name, manifest.scenario_hash,
                  manifest.scenario_text, float(manifest.default_threshold),
                  int(manifest.default_horizon), manifest.package_version,
-                 manifest.drake_version, _dumps(manifest.solver_options),
+                 manifest.drake_version, manifest.code_digest,
+                 _dumps(manifest.solver_options),
                  int(manifest.base_seed), _dumps(manifest.grid), manifest.command))
         return int(cursor.lastrowid)
+
+    def runs_by_code_digest(self, scenario_hash: str) -> dict[str, int]:
+        """How many stored runs of a scenario each version of the code made."""
+        rows = self._db.execute(
+            "SELECT sweeps.code_digest, COUNT(*) FROM runs JOIN sweeps "
+            "ON runs.sweep_id = sweeps.id WHERE runs.scenario_hash = ? "
+            "GROUP BY sweeps.code_digest", (scenario_hash,)).fetchall()
+        return {digest: int(count) for digest, count in rows}
 
     def add_run(self, sweep_id: int, scenario_hash: str, record: RunRecord) -> bool:
         """Store one finished run and its series atomically.

@@ -11,6 +11,7 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import dataclasses
+import hashlib
 import importlib.metadata
 import time
 from dataclasses import dataclass, field
@@ -83,6 +84,8 @@ class SweepOutcome:
     statuses: collections.Counter = field(default_factory=collections.Counter)
     wall_time_s: float = 0.0
     executor: str = ""
+    #: stored runs that other code made (a resumed sweep mixes them in)
+    reused_from_other_code: int = 0
 
     @property
     def completed(self) -> int:
@@ -111,7 +114,26 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
         default_horizon=int(scenario.short_horizon),
         package_version=_version("tlqr-drake"), drake_version=_version("drake"),
         solver_options=solver_options, base_seed=request.base_seed, grid=grid,
-        command=command)
+        command=command, code_digest=code_digest())
+
+
+def code_digest() -> str:
+    """sha256 over the package's Python sources (tlqr_drake, its systems and diagrams).
+
+    Recorded with every sweep, so that resuming a sweep with changed code is
+    noticed instead of silently mixing runs of two versions.
+    """
+    import tlqr_drake
+    import tlqr_drake.diagrams
+    import tlqr_drake.systems
+
+    digest = hashlib.sha256()
+    for package in (tlqr_drake, tlqr_drake.systems, tlqr_drake.diagrams):
+        root = Path(package.__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
 
 
 def run_sweep(
@@ -141,13 +163,17 @@ def run_sweep(
     source = ScenarioSource.from_scenario(scenario)
     start = time.perf_counter()
     with ResultsStore(store_path) as store:
-        sweep_id = store.add_manifest(build_manifest(scenario, request, command))
+        manifest = build_manifest(scenario, request, command)
+        sweep_id = store.add_manifest(manifest)
         if retry_failed:
             store.delete_failed(scenario.hash)
         stored = store.finished_keys(scenario.hash)
         pending = [spec for spec in grid if spec.key not in stored]
+        by_code = store.runs_by_code_digest(scenario.hash)
         outcome = SweepOutcome(total=len(grid), skipped=len(grid) - len(pending),
-                               executor=executor_description)
+                               executor=executor_description,
+                               reused_from_other_code=sum(
+                                   n for d, n in by_code.items() if d != manifest.code_digest))
         futures = {executor.submit(run_task, source, spec): spec for spec in pending}
         with tqdm(total=len(pending), unit="run", disable=not progress,
                   desc=f"{scenario.name} sweep", dynamic_ncols=True) as bar:

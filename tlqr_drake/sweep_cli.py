@@ -195,6 +195,10 @@ def sweep_command(args: argparse.Namespace) -> int:
 
         for path in write_figures(store_path, args.out):
             print(f"wrote {path}", file=sys.stderr)
+    if outcome.reused_from_other_code:
+        print(f"warning: {outcome.reused_from_other_code} stored run(s) of this scenario were "
+              f"made by a different version of the code; the figures mix them with this "
+              f"version's. Use a fresh --out folder to recompute everything.", file=sys.stderr)
     if outcome.statuses.get("failed", 0):
         print(f"warning: {outcome.statuses['failed']} run(s) failed; their errors are in "
               f"the store (`tlqr-drake export`), --retry-failed reruns them", file=sys.stderr)
