@@ -4,34 +4,26 @@ import numpy as np
 import pytest
 from pydrake.symbolic import Variable
 from pydrake.systems.primitives import Linearize
+from robot_update import discrete_update
+from tlqr_drake.systems.robot import Robot
 
 from tlqr_drake.gains import linearize
 from tlqr_drake.models.car import car_step
-from tlqr_drake.systems.robot import Robot
 
 X = np.array([3.2, 1.1, 0.4, 0.1])
 U = np.array([1.5, -0.1])
 W = np.array([0.3, 0.02])
 
 
-def _updated(robot, x, u, w=None):
-    context = robot.CreateDefaultContext()
-    context.SetDiscreteState(x)
-    robot.get_control_input_port().FixValue(context, u)
-    if w is not None:
-        robot.get_actuator_noise_input_port().FixValue(context, w)
-    return robot.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
-
-
 def test_discrete_update_is_the_car_step_with_noise_on_the_actuators(car):
     robot = Robot(car.model, car.parameters, car.dt, car.starts[0])
-    np.testing.assert_array_equal(_updated(robot, X, U, W),
+    np.testing.assert_array_equal(discrete_update(robot, X, U, W),
                                   car_step(X, U + W, car.parameters, car.dt))
     # Hand computation of one step, L = 0.5, dt = 0.1, without noise.
     v, omega = U
     expected = [3.2 + v * np.cos(0.4) * 0.1, 1.1 + v * np.sin(0.4) * 0.1,
                 0.4 + v / 0.5 * np.tan(0.1) * 0.1, 0.1 + omega * 0.1]
-    np.testing.assert_allclose(_updated(robot, X, U), expected, rtol=1e-15)
+    np.testing.assert_allclose(discrete_update(robot, X, U), expected, rtol=1e-15)
 
 
 def test_converts_to_autodiff_and_expression(car):

@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient
 from pydrake.symbolic import Variable
+from robot_update import discrete_update
+from tlqr_drake.systems.robot import Robot
 
 from tlqr_drake.gains import linearize
 from tlqr_drake.models.car_trailers import car_trailers_step
 from tlqr_drake.models.quadrotor import quadrotor_step
 from tlqr_drake.scenario import load_scenario
-from tlqr_drake.systems.robot import Robot
 
 # A generic operating point per robot: every angle and rate non-zero, so no
 # Jacobian entry vanishes by accident.
@@ -27,21 +28,12 @@ def robot_case(request):
     return load_scenario(request.param), *POINTS[request.param]
 
 
-def _updated(robot, x, u, w=None):
-    context = robot.CreateDefaultContext()
-    context.SetDiscreteState(x)
-    robot.get_control_input_port().FixValue(context, u)
-    if w is not None:
-        robot.get_actuator_noise_input_port().FixValue(context, w)
-    return robot.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
-
-
 def test_discrete_update_is_the_step_with_noise_on_the_actuators(robot_case):
     s, x, u, w = robot_case
     robot = Robot(s.model, s.parameters, s.dt, s.starts[0])
-    np.testing.assert_array_equal(_updated(robot, x, u, w),
+    np.testing.assert_array_equal(discrete_update(robot, x, u, w),
                                   s.model.step(x, u + w, s.parameters, s.dt))
-    np.testing.assert_array_equal(_updated(robot, x, u),
+    np.testing.assert_array_equal(discrete_update(robot, x, u),
                                   s.model.step(x, u, s.parameters, s.dt))
 
 
