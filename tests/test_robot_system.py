@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 from pydrake.symbolic import Variable
 from pydrake.systems.primitives import Linearize
-from robot_update import discrete_update
-from tlqr_drake.systems.robot import Robot
 
 from tlqr_drake.gains import linearize
 from tlqr_drake.models.car import car_step
+from tlqr_drake.systems.robot import Robot
+
+from robot_update import discrete_update
 
 X = np.array([3.2, 1.1, 0.4, 0.1])
 U = np.array([1.5, -0.1])

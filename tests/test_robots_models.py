@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient
 from pydrake.symbolic import Variable
-from robot_update import discrete_update
-from tlqr_drake.systems.robot import Robot
 
 from tlqr_drake.gains import linearize
 from tlqr_drake.models.car_trailers import car_trailers_step
 from tlqr_drake.models.quadrotor import quadrotor_step
 from tlqr_drake.scenario import load_scenario
+from tlqr_drake.systems.robot import Robot
+
+from robot_update import discrete_update
 
 # A generic operating point per robot: every angle and rate non-zero, so no
 # Jacobian entry vanishes by accident.
