@@ -8,7 +8,7 @@ from tlqr_drake.report import claims_markdown
 
 def _rows(algorithm, epsilon, ratios, replans=0, time_s=1.0):
     return [{"algorithm": algorithm, "epsilon": epsilon, "run": k, "status": "ok",
-             "cost_ratio": v, "replans": replans, "planning_time_s": time_s}
+             "horizon": 7, "cost_ratio": v, "replans": replans, "planning_time_s": time_s}
             for k, v in enumerate(ratios)]
 
 

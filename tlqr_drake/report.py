@@ -120,7 +120,8 @@ def claims_markdown(rows: Sequence[Mapping[str, Any]], horizon: int) -> str:
         diff = paired_difference(_cell(rows, "mpc-sh", high, "cost_ratio"),
                                  _cell(rows, "mpc", high, "cost_ratio"))
         holds = diff.ci_high <= 0.05 * mpc.mean
-        lines.append(f"| MPC-SH (H_c = 7) close to full-horizon MPC | {high:g} | "
+        h_c = next(int(r["horizon"]) for r in rows if r["algorithm"] == "mpc-sh")
+        lines.append(f"| MPC-SH (H_c = {h_c}) close to full-horizon MPC | {high:g} | "
                      f"(MPC-SH − MPC) / MPC: {fmt(diff, 100 / mpc.mean, '%')} | "
                      f"CI upper bound ≤ +5% | {'yes' if holds else 'no'} |")
     return "\n".join(lines) + "\n" if len(lines) > 2 else ""
