@@ -15,10 +15,10 @@ import time
 
 import numpy as np
 
-from tlqr_drake import costs, metrics
+from tlqr_drake.core import costs, metrics
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.planner import NominalPlanner, PlanningError, rollout
-from tlqr_drake.scenario import Scenario, load_scenario, parse_scenario
+from tlqr_drake.core.planner import NominalPlanner, PlanningError, rollout
+from tlqr_drake.core.scenario import Scenario, load_scenario, parse_scenario
 
 
 def ring_team_yaml(num_agents: int, radius: float = 3.0, center: tuple = (5.0, 5.0),

@@ -15,8 +15,8 @@ import time
 import numpy as np
 
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.planner import NominalPlanner
-from tlqr_drake.scenario import SolverSpec, load_scenario
+from tlqr_drake.core.planner import NominalPlanner
+from tlqr_drake.core.scenario import SolverSpec, load_scenario
 
 SOLVERS = {
     "Ipopt, default options": SolverSpec("ipopt", {}),
@@ -37,9 +37,9 @@ def plan_times(scenario, spec: SolverSpec, repeats: int) -> tuple[float, float]:
     planner = NominalPlanner(s)
     planner.program(s.horizon)
     cold, warm = [], []
-    plan = planner.nominal(with_gains=False)
+    plan = planner.nominal(feedback=False)
     for _ in range(repeats):
-        cold.append(planner.nominal(with_gains=False).solve_time_s)
+        cold.append(planner.nominal(feedback=False).solve_time_s)
         start = time.perf_counter()
         planner.solve(s.starts, np.zeros((1, 2)), s.horizon, plan.states, plan.controls,
                       "initial")

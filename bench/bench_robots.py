@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.planner import NominalPlanner
-from tlqr_drake.scenario import Scenario, SolverSpec, load_scenario
+from tlqr_drake.core.planner import NominalPlanner
+from tlqr_drake.core.scenario import Scenario, SolverSpec, load_scenario
 
 ROBOTS = ("car_trailers", "quadrotor", "car_obstacles")
 
@@ -36,7 +36,7 @@ def plan_times(scenario: Scenario, spec: SolverSpec, repeats: int) -> tuple[floa
                                                                   initial=spec))
     planner = NominalPlanner(s)
     planner.program(s.horizon)  # building the program is not part of a plan
-    plan = planner.nominal(with_gains=False)
+    plan = planner.nominal(feedback=False)
     u_prev = np.zeros((s.num_agents, s.model.num_inputs))
     cold, warm = [], []
     for _ in range(repeats):

@@ -14,10 +14,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from tlqr_drake.algorithms import PAPER_ALGORITHMS
-from tlqr_drake.executors import make_executor
-from tlqr_drake.scenario import load_scenario
-from tlqr_drake.sweep import RESULTS_FILE, SweepRequest, run_sweep
+from tlqr_drake.core.algorithms import PAPER_ALGORITHMS
+from tlqr_drake.montecarlo.executors import make_executor
+from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.montecarlo.sweep import RESULTS_FILE, SweepRequest, run_sweep
 
 ALGORITHMS = PAPER_ALGORITHMS
 

@@ -14,8 +14,8 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-from tlqr_drake.aggregate import Estimate, estimate, paired_difference
-from tlqr_drake.store import ResultsStore
+from tlqr_drake.analysis.aggregate import Estimate, estimate, paired_difference
+from tlqr_drake.montecarlo.store import ResultsStore
 
 LABELS = {"tlqr": "MT-LQR", "tlqr2": "MT-LQR2", "mpc": "MPC", "mpc-sh": "MPC-SH"}
 
@@ -27,7 +27,7 @@ def _ci(e: Estimate, digits: int = 3, signed: bool = False) -> str:
 
 
 def load_cells(store_path: Path) -> dict[tuple[str, float], dict[int, dict]]:
-    """(algorithm, epsilon) -> run -> row, ok runs of the default threshold/horizon.
+    """(algorithm, epsilon) -> run -> row, ok runs of the default threshold/control_horizon.
 
     Each row gains ``replan_time_s``: planning wall time after step 0, i.e.
     without the initial nominal plan every algorithm pays once.
@@ -38,7 +38,7 @@ def load_cells(store_path: Path) -> dict[tuple[str, float], dict[int, dict]]:
         for row in store.runs():
             if (row["status"] == "ok"
                     and abs(row["threshold"] - manifest["default_threshold"]) < 1e-9
-                    and row["horizon"] == manifest["default_horizon"]):
+                    and row["control_horizon"] == manifest["default_control_horizon"]):
                 per_step = store.series(row["id"])["planning_time_per_step"] or [0.0]
                 row = dict(row, replan_time_s=float(sum(per_step[1:])))
                 cells[(row["algorithm"], round(row["epsilon"], 6))][row["run"]] = row

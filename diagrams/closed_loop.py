@@ -17,9 +17,9 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import (Gain, LogVectorOutput, RandomSource,
                                         VectorLogSink, ZeroOrderHold)
 
-from tlqr_drake.algorithms import Algorithm, get_algorithm
-from tlqr_drake.planner import NominalPlanner, Plan
-from tlqr_drake.scenario import Scenario, ScenarioError
+from tlqr_drake.core.algorithms import Algorithm, get_algorithm
+from tlqr_drake.core.planner import NominalPlanner, Plan
+from tlqr_drake.core.scenario import Scenario, ScenarioError
 from tlqr_drake.systems.plan_coordinator import PlanCoordinator
 from tlqr_drake.systems.replan_trigger import ReplanTrigger
 from tlqr_drake.systems.robot import Robot
@@ -63,22 +63,24 @@ class ClosedLoop:
 
 
 def with_overrides(scenario: Scenario, threshold: float | None = None,
-                   horizon: int | None = None) -> Scenario:
+                   control_horizon: int | None = None) -> Scenario:
     """The scenario with J_thresh and/or H_c replaced, after checking them."""
     if threshold is not None:
         if not (threshold >= 0):
             raise ScenarioError(f"threshold: J_thresh must be >= 0, got {threshold}")
         scenario = dataclasses.replace(
             scenario, trigger=dataclasses.replace(scenario.trigger, threshold=float(threshold)))
-    if horizon is not None:
-        if int(horizon) != horizon or horizon < 1:
-            raise ScenarioError(f"horizon: H_c must be an integer >= 1, got {horizon}")
-        scenario = dataclasses.replace(scenario, short_horizon=int(horizon))
+    if control_horizon is not None:
+        if int(control_horizon) != control_horizon or control_horizon < 1:
+            raise ScenarioError(
+                f"control_horizon: H_c must be an integer >= 1, got {control_horizon}")
+        scenario = dataclasses.replace(scenario, control_horizon=int(control_horizon))
     return scenario
 
 
 @lru_cache(maxsize=8)
-def _planner(scenario: Scenario) -> NominalPlanner:
+def shared_planner(scenario: Scenario) -> NominalPlanner:
+    """The planner of ``scenario`` in this process, built once (its programs are reused)."""
     return NominalPlanner(scenario)
 
 
@@ -89,16 +91,16 @@ def nominal_plan(scenario: Scenario) -> Plan:
     Deterministic given the scenario, so cached per process: a sweep solves
     it once per scenario, not once per run.
     """
-    return _planner(scenario).nominal(with_gains=True)
+    return shared_planner(scenario).nominal(feedback=True)
 
 
 @lru_cache(maxsize=32)
-def _first_plan(scenario: Scenario, horizon_cap: int, feedback: bool) -> Plan:
+def first_plan(scenario: Scenario, horizon_cap: int, feedback: bool) -> Plan:
     """The plan applied at step 0: the nominal, or its H_c-step version."""
     if horizon_cap >= scenario.horizon:
         first = nominal_plan(scenario)
     else:
-        first = _planner(scenario).nominal(with_gains=feedback, horizon=horizon_cap)
+        first = shared_planner(scenario).nominal(feedback=feedback, horizon=horizon_cap)
     if not feedback:
         first = dataclasses.replace(first, gains=np.zeros_like(first.gains))
     return first
@@ -113,7 +115,7 @@ def check_run_arguments(epsilon: float, seed: int) -> None:
 
 def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: float,
                       seed: int, *, threshold: float | None = None,
-                      horizon: int | None = None) -> ClosedLoop:
+                      control_horizon: int | None = None) -> ClosedLoop:
     """Build the closed-loop Diagram of ``algorithm`` on ``scenario``.
 
     Args:
@@ -122,27 +124,27 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
         epsilon: noise level; w = eps * u_max * N(0, I) on the actuators.
         seed: seeds the noise sources; equal seeds give equal noise for every algorithm.
         threshold: overrides the scenario's J_thresh.
-        horizon: overrides the scenario's H_c (MPC-SH's plan horizon).
+        control_horizon: overrides the scenario's H_c (MPC-SH's plan horizon).
 
     Raises:
-        ValueError: bad algorithm, epsilon, seed, threshold or horizon (before
+        ValueError: bad algorithm, epsilon, seed, threshold or H_c (before
             anything is solved).
     """
     if not isinstance(algorithm, Algorithm):
         algorithm = get_algorithm(algorithm)
     check_run_arguments(epsilon, seed)
     base = scenario
-    scenario = with_overrides(scenario, threshold, horizon)
-    horizon_cap = scenario.short_horizon if algorithm.short_horizon else scenario.horizon
+    scenario = with_overrides(scenario, threshold, control_horizon)
+    horizon_cap = scenario.control_horizon if algorithm.short_horizon else scenario.horizon
     # Overrides change only the trigger and H_c: plans are cached per base scenario.
     nominal = nominal_plan(base)
-    first = _first_plan(base, horizon_cap, algorithm.feedback)
+    first = first_plan(base, horizon_cap, algorithm.feedback)
 
     model, dt, M = scenario.model, scenario.dt, scenario.num_agents
     n, m = model.num_states, model.num_inputs
     builder = DiagramBuilder()
     coordinator = builder.AddNamedSystem("coordinator", PlanCoordinator(
-        _planner(base), first, horizon_cap, algorithm.feedback))
+        shared_planner(base), first, horizon_cap, algorithm.feedback))
     running_cost = builder.AddNamedSystem("running_cost", RunningCost(scenario))
     trigger = builder.AddNamedSystem("replan_trigger", ReplanTrigger(
         algorithm.replan, scenario.trigger, dt, nominal))

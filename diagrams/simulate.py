@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from tlqr_drake import costs, metrics
+from tlqr_drake.core import costs, metrics
 from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
-from tlqr_drake.scenario import Scenario
+from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.systems.plan_coordinator import PlanEvent
 
 
@@ -153,7 +153,9 @@ def run_closed_loop(loop: ClosedLoop) -> SimulationResult:
 
 
 def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int, *,
-             threshold: float | None = None, horizon: int | None = None) -> SimulationResult:
+             threshold: float | None = None,
+             control_horizon: int | None = None) -> SimulationResult:
     """Build and run one closed loop (see ``build_closed_loop`` for the arguments)."""
     return run_closed_loop(build_closed_loop(scenario, algorithm, epsilon, seed,
-                                             threshold=threshold, horizon=horizon))
+                                             threshold=threshold,
+                                             control_horizon=control_horizon))

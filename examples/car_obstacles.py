@@ -8,7 +8,7 @@ supplement's figure: a panel per algorithm, a path per noise level.
 
 import sys
 
-from tlqr_drake.compare import run_example
+from tlqr_drake import run_example
 
 if __name__ == "__main__":
     sys.exit(run_example("car_obstacles", __doc__))

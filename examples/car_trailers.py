@@ -7,7 +7,7 @@ only by how each algorithm reacts to it.
 
 import sys
 
-from tlqr_drake.compare import run_example
+from tlqr_drake import run_example
 
 if __name__ == "__main__":
     sys.exit(run_example("car_trailers", __doc__))

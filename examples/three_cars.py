@@ -8,7 +8,7 @@ MPC-SH replan (communicate) every step. Every algorithm sees the same noise.
 
 import sys
 
-from tlqr_drake.compare import run_example
+from tlqr_drake import run_example
 
 if __name__ == "__main__":
     sys.exit(run_example("three_cars", __doc__))

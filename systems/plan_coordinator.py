@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from tlqr_drake.planner import NominalPlanner, Plan, PlanningError
+from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
 
 
 @dataclass(frozen=True)
@@ -43,7 +43,7 @@ class PlanCoordinator(LeafSystem):
         planner: solves the OCP (holds only built programs, no run state).
         initial_plan: the plan at step 0 (the nominal, or its short version).
         horizon_cap: the plan horizon is min(horizon_cap, T - k).
-        with_gains: design LQR gains on each new plan (False: open loop, MPC).
+        feedback: design LQR gains on each new plan (False: open loop, MPC).
 
     .. pydrake_system::
 
@@ -59,14 +59,14 @@ class PlanCoordinator(LeafSystem):
     """
 
     def __init__(self, planner: NominalPlanner, initial_plan: Plan, horizon_cap: int,
-                 with_gains: bool):
+                 feedback: bool):
         super().__init__()
         scenario = planner.scenario
         self._planner = planner
         self._dt = scenario.dt
         self._horizon = scenario.horizon
         self._horizon_cap = int(horizon_cap)
-        self._with_gains = bool(with_gains)
+        self._feedback = bool(feedback)
         n, m = scenario.model.num_states, scenario.model.num_inputs
         M = scenario.num_agents
         self._state_ports = [self.DeclareVectorInputPort(f"agent_state_{j}", n)
@@ -127,7 +127,7 @@ class PlanCoordinator(LeafSystem):
         horizon = min(self._horizon_cap, self._horizon - step)
         try:
             plan = self._planner.replan(current.plan, step, x, u_prev, horizon,
-                                        self._with_gains,
+                                        self._feedback,
                                         float(self._cost_port.Eval(context)[0]))
             event = PlanEvent(step, plan.solve_time_s, True)
         except PlanningError as error:

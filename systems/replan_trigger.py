@@ -6,8 +6,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from tlqr_drake.planner import Plan
-from tlqr_drake.scenario import TriggerSpec
+from tlqr_drake.core.planner import Plan
+from tlqr_drake.core.scenario import TriggerSpec
 
 REPLAN_POLICIES = ("never", "threshold", "every_step")
 

@@ -7,7 +7,7 @@ from pydrake.symbolic import Expression
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from tlqr_drake.models import RobotModel
+from tlqr_drake.core.models import RobotModel
 
 
 @TemplateSystem.define("Robot_")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from tlqr_drake import costs
-from tlqr_drake.scenario import Scenario
+from tlqr_drake.core import costs
+from tlqr_drake.core.scenario import Scenario
 
 
 class RunningCost(LeafSystem):

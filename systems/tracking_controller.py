@@ -6,8 +6,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from tlqr_drake.limits import constrain
-from tlqr_drake.planner import AgentPlan
+from tlqr_drake.core.limits import constrain
+from tlqr_drake.core.planner import AgentPlan
 
 
 class TrackingController(LeafSystem):

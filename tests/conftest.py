@@ -6,7 +6,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import pytest  # noqa: E402
 
-from tlqr_drake.scenario import load_scenario  # noqa: E402
+from tlqr_drake.core.scenario import load_scenario  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 
-from tlqr_drake.planner import NominalPlanner, Plan, PlanningError
+from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
 
 
 @dataclass
@@ -93,14 +93,14 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     planner = planner or NominalPlanner(scenario)
     T, M = scenario.horizon, scenario.num_agents
     m = scenario.model.num_inputs
-    nominal = planner.nominal(with_gains=False)
+    nominal = planner.nominal(feedback=False)
     nominal = dataclasses.replace(nominal, gains=_lqr_gains(scenario, nominal))
     nominal_running = [_cost(scenario, nominal.states[t], nominal.controls[t])
                        for t in range(T)]
     curve = np.concatenate([[0.0], np.cumsum(nominal_running)])
     Jbar = curve[-1] + _cost(scenario, nominal.states[T])
-    cap = scenario.short_horizon if algorithm.short_horizon else T
-    plan = nominal if cap >= T else planner.nominal(with_gains=False, horizon=cap)
+    cap = scenario.control_horizon if algorithm.short_horizon else T
+    plan = nominal if cap >= T else planner.nominal(feedback=False, horizon=cap)
     if not algorithm.feedback:
         plan = dataclasses.replace(plan, gains=np.zeros_like(plan.gains))
     elif plan is not nominal:

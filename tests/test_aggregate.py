@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tlqr_drake.aggregate import estimate, markdown_table, paired_difference, summarize
+from tlqr_drake.analysis.aggregate import estimate, markdown_table, paired_difference, summarize
 
 
-def _rows(algorithm, epsilon, values, *, status=None, threshold=0.02, horizon=7):
+def _rows(algorithm, epsilon, values, *, status=None, threshold=0.02, control_horizon=7):
     status = status or {}
     return [{"algorithm": algorithm, "epsilon": epsilon, "threshold": threshold,
-             "horizon": horizon, "run": k, "status": status.get(k, "ok"),
+             "control_horizon": control_horizon, "run": k, "status": status.get(k, "ok"),
              "cost_ratio": v, "replans": k, "planning_time_s": 0.1 * v}
             for k, v in enumerate(values)]
 
@@ -88,9 +88,9 @@ def test_markdown_table_has_one_line_per_cell_with_labels():
 
 
 def test_team_metrics_are_summarized_when_runs_have_them():
-    from tlqr_drake.aggregate import markdown_table, summarize
+    from tlqr_drake.analysis.aggregate import markdown_table, summarize
 
-    rows = [{"algorithm": "mpc", "epsilon": 0.4, "threshold": 0.02, "horizon": 7, "run": k,
+    rows = [{"algorithm": "mpc", "epsilon": 0.4, "threshold": 0.02, "control_horizon": 7, "run": k,
              "status": "ok", "cost_ratio": 1.0 + k, "replans": 35, "planning_time_s": 0.5,
              "min_interagent_distance": 1.5 + k, "close_steps": k, "communication_rounds": 35}
             for k in range(3)]

@@ -3,12 +3,12 @@
 import numpy as np
 from scipy import stats
 
-from tlqr_drake.report import claims_markdown
+from tlqr_drake.analysis.report import claims_markdown
 
 
 def _rows(algorithm, epsilon, ratios, replans=0, time_s=1.0):
     return [{"algorithm": algorithm, "epsilon": epsilon, "run": k, "status": "ok",
-             "horizon": 7, "cost_ratio": v, "replans": replans, "planning_time_s": time_s}
+             "control_horizon": 7, "cost_ratio": v, "replans": replans, "planning_time_s": time_s}
             for k, v in enumerate(ratios)]
 
 
@@ -19,7 +19,7 @@ def test_claims_use_paired_intervals_and_say_when_a_claim_fails():
     rows = (_rows("mpc", 0.05, base) + _rows("tlqr", 0.05, tlqr_low)
             + _rows("tlqr2", 0.05, base, replans=0)
             + _rows("mpc", 1.0, base) + _rows("mpc-sh", 1.0, base * 1.10))
-    table = claims_markdown(rows, horizon=35)
+    table = claims_markdown(rows, steps=35)
     lines = {line.split(" | ")[0].lstrip("| "): line for line in table.splitlines()[2:]}
     assert set(lines) == {"T-LQR's J/J̄ within 1% of MPC's",
                           "no replanning needed (T-LQR2's trigger)",

@@ -7,7 +7,7 @@ import pytest
 
 from tlqr_drake.diagrams.closed_loop import build_closed_loop
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.scenario import SolverSpec
+from tlqr_drake.core.scenario import SolverSpec
 
 
 @pytest.mark.parametrize("name", ["tlqr", "tlqr2", "mpc"])
@@ -109,7 +109,7 @@ def test_failing_replans_keep_the_previous_plan_and_are_recorded(car):
     (dict(epsilon=float("nan")), "epsilon"),
     (dict(seed=-1), "seed"),
     (dict(seed=2**32), "seed"),
-    (dict(horizon=0), "horizon"),
+    (dict(control_horizon=0), "control_horizon"),
     (dict(threshold=-0.01), "threshold"),
 ])
 def test_bad_run_arguments_fail_before_anything_is_built(car, kwargs, field):
@@ -134,10 +134,10 @@ def test_metrics_keys_and_values(car):
 
 
 def test_initial_plan_time_counts_each_plan_made_before_step_0_once(car):
-    from tlqr_drake.diagrams.closed_loop import _first_plan, nominal_plan
+    from tlqr_drake.diagrams.closed_loop import first_plan, nominal_plan
 
     nominal = nominal_plan(car)
-    short = _first_plan(car, car.short_horizon, False)
+    short = first_plan(car, car.control_horizon, False)
     for name in ("tlqr", "tlqr2", "mpc"):
         assert simulate(car, name, 0.1, 0).initial_plan_time_s == nominal.solve_time_s
     assert simulate(car, "mpc-sh", 0.1, 0).initial_plan_time_s == pytest.approx(

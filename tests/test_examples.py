@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tlqr_drake.algorithms import PAPER_ALGORITHMS
+from tlqr_drake.core.algorithms import PAPER_ALGORITHMS
 from tlqr_drake.diagrams.simulate import simulate
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

@@ -4,22 +4,23 @@ import numpy as np
 import pytest
 from matplotlib.collections import PolyCollection
 
-from tlqr_drake.figures import (
-    cost_ratio_figure, load_inputs, paths_figure, planning_time_figure, replans_figure,
+from tlqr_drake.plotting.figures import (
+    cost_ratio_figure, paths_figure, planning_time_figure, replans_figure,
     threshold_study_figure, write_figures)
-from tlqr_drake.grid import RunSpec, run_seed
-from tlqr_drake.report import write_report
-from tlqr_drake.store import Manifest, ResultsStore, RunRecord
+from tlqr_drake.montecarlo.grid import RunSpec, run_seed
+from tlqr_drake.analysis.report import write_report
+from tlqr_drake.analysis.sweep_data import load_sweep_data
+from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord
 
 ALGORITHMS = ["tlqr2", "mpc"]
 EPSILONS = [0.0, 0.2, 0.4, 0.7, 1.0]
 T = 5
 
 
-def _fill(path, *, thresholds=(0.02,), horizons=(7,), algorithms=ALGORITHMS):
+def fill_store(path, *, thresholds=(0.02,), control_horizons=(7,), algorithms=ALGORITHMS):
     manifest = Manifest(
         scenario_name="car", scenario_hash="c" * 64, scenario_text="robot: car\n",
-        default_threshold=0.02, default_horizon=7, package_version="0", drake_version="0",
+        default_threshold=0.02, default_control_horizon=7, package_version="0", drake_version="0",
         solver_options={}, base_seed=0,
         grid={"algorithms": list(algorithms), "epsilons": EPSILONS, "runs": 2, "horizon": T},
         command="test")
@@ -28,11 +29,11 @@ def _fill(path, *, thresholds=(0.02,), horizons=(7,), algorithms=ALGORITHMS):
         for algorithm in algorithms:
             triggered = algorithm.startswith("tlqr2")
             for threshold in (thresholds if triggered else (0.02,)):
-                for horizon in horizons:
+                for control_horizon in control_horizons:
                     for epsilon in EPSILONS:
                         for run in range(2):
                             spec = RunSpec(algorithm, epsilon, run, run_seed(0, epsilon, run),
-                                           threshold, horizon)
+                                           threshold, control_horizon)
                             ratio = 1 + epsilon * (1.2 if triggered else 1) + 0.01 * run
                             path_xy = np.stack([np.linspace(3, 3.5 + epsilon, T + 1),
                                                 np.linspace(1, 7, T + 1)], axis=-1)[:, None, :]
@@ -50,7 +51,7 @@ def _fill(path, *, thresholds=(0.02,), horizons=(7,), algorithms=ALGORITHMS):
 @pytest.fixture
 def store_path(tmp_path):
     path = tmp_path / "results.sqlite"
-    _fill(path)
+    fill_store(path)
     return path
 
 
@@ -60,7 +61,7 @@ def _legend(ax):
 
 def test_cost_ratio_figure_has_a_line_and_a_band_per_algorithm_in_both_panels(store_path):
     with ResultsStore(store_path, readonly=True) as store:
-        figure = cost_ratio_figure(load_inputs(store).default_cells)
+        figure = cost_ratio_figure(load_sweep_data(store).default_cells)
     full, detail = figure.axes
     for ax in (full, detail):
         assert len(ax.get_lines()) == 2
@@ -74,7 +75,7 @@ def test_cost_ratio_figure_has_a_line_and_a_band_per_algorithm_in_both_panels(st
 
 def test_replans_figure_shows_mean_replans(store_path):
     with ResultsStore(store_path, readonly=True) as store:
-        (ax,) = replans_figure(load_inputs(store).default_cells).axes
+        (ax,) = replans_figure(load_sweep_data(store).default_cells).axes
     assert ax.get_ylabel() == "replanning operations"
     assert list(ax.get_lines()[1].get_ydata()) == [T] * len(EPSILONS)
     assert list(ax.get_lines()[0].get_ydata()) == [0.5] * len(EPSILONS)
@@ -98,10 +99,10 @@ def test_paths_figure_has_a_panel_per_algorithm_and_a_line_per_epsilon():
 
 def test_threshold_study_draws_lines_for_triggered_algorithms_and_mpc_as_markers(tmp_path):
     path = tmp_path / "study.sqlite"
-    _fill(path, thresholds=(0.0, 0.02, 0.1), horizons=(7, 35),
+    fill_store(path, thresholds=(0.0, 0.02, 0.1), control_horizons=(7, 35),
           algorithms=("tlqr2-sh", "mpc-sh"))
     with ResultsStore(path, readonly=True) as store:
-        inputs = load_inputs(store)
+        inputs = load_sweep_data(store)
     assert inputs.study
     figure = threshold_study_figure(inputs.summaries, [0.2, 0.7])
     assert len(figure.axes) == 4
@@ -122,7 +123,7 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
     assert sorted(p.name for p in written) == [
         "cost_ratio.png", "paths.png", "planning_time.png", "replans.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
-    report = write_report(store_path, tmp_path).read_text()
+    report = write_report(store_path, tmp_path, write_figures(store_path, tmp_path)).read_text()
     assert "![cost_ratio](cost_ratio.png)" in report
     assert report.count("| T-LQR2 |") == len(EPSILONS)
     assert (tmp_path / "summary.csv").read_text().startswith("algorithm,epsilon,threshold")
@@ -131,9 +132,9 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
 
 
 def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horizon(tmp_path):
-    from tlqr_drake.executors import InlineExecutor
-    from tlqr_drake.scenario import load_scenario
-    from tlqr_drake.sweep import SweepRequest, run_sweep
+    from tlqr_drake.montecarlo.executors import InlineExecutor
+    from tlqr_drake.core.scenario import load_scenario
+    from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
 
     car = load_scenario("car")
     request = SweepRequest(algorithms=["tlqr2", "mpc"], epsilons=[0.1, 0.4], runs=2)
@@ -142,7 +143,7 @@ def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horiz
     assert sorted(p.name for p in written) == [
         "cost_ratio.png", "paths.png", "planning_time.png", "replans.png"]
     with ResultsStore(tmp_path / "results.sqlite", readonly=True) as store:
-        inputs = load_inputs(store)
+        inputs = load_sweep_data(store)
         rows = [r for r in store.runs() if r["epsilon"] == 0.4 and r["run"] == 0]
         times = {r["algorithm"]: store.series(r["id"])["planning_time_per_step"] for r in rows}
     full, detail = cost_ratio_figure(inputs.default_cells).axes
@@ -155,7 +156,7 @@ def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horiz
 
 
 def test_paths_figure_draws_the_scenarios_obstacles():
-    from tlqr_drake.scenario import load_scenario
+    from tlqr_drake.core.scenario import load_scenario
 
     path = np.zeros((T + 1, 1, 2))
     obstacles = load_scenario("car_obstacles")

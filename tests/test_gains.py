@@ -7,7 +7,7 @@ from pydrake.systems.controllers import (FiniteHorizonLinearQuadraticRegulator,
 from pydrake.trajectories import PiecewisePolynomial
 
 from tlqr_drake.diagrams.closed_loop import nominal_plan
-from tlqr_drake.gains import riccati_gains
+from tlqr_drake.core.gains import riccati_gains
 from tlqr_drake.systems.robot import Robot
 
 

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from oracle import run_algorithm_1
-from tlqr_drake.algorithms import ALGORITHMS
-from tlqr_drake.diagrams.closed_loop import _planner
+from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.diagrams.closed_loop import shared_planner
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.scenario import load_scenario
+from tlqr_drake.core.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def test_without_noise_every_agent_follows_the_joint_nominal(team, name):
 
 def _check_against_oracle(team, name, epsilon, seed):
     result = simulate(team, name, epsilon, seed=seed)
-    oracle = run_algorithm_1(team, ALGORITHMS[name], epsilon, result.noise, _planner(team))
+    oracle = run_algorithm_1(team, ALGORITHMS[name], epsilon, result.noise, shared_planner(team))
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
     np.testing.assert_allclose(result.controls, oracle.controls, rtol=0, atol=1e-6)
     assert result.J == pytest.approx(oracle.J, rel=1e-6)

@@ -6,7 +6,7 @@ start and goal counts show up as an agent missing its goal (or its start).
 
 import pytest
 
-from tlqr_drake.scenario import ScenarioError, load_scenario, parse_scenario
+from tlqr_drake.core.scenario import ScenarioError, load_scenario, parse_scenario
 
 
 def _team_text(agents_block: str) -> str:

@@ -8,9 +8,9 @@ penalize it must be the same problem and the same runs, bit for bit.
 import numpy as np
 import pytest
 
-from tlqr_drake.algorithms import ALGORITHMS
+from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.scenario import load_scenario, parse_scenario
+from tlqr_drake.core.scenario import load_scenario, parse_scenario
 
 TIMING_KEYS = {"scenario", "planning_time_s", "planning_time_per_step", "wall_time_s",
                "initial_plan_time_s"}

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from tlqr_drake import costs, metrics
-from tlqr_drake.diagrams.closed_loop import _planner
-from tlqr_drake.planner import NominalPlanner
-from tlqr_drake.scenario import load_scenario, parse_scenario
+from tlqr_drake.core import costs, metrics
+from tlqr_drake.diagrams.closed_loop import shared_planner
+from tlqr_drake.core.planner import NominalPlanner
+from tlqr_drake.core.scenario import load_scenario, parse_scenario
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +18,7 @@ def team():
 
 @pytest.fixture(scope="module")
 def nominal(team):
-    return _planner(team).nominal()
+    return shared_planner(team).nominal()
 
 
 def test_scenario_carries_the_reference_penalty(team):
@@ -90,7 +90,7 @@ def test_without_the_penalty_two_agents_pass_closer_than_r_thresh(team):
     unpenalized = parse_scenario(team.text.replace("scale: 1000.0", "scale: 0.0"),
                                  name="three_cars_no_penalty")
     assert unpenalized.interagent_scale == 0.0
-    plan = NominalPlanner(unpenalized).nominal(with_gains=False)
+    plan = NominalPlanner(unpenalized).nominal(feedback=False)
     distances = metrics.pairwise_distances(plan.states, (0, 1))
     assert distances.min() == pytest.approx(0.573, abs=2e-3)
     assert distances.min() < team.interagent_radius

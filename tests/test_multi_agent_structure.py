@@ -10,7 +10,7 @@ import pytest
 from pydrake.systems.primitives import VectorLogSink
 
 from tlqr_drake.diagrams.closed_loop import build_closed_loop
-from tlqr_drake.scenario import load_scenario
+from tlqr_drake.core.scenario import load_scenario
 
 
 @pytest.fixture(scope="module", params=["tlqr", "tlqr2", "mpc"])

@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from oracle import run_algorithm_1
-from tlqr_drake.algorithms import ALGORITHMS
-from tlqr_drake.diagrams.closed_loop import _planner
+from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.diagrams.closed_loop import shared_planner
 from tlqr_drake.diagrams.simulate import simulate
 
 
 @pytest.mark.parametrize("name", list(ALGORITHMS))
 def test_diagram_matches_plain_numpy_algorithm_1(car, name):
     result = simulate(car, name, 0.3, seed=11)
-    oracle = run_algorithm_1(car, ALGORITHMS[name], 0.3, result.noise, _planner(car))
+    oracle = run_algorithm_1(car, ALGORITHMS[name], 0.3, result.noise, shared_planner(car))
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
     np.testing.assert_allclose(result.controls, oracle.controls, rtol=0, atol=1e-6)
     assert result.J == pytest.approx(oracle.J, rel=1e-6)
@@ -31,7 +31,7 @@ def test_trigger_options_match_the_oracle(car, criterion, reference):
         car.trigger, criterion=criterion, reference=reference))
     result = simulate(variant, "tlqr2", 0.4, seed=3)
     oracle = run_algorithm_1(variant, ALGORITHMS["tlqr2"], 0.4, result.noise,
-                             _planner(variant))
+                             shared_planner(variant))
     assert result.replan_steps == oracle.replan_steps
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
     default = simulate(car, "tlqr2", 0.4, seed=3)

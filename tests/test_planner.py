@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tlqr_drake import costs
-from tlqr_drake.planner import NominalPlanner, PlanningError, rollout
-from tlqr_drake.scenario import SolverSpec
+from tlqr_drake.core import costs
+from tlqr_drake.core.planner import NominalPlanner, PlanningError, rollout
+from tlqr_drake.core.scenario import SolverSpec
 
 
 def _with_initial_solver(scenario, spec):

@@ -5,8 +5,8 @@ import pytest
 from pydrake.symbolic import Variable
 from pydrake.systems.primitives import Linearize
 
-from tlqr_drake.gains import linearize
-from tlqr_drake.models.car import car_step
+from tlqr_drake.core.gains import linearize
+from tlqr_drake.core.models.car import car_step
 from tlqr_drake.systems.robot import Robot
 
 from robot_update import discrete_update

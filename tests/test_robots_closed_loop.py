@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from oracle import run_algorithm_1
-from tlqr_drake.algorithms import ALGORITHMS
-from tlqr_drake.diagrams.closed_loop import _planner, nominal_plan
+from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.diagrams.closed_loop import shared_planner, nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.scenario import load_scenario
+from tlqr_drake.core.scenario import load_scenario
 
 FAST = ["car_trailers", "car_obstacles"]
 ALL = FAST + [pytest.param("quadrotor", marks=pytest.mark.slow)]
@@ -82,7 +82,7 @@ ORACLE_CASES = [
 def test_diagram_matches_plain_numpy_algorithm_1(name, algorithm, epsilon, seed):
     s = load_scenario(name)
     result = simulate(s, algorithm, epsilon, seed=seed)
-    oracle = run_algorithm_1(s, ALGORITHMS[algorithm], epsilon, result.noise, _planner(s))
+    oracle = run_algorithm_1(s, ALGORITHMS[algorithm], epsilon, result.noise, shared_planner(s))
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
     np.testing.assert_allclose(result.controls, oracle.controls, rtol=0, atol=1e-6)
     assert result.J == pytest.approx(oracle.J, rel=1e-6)

@@ -5,10 +5,10 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient
 from pydrake.symbolic import Variable
 
-from tlqr_drake.gains import linearize
-from tlqr_drake.models.car_trailers import car_trailers_step
-from tlqr_drake.models.quadrotor import quadrotor_step
-from tlqr_drake.scenario import load_scenario
+from tlqr_drake.core.gains import linearize
+from tlqr_drake.core.models.car_trailers import car_trailers_step
+from tlqr_drake.core.models.quadrotor import quadrotor_step
+from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.systems.robot import Robot
 
 from robot_update import discrete_update

@@ -5,8 +5,8 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from tlqr_drake import costs
-from tlqr_drake.scenario import ScenarioError, load_scenario, parse_scenario
+from tlqr_drake.core import costs
+from tlqr_drake.core.scenario import ScenarioError, load_scenario, parse_scenario
 
 
 def _text(name: str) -> str:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tlqr_drake.scenario import ScenarioError, list_scenarios, load_scenario, parse_scenario
+from tlqr_drake.core.scenario import ScenarioError, list_scenarios, load_scenario, parse_scenario
 
 
 def test_car_scenario_has_table_1_numbers(car):
@@ -17,7 +17,7 @@ def test_car_scenario_has_table_1_numbers(car):
     np.testing.assert_allclose(car.rate_limit, [2, np.pi / 24])
     np.testing.assert_array_equal(car.lqr_R, 100 * np.diag([10, 100]))
     np.testing.assert_array_equal(car.lqr_Qf, 100 * np.diag([150, 150, 30, 30]))
-    assert car.trigger.threshold == 0.02 and car.short_horizon == 7
+    assert car.trigger.threshold == 0.02 and car.control_horizon == 7
     assert car.parameters.tolist() == [0.5]
     assert "car" in list_scenarios()
 
@@ -39,7 +39,7 @@ def _car_text(car, old, new):
     ("Qf: [15000, 15000, 3000, 3000]", "Qf: [[1, 2], [2, 1]]", "lqr.Qf: expected 4"),
     ("control_lower: [-4.0,", "control_lower: [5.0,", r"control_lower\[0\] \(v\): 5.0 exceeds"),
     ("horizon: 35", "horizon: 0", "horizon: must be >= 1"),
-    ("short_horizon: 7 ", "short_horizon: 0 ", "short_horizon: must be >= 1"),
+    ("control_horizon: 7 ", "control_horizon: 0 ", "control_horizon: must be >= 1"),
     ("wheelbase: 0.5", "wheelbase: -0.5", r"parameters.wheelbase: must be > 0"),
     ("wheelbase: 0.5", "mass: 1.0", r"parameters: robot 'car' takes exactly \['wheelbase'\]"),
     ("robot: car", "robot: boat", "robot: unknown model 'boat'"),

@@ -5,14 +5,14 @@ import sqlite3
 
 import pytest
 
-from tlqr_drake.grid import RunSpec
-from tlqr_drake.store import Manifest, ResultsStore, RunRecord, StoreError, check_store
+from tlqr_drake.montecarlo.grid import RunSpec
+from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord, StoreError, check_store
 
 
 def _manifest():
     return Manifest(
         scenario_name="car", scenario_hash="h" * 64, scenario_text="robot: car\n",
-        default_threshold=0.02, default_horizon=7, package_version="0.1.0",
+        default_threshold=0.02, default_control_horizon=7, package_version="0.1.0",
         drake_version="1.51.1", solver_options={"initial": {"name": "ipopt"}},
         base_seed=3, grid={"runs": 2}, command="tlqr-drake sweep ...")
 

@@ -4,9 +4,9 @@ import csv
 
 import pytest
 
-from tlqr_drake.export import parquet_available
-from tlqr_drake.sweep_cli import main
-from test_figures import _fill
+from tlqr_drake.analysis.export import parquet_available
+from tlqr_drake.cli.sweep import main
+from test_figures import fill_store
 
 
 def _error(capsys, argv):
@@ -34,7 +34,7 @@ def test_malformed_epsilons_stop_argparse_naming_the_option(tmp_path, capsys, ep
     (["--runs", "0"], "argument --runs: must be >= 1 (got 0)"),
     (["--runs", "ten"], "argument --runs: 'ten' is not an integer"),
     (["--algorithms", "tlqr,lqg"], "argument --algorithms: algorithm: unknown 'lqg'"),
-    (["--horizons", "0"], "argument --horizons: 0 is below the minimum 1"),
+    (["--horizons", "0"], "argument --control-horizons/--horizons: 0 is below the minimum 1"),
 ])
 def test_bad_counts_and_names_stop_argparse(tmp_path, capsys, argv, message):
     code, err = _error(capsys, ["sweep", "--scenario", "car", "--out", str(tmp_path / "o"),
@@ -75,7 +75,7 @@ def test_an_unreachable_scheduler_fails_fast_before_any_file(tmp_path, capsys):
 
 
 def test_export_writes_one_row_a_run_with_the_documented_columns(tmp_path, capsys):
-    _fill(tmp_path / "results.sqlite")
+    fill_store(tmp_path / "results.sqlite")
     assert main(["export", str(tmp_path), "--csv", str(tmp_path / "runs.csv")]) == 0
     with open(tmp_path / "runs.csv") as handle:
         rows = list(csv.DictReader(handle))
@@ -87,7 +87,7 @@ def test_export_writes_one_row_a_run_with_the_documented_columns(tmp_path, capsy
 
 
 def test_export_without_a_target_or_without_pyarrow_says_so(tmp_path, capsys):
-    _fill(tmp_path / "results.sqlite")
+    fill_store(tmp_path / "results.sqlite")
     code, _ = _error(capsys, ["export", str(tmp_path)])
     assert "--csv FILE and/or --parquet FILE" in str(code)
     if not parquet_available():

@@ -7,12 +7,12 @@ raise or diverge are stored with their status while the others complete.
 import numpy as np
 import pytest
 
-from tlqr_drake import worker
-from tlqr_drake.executors import InlineExecutor, make_executor
-from tlqr_drake.grid import run_seed
-from tlqr_drake.scenario import load_scenario
-from tlqr_drake.store import ResultsStore
-from tlqr_drake.sweep import SweepRequest, run_sweep
+from tlqr_drake.montecarlo import worker
+from tlqr_drake.montecarlo.executors import InlineExecutor, make_executor
+from tlqr_drake.montecarlo.grid import run_seed
+from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.montecarlo.store import ResultsStore
+from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
 
 TINY = SweepRequest(algorithms=["tlqr", "tlqr2"], epsilons=[0.2, 0.7], runs=2, base_seed=5)
 #: What must not depend on the executor (timings may).
@@ -29,7 +29,7 @@ def _stored(path):
     with ResultsStore(path, readonly=True) as store:
         rows = store.runs()
         paths = {r["id"]: store.series(r["id"])["path"] for r in rows}
-    return {(r["algorithm"], r["epsilon"], r["run"], r["threshold"], r["horizon"]):
+    return {(r["algorithm"], r["epsilon"], r["run"], r["threshold"], r["control_horizon"]):
             tuple(r[c] for c in DETERMINISTIC) + (str(paths[r["id"]]),) for r in rows}
 
 
@@ -119,7 +119,7 @@ def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
 
 
 def test_resuming_with_changed_code_counts_the_runs_other_code_made(car, tmp_path, monkeypatch):
-    from tlqr_drake import sweep as sweep_module
+    from tlqr_drake.montecarlo import sweep as sweep_module
 
     real = sweep_module.code_digest()
     assert len(real) == 64 and real == sweep_module.code_digest()

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from tlqr_drake.grid import build_grid, canonical, parse_float_list, parse_int_list, run_seed
+from tlqr_drake.montecarlo.grid import build_grid, canonical, parse_float_list, parse_int_list, run_seed
 
 
 def _grid(**overrides):
     arguments = dict(algorithms=["tlqr", "mpc"], epsilons=[0.0, 0.4], runs=3,
-                     base_seed=7, thresholds=[0.02], horizons=[7])
+                     base_seed=7, thresholds=[0.02], control_horizons=[7])
     arguments.update(overrides)
     return build_grid(**arguments)
 
@@ -74,17 +74,17 @@ def test_malformed_epsilons_name_the_option_and_the_problem(text, message):
 
 
 def test_horizons_must_be_positive_integers():
-    assert parse_int_list("3,7,35", option="--horizons") == [3, 7, 35]
-    with pytest.raises(ValueError, match="--horizons: 0 is below"):
-        parse_int_list("0,7", option="--horizons")
+    assert parse_int_list("3,7,35", option="--control-horizons") == [3, 7, 35]
+    with pytest.raises(ValueError, match="--control-horizons: 0 is below"):
+        parse_int_list("0,7", option="--control-horizons")
     with pytest.raises(ValueError, match="not an integer"):
-        parse_int_list("7.5", option="--horizons")
+        parse_int_list("7.5", option="--control-horizons")
 
 
 def test_an_algorithm_blind_to_a_knob_runs_once_at_its_default():
     specs = build_grid(algorithms=["tlqr2", "mpc"], epsilons=[0.1], runs=1, base_seed=0,
-                       thresholds=[0.0, 0.05], horizons=[3, 35],
-                       default_threshold=0.02, default_horizon=7,
-                       uses_threshold=lambda a: a == "tlqr2", uses_horizon=lambda a: a == "mpc")
-    assert sorted((s.algorithm, s.threshold, s.horizon) for s in specs) == [
+                       thresholds=[0.0, 0.05], control_horizons=[3, 35],
+                       default_threshold=0.02, default_control_horizon=7,
+                       uses_threshold=lambda a: a == "tlqr2", uses_control_horizon=lambda a: a == "mpc")
+    assert sorted((s.algorithm, s.threshold, s.control_horizon) for s in specs) == [
         ("mpc", 0.02, 3), ("mpc", 0.02, 35), ("tlqr2", 0.0, 7), ("tlqr2", 0.05, 7)]

@@ -8,7 +8,7 @@ import sys
 import time
 
 
-COMMAND = [sys.executable, "-m", "tlqr_drake.sweep_cli", "sweep", "--scenario", "car",
+COMMAND = [sys.executable, "-m", "tlqr_drake.cli.sweep", "sweep", "--scenario", "car",
            "--algorithms", "tlqr,tlqr2", "--epsilons", "0.3,0.6", "--runs", "6",
            "--workers", "2", "--no-figures", "--no-progress"]
 TOTAL = 2 * 2 * 6

@@ -1,0 +1,40 @@
+"""tlqr-drake: decoupled feedback (T-LQR, T-LQR2, MT-LQR) against MPC under actuator noise.
+
+The public API, for building and simulating closed loops in Python and for
+Monte Carlo sweeps. Each name is documented where it is defined:
+
+- ``load_scenario(name_or_path)``: a shipped scenario (``car``, ``three_cars``,
+  ...) or any scenario YAML file, validated; ``parse_scenario(text)`` for text.
+- ``build_closed_loop(scenario, algorithm, epsilon, seed)``: the Drake Diagram
+  (robots with actuator-noise ports, tracking controllers, plan coordinator,
+  running cost, replan trigger) and a context ready to simulate.
+- ``simulate(scenario, algorithm, epsilon, seed)``: build and run one closed
+  loop; returns a ``SimulationResult`` (states, controls, costs, replans).
+- ``run_sweep(scenario, SweepRequest(...), store_path, executor)``: the
+  algorithm x epsilon x run grid into an SQLite store that resumes.
+- ``RobotModel`` and ``register_model(model)``: bring your own robot (one
+  discrete-time step function).
+- ``ALGORITHMS``: the algorithm registry (``tlqr``, ``tlqr2``, ``mpc``, ...).
+- ``compare_algorithms`` / ``run_example``: every algorithm on the same noise, the
+  examples' one command line.
+"""
+
+from tlqr_drake.core.algorithms import ALGORITHMS, PAPER_ALGORITHMS, Algorithm, get_algorithm
+from tlqr_drake.core.models import RobotModel, get_model, register_model
+from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
+from tlqr_drake.core.scenario import Scenario, ScenarioError, list_scenarios, load_scenario, parse_scenario
+from tlqr_drake.cli.compare import compare_algorithms, run_example
+from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
+from tlqr_drake.diagrams.simulate import SimulationResult, simulate
+from tlqr_drake.montecarlo.executors import InlineExecutor, make_executor
+from tlqr_drake.montecarlo.sweep import SweepOutcome, SweepRequest, run_sweep
+
+__all__ = [
+    "ALGORITHMS", "PAPER_ALGORITHMS", "Algorithm", "get_algorithm",
+    "RobotModel", "get_model", "register_model",
+    "NominalPlanner", "Plan", "PlanningError",
+    "Scenario", "ScenarioError", "list_scenarios", "load_scenario", "parse_scenario",
+    "compare_algorithms", "run_example",
+    "ClosedLoop", "build_closed_loop", "SimulationResult", "simulate",
+    "InlineExecutor", "make_executor", "SweepOutcome", "SweepRequest", "run_sweep",
+]

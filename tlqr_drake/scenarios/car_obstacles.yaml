@@ -36,4 +36,4 @@ trigger:
   threshold: 0.02           # J_thresh = 2% (figure captions)
   criterion: two_sided
   reference: initial
-short_horizon: 7            # H_c for MPC-SH (figure captions)
+control_horizon: 7            # H_c for MPC-SH (figure captions)

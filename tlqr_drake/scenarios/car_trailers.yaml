@@ -25,4 +25,4 @@ trigger:
   threshold: 0.02           # J_thresh = 2%, as for the car (figure captions)
   criterion: two_sided      # the reference code's test
   reference: initial
-short_horizon: 7            # H_c for MPC-SH, as for the car (figure captions)
+control_horizon: 7            # H_c for MPC-SH, as for the car (figure captions)

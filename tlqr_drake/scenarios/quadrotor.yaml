@@ -38,7 +38,7 @@ trigger:
   threshold: 0.05
   criterion: two_sided      # the reference code's test
   reference: initial
-short_horizon: 7            # H_c for MPC-SH, as for the car (figure captions)
+control_horizon: 7            # H_c for MPC-SH, as for the car (figure captions)
 solvers:
   # Ipopt (limited-memory Hessian, the only one Drake's interface allows) gets
   # to the optimum of this 12-state problem but then stalls in its line search

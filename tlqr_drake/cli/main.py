@@ -7,20 +7,20 @@ import json
 import sys
 from pathlib import Path
 
-from tlqr_drake import sweep_cli
-from tlqr_drake.algorithms import ALGORITHMS
+from tlqr_drake.cli import sweep as sweep_commands
+from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.planner import PlanningError
+from tlqr_drake.core.scenario import list_scenarios, load_scenario
+from tlqr_drake.diagrams.simulate import simulate
+from tlqr_drake.plotting.paths import save_paths_figure
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from tlqr_drake.diagrams.simulate import simulate
-    from tlqr_drake.path_figure import save_paths_figure
-    from tlqr_drake.planner import PlanningError
-    from tlqr_drake.scenario import load_scenario
-
     try:
         scenario = load_scenario(args.scenario)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
-                          threshold=args.threshold, horizon=args.horizon)
+                          threshold=args.threshold,
+                          control_horizon=args.control_horizon)
     except PlanningError as error:
         print(f"tlqr-drake simulate: the nominal plan failed: {error}", file=sys.stderr)
         return 1
@@ -58,8 +58,6 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _scenarios(args: argparse.Namespace) -> int:
-    from tlqr_drake.scenario import list_scenarios, load_scenario
-
     for name in list_scenarios():
         s = load_scenario(name)
         print(f"{name:<16} {s.model.name:<13} M={s.num_agents}  T={s.horizon}  "
@@ -82,7 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, default=0, help="noise seed in [0, 2^32 - 1]")
     sim.add_argument("--threshold", type=float, default=None,
                      help="override J_thresh (relative cost deviation, e.g. 0.02)")
-    sim.add_argument("--horizon", type=int, default=None, help="override H_c for MPC-SH")
+    sim.add_argument("--control-horizon", "--horizon", dest="control_horizon", type=int,
+                     default=None, help="override H_c, the plan length of MPC-SH "
+                                        "(--horizon is the old name)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", default=None, help="path of the PNG path figure")
     sim.set_defaults(func=_simulate)
@@ -90,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")
     listing.set_defaults(func=_scenarios)
 
-    sweep_cli.register(commands)
+    sweep_commands.register(commands)
     return parser
 
 

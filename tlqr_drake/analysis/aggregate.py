@@ -82,12 +82,12 @@ def paired_difference(
 
 @dataclass(frozen=True)
 class CellSummary:
-    """One (algorithm, epsilon, threshold, horizon) cell of the sweep."""
+    """One (algorithm, epsilon, threshold, control_horizon) cell of the sweep."""
 
     algorithm: str
     epsilon: float
     threshold: float
-    horizon: int
+    control_horizon: int
     n_ok: int
     n_failed: int
     n_diverged: int
@@ -98,7 +98,7 @@ class CellSummary:
         """One row for CSV: estimates spread into ``<metric>_<field>`` columns."""
         row: dict[str, Any] = {
             "algorithm": self.algorithm, "epsilon": self.epsilon,
-            "threshold": self.threshold, "horizon": self.horizon,
+            "threshold": self.threshold, "control_horizon": self.control_horizon,
             "n_ok": self.n_ok, "n_failed": self.n_failed, "n_diverged": self.n_diverged,
         }
         for name, est in self.metrics.items():
@@ -122,12 +122,12 @@ def summarize(
 
     Only runs with status 'ok' enter the estimates; failed and diverged runs are
     counted. The reference cell of a cell is the reference algorithm's cell at
-    the same epsilon, threshold and horizon, or, when the study did not run
+    the same epsilon, threshold and control_horizon, or, when the study did not run
     the reference there, its largest cell at the same epsilon (MPC's result does
     not depend on the trigger threshold).
 
     Args:
-        rows: run rows with keys algorithm, epsilon, threshold, horizon, run,
+        rows: run rows with keys algorithm, epsilon, threshold, control_horizon, run,
             status and the SUMMARY_METRICS.
         algorithm_order: preferred order of algorithms in the output.
         reference: algorithm the paired differences are taken against.
@@ -144,7 +144,7 @@ def summarize(
     order = {name: i for i, name in enumerate(algorithm_order)}
     summaries = []
     for key in sorted(cells, key=lambda k: (k[2], k[3], order.get(k[0], len(order)), k[0], k[1])):
-        algorithm, epsilon, threshold, horizon = key
+        algorithm, epsilon, threshold, control_horizon = key
         cell_rows = cells[key]
         statuses = [r["status"] for r in cell_rows]
         present = [m for m in TEAM_METRICS
@@ -158,7 +158,7 @@ def summarize(
                                            by_run(reference_rows, m), confidence)
                       for m in PAIRED_METRICS}
         summaries.append(CellSummary(
-            algorithm=algorithm, epsilon=epsilon, threshold=threshold, horizon=horizon,
+            algorithm=algorithm, epsilon=epsilon, threshold=threshold, control_horizon=control_horizon,
             n_ok=statuses.count("ok"), n_failed=statuses.count("failed"),
             n_diverged=statuses.count("diverged"), metrics=metrics,
             versus_reference=versus))
@@ -167,12 +167,12 @@ def summarize(
 
 def _cell_key(row: Mapping[str, Any]) -> tuple[str, float, float, int]:
     return (row["algorithm"], round(float(row["epsilon"]), 6),
-            round(float(row["threshold"]), 6), int(row["horizon"]))
+            round(float(row["threshold"]), 6), int(row["control_horizon"]))
 
 
 def _reference_rows(cells: Mapping[tuple, list], key: tuple, reference: str):
-    algorithm, epsilon, threshold, horizon = key
-    exact = cells.get((reference, epsilon, threshold, horizon))
+    algorithm, epsilon, threshold, control_horizon = key
+    exact = cells.get((reference, epsilon, threshold, control_horizon))
     if exact is not None:
         return exact
     candidates = [rows for k, rows in cells.items() if k[0] == reference and k[1] == epsilon]
@@ -199,7 +199,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         labels: algorithm name -> display label (e.g. "mpc-sh" -> "MPC-SH").
     """
     labels = labels or {}
-    studied = len({(s.threshold, s.horizon) for s in summaries}) > 1
+    studied = len({(s.threshold, s.control_horizon) for s in summaries}) > 1
     team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
     head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
         "runs ok", "J/Jbar mean ± std", "J/Jbar 95% CI", "replans mean",
@@ -214,7 +214,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
             (f" ({s.n_diverged} diverged)" if s.n_diverged else "")
         cells = [labels.get(s.algorithm, s.algorithm), f"{s.epsilon:g}"]
         if studied:
-            cells += [f"{s.threshold:g}", f"{s.horizon}"]
+            cells += [f"{s.threshold:g}", f"{s.control_horizon}"]
         cells += [runs_ok, f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
                   _num(replans.mean, 2), f"{_num(time_s.mean)} {_interval(time_s)}",
                   "—" if diff is None else f"{_signed(diff.mean)} {_interval(diff, signed=True)}"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tlqr_drake.models.base import RobotModel
+from tlqr_drake.core.models.base import RobotModel
 
 
 def car_step(x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:

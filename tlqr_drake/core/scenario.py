@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
-from tlqr_drake.models import RobotModel, get_model
+from tlqr_drake.core.models import RobotModel, get_model
 
 
 class ScenarioError(ValueError):
@@ -139,7 +139,7 @@ class ScenarioSpec:
     obstacles: ObstacleSpec = field(default_factory=ObstacleSpec)
     interagent: InteragentSpec = field(default_factory=InteragentSpec)
     trigger: TriggerSpec = field(default_factory=TriggerSpec)
-    short_horizon: int = 7
+    control_horizon: int = 7
     solvers: SolverSettings = field(default_factory=SolverSettings)
 
 
@@ -186,7 +186,7 @@ class Scenario:
     interagent_scale: float
     interagent_radius: float
     trigger: TriggerSpec
-    short_horizon: int
+    control_horizon: int
     solvers: SolverSettings
 
     @property
@@ -261,8 +261,8 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
         raise ScenarioError(f"dt: must be > 0 seconds, got {spec.dt}")
     if spec.horizon < 1:
         raise ScenarioError(f"horizon: must be >= 1 steps, got {spec.horizon}")
-    if not 1 <= spec.short_horizon:
-        raise ScenarioError(f"short_horizon: must be >= 1 steps, got {spec.short_horizon}")
+    if not 1 <= spec.control_horizon:
+        raise ScenarioError(f"control_horizon: must be >= 1 steps, got {spec.control_horizon}")
 
     if not spec.agents:
         raise ScenarioError("agents: a team needs at least one agent, got none")
@@ -336,7 +336,7 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
         obstacle_scale=float(spec.obstacles.scale), obstacles=tuple(obstacles),
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
-        trigger=trigger, short_horizon=int(spec.short_horizon), solvers=spec.solvers)
+        trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
 
 
 def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:

@@ -4,7 +4,7 @@ Why SQLite: one file a user can copy, query and version, with atomic commits.
 The parent process is the only writer and commits each run (its row and its
 series together) in one transaction as it finishes, so a sweep killed at any
 instant leaves only whole runs behind; the unique key (scenario hash,
-algorithm, epsilon, run, threshold, horizon) lets a rerun skip them and makes a
+algorithm, epsilon, run, threshold, control_horizon) lets a rerun skip them and makes a
 second insert of the same run a no-op, never a duplicate.
 """
 
@@ -18,10 +18,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
-from tlqr_drake.grid import RunSpec, value_key
+from tlqr_drake.montecarlo.grid import RunSpec, value_key
 
 FORMAT_NAME = "tlqr-drake-results"
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 STATUSES = ("ok", "failed", "diverged")
 
 #: Scalar metric columns of the runs table, in export order.
@@ -43,7 +43,7 @@ CREATE TABLE sweeps (
     scenario_hash TEXT NOT NULL,
     scenario_text TEXT NOT NULL,
     default_threshold REAL NOT NULL,
-    default_horizon INTEGER NOT NULL,
+    default_control_horizon INTEGER NOT NULL,
     package_version TEXT NOT NULL,
     drake_version TEXT NOT NULL,
     code_digest TEXT NOT NULL,
@@ -62,7 +62,7 @@ CREATE TABLE runs (
     run INTEGER NOT NULL,
     threshold REAL NOT NULL,
     threshold_key INTEGER NOT NULL,
-    horizon INTEGER NOT NULL,
+    control_horizon INTEGER NOT NULL,
     seed INTEGER NOT NULL,
     status TEXT NOT NULL CHECK (status IN {STATUSES!r}),
     {", ".join(f"{c} {'INTEGER' if c in _INTEGER_METRICS else 'REAL'}" for c in METRIC_COLUMNS)},
@@ -70,7 +70,7 @@ CREATE TABLE runs (
     metrics TEXT,
     error TEXT,
     finished_at TEXT NOT NULL,
-    UNIQUE (scenario_hash, algorithm, epsilon_key, run, threshold_key, horizon)
+    UNIQUE (scenario_hash, algorithm, epsilon_key, run, threshold_key, control_horizon)
 );
 CREATE TABLE series (
     run_id INTEGER PRIMARY KEY REFERENCES runs(id),
@@ -104,7 +104,7 @@ class Manifest:
     scenario_hash: str
     scenario_text: str
     default_threshold: float
-    default_horizon: int
+    default_control_horizon: int
     package_version: str
     drake_version: str
     solver_options: Mapping[str, Any]
@@ -198,12 +198,12 @@ class ResultsStore:
         with self._db:
             cursor = self._db.execute(
                 "INSERT INTO sweeps (created_at, scenario_name, scenario_hash, "
-                "scenario_text, default_threshold, default_horizon, package_version, "
+                "scenario_text, default_threshold, default_control_horizon, package_version, "
                 "drake_version, code_digest, solver_options, base_seed, grid, command) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (_now(), manifest.scenario_name, manifest.scenario_hash,
                  manifest.scenario_text, float(manifest.default_threshold),
-                 int(manifest.default_horizon), manifest.package_version,
+                 int(manifest.default_control_horizon), manifest.package_version,
                  manifest.drake_version, manifest.code_digest,
                  _dumps(manifest.solver_options),
                  int(manifest.base_seed), _dumps(manifest.grid), manifest.command))
@@ -232,13 +232,13 @@ class ResultsStore:
         with self._db:
             cursor = self._db.execute(
                 "INSERT INTO runs (sweep_id, scenario_hash, algorithm, epsilon, "
-                "epsilon_key, run, threshold, threshold_key, horizon, seed, status, "
+                "epsilon_key, run, threshold, threshold_key, control_horizon, seed, status, "
                 f"{', '.join(METRIC_COLUMNS)}, noise_sha256, metrics, error, finished_at) "
                 f"VALUES ({', '.join('?' * (15 + len(METRIC_COLUMNS)))}) "
                 "ON CONFLICT DO NOTHING",
                 (sweep_id, scenario_hash, spec.algorithm, spec.epsilon,
                  value_key(spec.epsilon), spec.run, spec.threshold,
-                 value_key(spec.threshold), spec.horizon, spec.seed, record.status,
+                 value_key(spec.threshold), spec.control_horizon, spec.seed, record.status,
                  *values, record.noise_sha256, _dumps(_jsonable(record.metrics)),
                  record.error, _now()))
             if cursor.rowcount != 1:
@@ -266,7 +266,7 @@ class ResultsStore:
     def finished_keys(self, scenario_hash: str) -> set[tuple[str, int, int, int, int]]:
         """Keys (as RunSpec.key) of every stored run of a scenario."""
         rows = self._db.execute(
-            "SELECT algorithm, epsilon_key, run, threshold_key, horizon FROM runs "
+            "SELECT algorithm, epsilon_key, run, threshold_key, control_horizon FROM runs "
             "WHERE scenario_hash = ?", (scenario_hash,))
         return {tuple(row) for row in rows}
 

@@ -20,24 +20,26 @@ from typing import Any, Sequence
 
 from tqdm import tqdm
 
-from tlqr_drake.grid import RunSpec, build_grid, canonical
-from tlqr_drake.store import Manifest, ResultsStore, RunRecord
-from tlqr_drake.worker import ScenarioSource, run_task
+from tlqr_drake import diagrams, systems
+from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.montecarlo.grid import RunSpec, build_grid, canonical
+from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord
+from tlqr_drake.montecarlo.worker import ScenarioSource, run_task
 
 RESULTS_FILE = "results.sqlite"
 
 
 @dataclass(frozen=True)
 class SweepRequest:
-    """What the user asked for. None thresholds / horizons mean the scenario's.
+    """What the user asked for. None thresholds / control_horizons mean the scenario's.
 
     Args:
         algorithms: registry names, e.g. ("tlqr", "tlqr2", "mpc", "mpc-sh").
         epsilons: noise levels, >= 0.
-        runs: Monte Carlo runs per (algorithm, epsilon, threshold, horizon).
+        runs: Monte Carlo runs per (algorithm, epsilon, threshold, control_horizon).
         base_seed: the seed every run's seed derives from.
         thresholds: J_thresh values (relative) for a threshold study.
-        horizons: H_c values (steps) for a horizon study.
+        control_horizons: H_c values (steps) for an H_c study.
     """
 
     algorithms: Sequence[str]
@@ -45,7 +47,7 @@ class SweepRequest:
     runs: int
     base_seed: int = 0
     thresholds: Sequence[float] | None = None
-    horizons: Sequence[int] | None = None
+    control_horizons: Sequence[int] | None = None
 
     def grid(self, scenario: Any) -> list[RunSpec]:
         """Every run of the sweep, with the scenario's defaults filled in.
@@ -57,21 +59,17 @@ class SweepRequest:
             algorithms=self.algorithms, epsilons=self.epsilons, runs=self.runs,
             base_seed=self.base_seed,
             thresholds=self.thresholds or [scenario.trigger.threshold],
-            horizons=self.horizons or [scenario.short_horizon],
+            control_horizons=self.control_horizons or [scenario.control_horizon],
             default_threshold=scenario.trigger.threshold,
-            default_horizon=scenario.short_horizon,
-            uses_threshold=_uses_threshold, uses_horizon=_uses_horizon)
+            default_control_horizon=scenario.control_horizon,
+            uses_threshold=_uses_threshold, uses_control_horizon=_uses_control_horizon)
 
 
 def _uses_threshold(algorithm: str) -> bool:
-    from tlqr_drake.algorithms import get_algorithm
-
     return get_algorithm(algorithm).replan == "threshold"
 
 
-def _uses_horizon(algorithm: str) -> bool:
-    from tlqr_drake.algorithms import get_algorithm
-
+def _uses_control_horizon(algorithm: str) -> bool:
     return bool(get_algorithm(algorithm).short_horizon)
 
 
@@ -104,14 +102,14 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
         "num_agents": int(scenario.num_agents),
         "horizon": int(scenario.horizon),
         "thresholds": list(request.thresholds or [scenario.trigger.threshold]),
-        "horizons": list(request.horizons or [scenario.short_horizon]),
+        "control_horizons": list(request.control_horizons or [scenario.control_horizon]),
         "seed_rule": "SeedSequence([base_seed, round(epsilon*1e6), run]) -> uint32",
     }
     return Manifest(
         scenario_name=scenario.name, scenario_hash=scenario.hash,
         scenario_text=scenario.text,
         default_threshold=float(scenario.trigger.threshold),
-        default_horizon=int(scenario.short_horizon),
+        default_control_horizon=int(scenario.control_horizon),
         package_version=_version("tlqr-drake"), drake_version=_version("drake"),
         solver_options=solver_options, base_seed=request.base_seed, grid=grid,
         command=command, code_digest=code_digest())
@@ -123,13 +121,9 @@ def code_digest() -> str:
     Recorded with every sweep, so that resuming a sweep with changed code is
     noticed instead of silently mixing runs of two versions.
     """
-    import tlqr_drake
-    import tlqr_drake.diagrams
-    import tlqr_drake.systems
-
+    package_root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    for package in (tlqr_drake, tlqr_drake.systems, tlqr_drake.diagrams):
-        root = Path(package.__file__).parent
+    for root in (package_root, Path(systems.__file__).parent, Path(diagrams.__file__).parent):
         for path in sorted(root.rglob("*.py")):
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(path.read_bytes())
@@ -153,7 +147,7 @@ def run_sweep(
         scenario: a loaded Scenario (its text and hash travel to the workers).
         request: the grid.
         store_path: the SQLite results file (created when absent).
-        executor: where runs execute (see ``tlqr_drake.executors``).
+        executor: where runs execute (see ``tlqr_drake.montecarlo.executors``).
         command: the command line, recorded in the manifest.
         executor_description: recorded in the outcome, for the summary line.
         progress: show a tqdm bar with an ETA on stderr.

@@ -20,8 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from tlqr_drake.grid import RunSpec
-from tlqr_drake.store import RunRecord
+from tlqr_drake.core.scenario import parse_scenario
+from tlqr_drake.diagrams.simulate import simulate
+from tlqr_drake.montecarlo.grid import RunSpec
+from tlqr_drake.montecarlo.store import RunRecord
 
 #: Metrics that are per-step series; they go to the store's side table.
 SERIES_METRICS = ("planning_time_per_step", "replan_steps")
@@ -49,8 +51,6 @@ def rebuild_scenario(source: ScenarioSource) -> Any:
     The hash check makes sure a remote worker ran exactly the scenario
     recorded in the manifest.
     """
-    from tlqr_drake.scenario import parse_scenario
-
     scenario = parse_scenario(source.text, name=source.name)
     if scenario.hash != source.hash:
         raise RuntimeError(
@@ -74,7 +74,7 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
     try:
         scenario = rebuild_scenario(source)
         result = _simulate(scenario, spec.algorithm, spec.epsilon, spec.seed,
-                          threshold=spec.threshold, horizon=spec.horizon)
+                          threshold=spec.threshold, control_horizon=spec.control_horizon)
         metrics = dict(result.metrics())
         series = {name: metrics.pop(name, None) for name in SERIES_METRICS}
         series["path"] = _positions(result.states)
@@ -93,9 +93,7 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
 
 
 def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
-    """The closed loop, imported on first use (workers pay Drake's import once)."""
-    from tlqr_drake.diagrams.simulate import simulate
-
+    """One closed-loop run (a seam the executor tests replace)."""
     return simulate(scenario, algorithm, epsilon, seed, **overrides)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
-from tlqr_drake.scenario import Scenario
+from tlqr_drake.core.scenario import Scenario
 
 
 def linearize(scenario: Scenario, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -10,11 +10,11 @@ import csv
 from pathlib import Path
 from typing import Any, Sequence
 
-from tlqr_drake.store import ResultsStore
+from tlqr_drake.montecarlo.store import ResultsStore
 
 BASE_COLUMNS = (
     "algorithm", "epsilon", "run", "seed", "J", "Jbar", "cost_ratio", "replans",
-    "planning_time_s", "status", "threshold", "horizon", "wall_time_s",
+    "planning_time_s", "status", "threshold", "control_horizon", "wall_time_s",
     "final_goal_error", "solver_failures", "error", "scenario_hash", "noise_sha256",
 )
 #: Columns only multi-agent scenarios fill; exported when any run has them.

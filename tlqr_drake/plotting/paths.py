@@ -5,14 +5,19 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Ellipse
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Ellipse  # noqa: E402
+from tlqr_drake.core.scenario import Scenario
 
-from tlqr_drake.scenario import Scenario  # noqa: E402
+
+def new_figure(**kwargs) -> Figure:
+    """A Figure on the Agg canvas: headless, and the global backend is left alone."""
+    figure = Figure(**kwargs)
+    FigureCanvasAgg(figure)
+    return figure
 
 
 def draw_obstacles(ax, scenario: Scenario) -> None:
@@ -57,7 +62,8 @@ def save_paths_figure(path: Path, scenario: Scenario,
                       runs: Sequence[tuple[str, np.ndarray]], nominal: np.ndarray,
                       title: str) -> Path:
     """One axes with several labelled runs over the nominal; writes a PNG."""
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig = new_figure(figsize=(5.5, 5.5))
+    ax = fig.subplots()
     draw_obstacles(ax, scenario)
     for k, (label, states) in enumerate(runs):
         draw_run(ax, scenario, states, label, color=f"C{k}",
@@ -72,5 +78,4 @@ def save_paths_figure(path: Path, scenario: Scenario,
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
     return path

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tlqr_drake.scenario import Scenario
+from tlqr_drake.core.scenario import Scenario
 
 
 def obstacle_penalty(position: np.ndarray, scenario: Scenario):

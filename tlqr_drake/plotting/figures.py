@@ -7,7 +7,6 @@ builder returns the Figure so tests can inspect its lines and labels.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -15,21 +14,16 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from tlqr_drake.aggregate import CellSummary, summarize
-from tlqr_drake.algorithms import ALGORITHMS
-from tlqr_drake.path_figure import draw_obstacles
-from tlqr_drake.scenario import ScenarioError, parse_scenario
-from tlqr_drake.store import ResultsStore
+from tlqr_drake.analysis.aggregate import CellSummary
+from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
+from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.plotting.paths import draw_obstacles
+from tlqr_drake.core.scenario import ScenarioError, parse_scenario
+from tlqr_drake.montecarlo.store import ResultsStore
 
 EPSILON_LABEL = "noise level ε"
 COST_LABEL = "J / J̄"
 DETAIL_MAX_EPSILON = 0.4
-def algorithm_label(name: str, num_agents: int = 1) -> str:
-    """The registry's display name (MT- prefix for teams); the name if unknown."""
-    entry = ALGORITHMS.get(name)
-    return entry.display_name(num_agents) if entry is not None else name
-
-
 def _new_figure(columns: int = 1, rows: int = 1, width: float = 5.0, height: float = 3.6):
     figure = Figure(figsize=(width * columns, height * rows), layout="constrained")
     FigureCanvasAgg(figure)
@@ -57,7 +51,7 @@ def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1) -> 
     """J/Jbar against epsilon, mean and ±1 std band: full range and 0-0.4 detail.
 
     Args:
-        summaries: the default-setting cells (one threshold and horizon).
+        summaries: the default-setting cells (one threshold and control_horizon).
     """
     figure, axes = _new_figure(columns=2)
     for ax, detail in zip(axes[0], (False, True)):
@@ -153,7 +147,7 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
     the paper.
 
     Args:
-        summaries: every cell of a --thresholds / --horizons study.
+        summaries: every cell of a --thresholds / --control-horizons study.
         epsilons: the noise levels to show, one row each (paper: 0.1 and 0.7).
     """
     figure, axes = _new_figure(columns=2, rows=len(epsilons))
@@ -161,24 +155,24 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
         cells = [c for c in summaries if abs(c.epsilon - epsilon) < 1e-9]
         groups: dict[tuple[str, int], list[CellSummary]] = {}
         for cell in cells:
-            groups.setdefault((cell.algorithm, cell.horizon), []).append(cell)
+            groups.setdefault((cell.algorithm, cell.control_horizon), []).append(cell)
         # One colour per H_c, shared by the line (thresholds) and the marker
-        # (an every-step replanner at J_thresh = 0) of that horizon.
+        # (an every-step replanner at J_thresh = 0) of that control_horizon.
         colours = {h: f"C{k}" for k, h in enumerate(sorted({h for _, h in groups}))}
-        for (algorithm, horizon), group in sorted(groups.items()):
+        for (algorithm, control_horizon), group in sorted(groups.items()):
             group.sort(key=lambda c: c.threshold)
             # A full-horizon algorithm ignores H_c: its plans reach the end.
-            uses_horizon = algorithm in ALGORITHMS and ALGORITHMS[algorithm].short_horizon
+            uses_control_horizon = algorithm in ALGORITHMS and ALGORITHMS[algorithm].short_horizon
             label = (f"{algorithm_label(algorithm, num_agents)}, "
-                     + (f"H_c = {horizon}" if uses_horizon else "H_c = T - t"))
+                     + (f"H_c = {control_horizon}" if uses_control_horizon else "H_c = T - t"))
             for ax, metric in zip(row, ("cost_ratio", "planning_time_s")):
                 means = [c.metrics[metric].mean for c in group]
                 if len(group) > 1:
                     ax.plot([100 * c.threshold for c in group], means, marker="o",
-                            markersize=3, label=label, color=colours[horizon])
+                            markersize=3, label=label, color=colours[control_horizon])
                 else:
                     ax.plot([0.0], means, linestyle="none", marker="s", label=label,
-                            color=colours[horizon])
+                            color=colours[control_horizon])
         for ax, ylabel in zip(row, (COST_LABEL, "total planning time (s)")):
             ax.set_xlabel("J_thresh (%)")
             ax.set_ylabel(ylabel)
@@ -186,33 +180,6 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
             ax.grid(alpha=0.3)
             ax.legend(fontsize="small")
     return figure
-
-
-@dataclass(frozen=True)
-class FigureInputs:
-    """What the figures need, read once from a store."""
-
-    summaries: list[CellSummary]
-    default_cells: list[CellSummary]
-    study: bool
-    rows: list[dict[str, Any]]
-    algorithms: list[str]
-    num_agents: int
-
-
-def load_inputs(store: ResultsStore) -> FigureInputs:
-    """Rows and summaries of the latest sweep's scenario."""
-    manifest = store.latest_manifest()
-    rows = store.runs(manifest["scenario_hash"])
-    algorithms = manifest["grid"]["algorithms"]
-    order = algorithms + sorted({r["algorithm"] for r in rows} - set(algorithms))
-    summaries = summarize(rows, algorithm_order=order)
-    default = [c for c in summaries
-               if abs(c.threshold - manifest["default_threshold"]) < 1e-9
-               and c.horizon == manifest["default_horizon"]]
-    study = len({(c.threshold, c.horizon) for c in summaries}) > 1
-    return FigureInputs(summaries, default, study, rows, order,
-                        int(manifest["grid"].get("num_agents", 1)))
 
 
 def _nearest(values: Sequence[float], target: float) -> float | None:
@@ -246,12 +213,12 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         written.append(path)
 
     with ResultsStore(store_path, readonly=True) as store:
-        inputs = load_inputs(store)
+        inputs = load_sweep_data(store)
         m = inputs.num_agents
         manifest = store.latest_manifest()
         default_rows = [r for r in inputs.rows
                         if abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-                        and r["horizon"] == manifest["default_horizon"]
+                        and r["control_horizon"] == manifest["default_control_horizon"]
                         and r["run"] == run and r["status"] == "ok"]
         if inputs.default_cells:
             save(cost_ratio_figure(inputs.default_cells, m), "cost_ratio.png")
@@ -264,7 +231,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
                      if r["algorithm"] == algorithm and r["epsilon"] == epsilon
                      and r["run"] == timing_run and r["status"] == "ok"
                      and abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-                     and r["horizon"] == manifest["default_horizon"]]
+                     and r["control_horizon"] == manifest["default_control_horizon"]]
             series = store.series(match[0]["id"])["planning_time_per_step"] if match else None
             if series:
                 times[algorithm] = series
@@ -288,7 +255,7 @@ def _median_replans_run(rows: Sequence[Mapping[str, Any]], manifest: Mapping[str
                    if r["algorithm"] == algorithm and r["epsilon"] == epsilon
                    and r["status"] == "ok"
                    and abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-                   and r["horizon"] == manifest["default_horizon"]))
+                   and r["control_horizon"] == manifest["default_control_horizon"]))
     return cell[len(cell) // 2][1] if cell else 0
 
 

@@ -19,10 +19,10 @@ from pydrake.symbolic import Polynomial
 from pydrake.solvers import (IpoptSolver, MathematicalProgram, SnoptSolver,
                              SolverOptions)
 
-from tlqr_drake import costs
-from tlqr_drake.gains import plan_gains
-from tlqr_drake.limits import constrain_sequence
-from tlqr_drake.scenario import Scenario, SolverSpec
+from tlqr_drake.core import costs
+from tlqr_drake.core.gains import plan_gains
+from tlqr_drake.core.limits import constrain_sequence
+from tlqr_drake.core.scenario import Scenario, SolverSpec
 
 
 class PlanningError(RuntimeError):
@@ -216,7 +216,7 @@ class NominalPlanner:
 
     def plan(self, x0: np.ndarray, u_prev: np.ndarray, start_step: int, horizon: int,
              guess_states: np.ndarray, guess_controls: np.ndarray, role: str,
-             with_gains: bool, cost_at_start: float = 0.0) -> Plan:
+             feedback: bool, cost_at_start: float = 0.0) -> Plan:
         """Solve, re-roll the states with the dynamics, and design the gains.
 
         The wall time counts the solve, the rollout and the gains, not the
@@ -230,7 +230,7 @@ class NominalPlanner:
         controls = constrain_sequence(controls, u_prev, s.control_lower, s.control_upper,
                                       s.rate_limit)
         states = rollout(s, x0, controls)
-        if with_gains:
+        if feedback:
             gains = plan_gains(self.scenario, states, controls)
         else:
             gains = np.zeros(controls.shape + (states.shape[2],))
@@ -239,7 +239,7 @@ class NominalPlanner:
                     cost_at_start=float(cost_at_start),
                     solve_time_s=time.perf_counter() - start, solver=name)
 
-    def nominal(self, with_gains: bool = True, horizon: int | None = None) -> Plan:
+    def nominal(self, feedback: bool = True, horizon: int | None = None) -> Plan:
         """The first plan from the scenario's starts, with the ``initial`` solver.
 
         The initial guess holds every agent at its start with zero controls.
@@ -249,10 +249,10 @@ class NominalPlanner:
         M, m = s.num_agents, s.model.num_inputs
         guess_states = np.repeat(s.starts[None], H + 1, axis=0)
         return self.plan(s.starts, np.zeros((M, m)), 0, H, guess_states,
-                         np.zeros((H, M, m)), "initial", with_gains)
+                         np.zeros((H, M, m)), "initial", feedback)
 
     def replan(self, previous: Plan, step: int, x: np.ndarray, u_prev: np.ndarray,
-               horizon: int, with_gains: bool, cost_at_start: float) -> Plan:
+               horizon: int, feedback: bool, cost_at_start: float) -> Plan:
         """Re-solve from state x at absolute ``step``, warm-started from ``previous``.
 
         The guess is the previous plan shifted to ``step`` (its last control
@@ -264,7 +264,7 @@ class NominalPlanner:
         guess_states = np.concatenate(
             [x[None], previous.states[np.minimum(index + 1, previous.horizon)]])
         return self.plan(x, u_prev, step, horizon, guess_states, guess_controls, "replan",
-                         with_gains, cost_at_start)
+                         feedback, cost_at_start)
 
 
 def _is_affine(expression) -> bool:

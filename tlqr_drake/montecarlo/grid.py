@@ -55,8 +55,8 @@ def run_seed(base_seed: int, epsilon: float, run: int) -> int:
 class RunSpec:
     """One cell of the grid: everything a worker needs besides the scenario.
 
-    ``threshold`` and ``horizon`` are the effective values (the scenario's
-    J_thresh and H_c unless a ``--thresholds`` / ``--horizons`` study overrides
+    ``threshold`` and ``control_horizon`` are the effective values (the scenario's
+    J_thresh and H_c unless a ``--thresholds`` / ``--control-horizons`` study overrides
     them), so a default sweep and a study that includes the defaults share runs.
     """
 
@@ -65,13 +65,13 @@ class RunSpec:
     run: int
     seed: int
     threshold: float
-    horizon: int
+    control_horizon: int
 
     @property
     def key(self) -> tuple[str, int, int, int, int]:
         """Identity inside one scenario (the store adds the scenario hash)."""
         return (self.algorithm, value_key(self.epsilon), self.run,
-                value_key(self.threshold), int(self.horizon))
+                value_key(self.threshold), int(self.control_horizon))
 
 
 def build_grid(
@@ -81,11 +81,11 @@ def build_grid(
     runs: int,
     base_seed: int,
     thresholds: Sequence[float],
-    horizons: Sequence[int],
+    control_horizons: Sequence[int],
     default_threshold: float | None = None,
-    default_horizon: int | None = None,
+    default_control_horizon: int | None = None,
     uses_threshold: Callable[[str], bool] = lambda algorithm: True,
-    uses_horizon: Callable[[str], bool] = lambda algorithm: True,
+    uses_control_horizon: Callable[[str], bool] = lambda algorithm: True,
 ) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order (epsilon, run, then the rest).
 
@@ -100,33 +100,33 @@ def build_grid(
         runs: runs per cell, >= 1.
         base_seed: the sweep's seed, >= 0.
         thresholds: J_thresh values (relative, 0.02 = 2%).
-        horizons: H_c values (steps).
+        control_horizons: H_c values (steps).
         default_threshold: J_thresh of algorithms that ignore it (default: the
             first of ``thresholds``).
-        default_horizon: H_c of algorithms that ignore it (default: the first
-            of ``horizons``).
+        default_control_horizon: H_c of algorithms that ignore it (default: the first
+            of ``control_horizons``).
         uses_threshold: whether an algorithm's result depends on J_thresh.
-        uses_horizon: whether an algorithm's result depends on H_c.
+        uses_control_horizon: whether an algorithm's result depends on H_c.
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1 (got {runs})")
     threshold_values = _unique(canonical(t) for t in thresholds)
-    horizon_values = _unique(int(h) for h in horizons)
+    control_horizon_values = _unique(int(h) for h in control_horizons)
     blind_threshold = [canonical(threshold_values[0] if default_threshold is None
                                  else default_threshold)]
-    blind_horizon = [int(horizon_values[0] if default_horizon is None else default_horizon)]
+    blind_control_horizon = [int(control_horizon_values[0] if default_control_horizon is None else default_control_horizon)]
     settings = [
-        (algorithm, threshold, horizon)
+        (algorithm, threshold, control_horizon)
         for algorithm in _unique(algorithms)
         for threshold in (threshold_values if uses_threshold(algorithm) else blind_threshold)
-        for horizon in (horizon_values if uses_horizon(algorithm) else blind_horizon)
+        for control_horizon in (control_horizon_values if uses_control_horizon(algorithm) else blind_control_horizon)
     ]
     specs = []
     for epsilon in _unique(canonical(e) for e in epsilons):
         for run in range(runs):
             seed = run_seed(base_seed, epsilon, run)
-            specs.extend(RunSpec(algorithm, epsilon, run, seed, threshold, horizon)
-                         for algorithm, threshold, horizon in settings)
+            specs.extend(RunSpec(algorithm, epsilon, run, seed, threshold, control_horizon)
+                         for algorithm, threshold, control_horizon in settings)
     return specs
 
 
@@ -189,7 +189,7 @@ def _parse_number(part: str, option: str) -> float:
 
 
 def parse_int_list(text: str, *, option: str, minimum: int = 1) -> list[int]:
-    """Parse ``a,b,c`` into ints >= ``minimum`` (the ``--horizons`` option)."""
+    """Parse ``a,b,c`` into ints >= ``minimum`` (the ``--control-horizons`` option)."""
     values = []
     for part in text.split(","):
         try:

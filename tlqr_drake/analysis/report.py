@@ -10,9 +10,10 @@ import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from tlqr_drake.aggregate import CellSummary, estimate, markdown_table, paired_difference, write_csv
-from tlqr_drake.figures import algorithm_label, load_inputs, write_figures
-from tlqr_drake.store import ResultsStore
+from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table, paired_difference, write_csv
+from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
+from tlqr_drake.core.scenario import parse_scenario
+from tlqr_drake.montecarlo.store import ResultsStore
 
 SUMMARY_CSV = "summary.csv"
 SUMMARY_MD = "summary.md"
@@ -30,7 +31,7 @@ _FIGURE_CAPTIONS = {
 def summary_cells(store_path: Path | str) -> tuple[list[CellSummary], dict[str, str]]:
     """Every cell of the latest sweep's scenario, with the algorithms' labels."""
     with ResultsStore(store_path, readonly=True) as store:
-        inputs = load_inputs(store)
+        inputs = load_sweep_data(store)
     return inputs.summaries, {a: algorithm_label(a, inputs.num_agents) for a in inputs.algorithms}
 
 
@@ -58,15 +59,15 @@ def _nearest_epsilon(rows: Sequence[Mapping[str, Any]], target: float,
     return best if best is not None and abs(best - target) <= tolerance else None
 
 
-def claims_markdown(rows: Sequence[Mapping[str, Any]], horizon: int) -> str:
+def claims_markdown(rows: Sequence[Mapping[str, Any]], steps: int) -> str:
     """The paper's claims for the car (REFERENCE-FACTS.md), measured, with 95% CIs.
 
     Each claim is checked against an explicit criterion on its interval, not on
     the mean alone; claims whose cells the store lacks are left out.
 
     Args:
-        rows: runs at the scenario's default threshold and horizon.
-        horizon: T, the number of steps (MPC replans at each).
+        rows: runs at the scenario's default threshold and H_c.
+        steps: T, the number of steps (MPC replans at each).
     """
     lines = ["| claim | ε | measured (mean [95% CI]) | criterion | holds |",
              "|---|---|---|---|---|"]
@@ -102,8 +103,8 @@ def claims_markdown(rows: Sequence[Mapping[str, Any]], horizon: int) -> str:
         replans = estimate(_cell(rows, "tlqr2", medium, "replans").values())
         lines.append(f"| far fewer replans than MPC's one per step | {medium:g} | "
                      f"T-LQR2 {replans.mean:.3g} [{replans.ci_low:.3g}, {replans.ci_high:.3g}]"
-                     f" vs MPC {horizon} | CI below T/2 | "
-                     f"{'yes' if replans.ci_high < horizon / 2 else 'no'} |")
+                     f" vs MPC {steps} | CI below T/2 | "
+                     f"{'yes' if replans.ci_high < steps / 2 else 'no'} |")
         if _cell(rows, "mpc", medium, "planning_time_s"):
             ours = estimate(_cell(rows, "tlqr2", medium, "planning_time_s").values())
             mpc = estimate(_cell(rows, "mpc", medium, "planning_time_s").values())
@@ -120,18 +121,18 @@ def claims_markdown(rows: Sequence[Mapping[str, Any]], horizon: int) -> str:
         diff = paired_difference(_cell(rows, "mpc-sh", high, "cost_ratio"),
                                  _cell(rows, "mpc", high, "cost_ratio"))
         holds = diff.ci_high <= 0.05 * mpc.mean
-        h_c = next(int(r["horizon"]) for r in rows if r["algorithm"] == "mpc-sh")
+        h_c = next(int(r["control_horizon"]) for r in rows if r["algorithm"] == "mpc-sh")
         lines.append(f"| MPC-SH (H_c = {h_c}) close to full-horizon MPC | {high:g} | "
                      f"(MPC-SH − MPC) / MPC: {fmt(diff, 100 / mpc.mean, '%')} | "
                      f"CI upper bound ≤ +5% | {'yes' if holds else 'no'} |")
     return "\n".join(lines) + "\n" if len(lines) > 2 else ""
 
 
-def write_report(store_path: Path | str, out_dir: Path | str) -> Path:
-    """One Markdown page: what was run, the table, every figure; returns its path."""
+def write_report(store_path: Path | str, out_dir: Path | str,
+                 figures: Sequence[Path] = ()) -> Path:
+    """One Markdown page: what was run, the table, the given figures; returns its path."""
     out_dir = Path(out_dir)
     table = write_summary(store_path, out_dir)
-    figures = write_figures(store_path, out_dir)
     with ResultsStore(store_path, readonly=True) as store:
         manifest = store.latest_manifest()
         rows = store.runs(manifest["scenario_hash"])
@@ -155,8 +156,8 @@ def write_report(store_path: Path | str, out_dir: Path | str) -> Path:
     ]
     claims = claims_markdown(
         [r for r in rows if abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-         and r["horizon"] == manifest["default_horizon"]],
-        horizon=_scenario_horizon(manifest))
+         and r["control_horizon"] == manifest["default_control_horizon"]],
+        steps=_scenario_horizon(manifest))
     if claims:
         lines += ["## The paper's claims, measured", "", claims]
     lines += ["## Figures", ""]
@@ -172,6 +173,4 @@ def _scenario_horizon(manifest: Mapping[str, Any]) -> int:
     """T of the sweep's scenario: recorded in the grid, else parsed from its text."""
     if "horizon" in manifest["grid"]:
         return int(manifest["grid"]["horizon"])
-    from tlqr_drake.scenario import parse_scenario
-
     return int(parse_scenario(manifest["scenario_text"], name=manifest["scenario_name"]).horizon)

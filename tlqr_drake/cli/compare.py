@@ -6,11 +6,11 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from tlqr_drake.algorithms import ALGORITHMS, PAPER_ALGORITHMS
+from tlqr_drake.core.algorithms import ALGORITHMS, PAPER_ALGORITHMS
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
-from tlqr_drake.noise_paths_figure import save_noise_paths_figure
-from tlqr_drake.path_figure import save_paths_figure
-from tlqr_drake.scenario import load_scenario
+from tlqr_drake.plotting.noise_paths import save_noise_paths_figure
+from tlqr_drake.plotting.paths import save_paths_figure
+from tlqr_drake.core.scenario import load_scenario
 
 
 def compare_algorithms(*, scenario: str, epsilon: float, seed: int,

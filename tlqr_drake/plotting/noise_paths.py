@@ -11,15 +11,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from tlqr_drake.algorithms import ALGORITHMS, PAPER_ALGORITHMS  # noqa: E402
-from tlqr_drake.diagrams.simulate import simulate  # noqa: E402
-from tlqr_drake.path_figure import draw_endpoints, draw_obstacles, draw_run  # noqa: E402
-from tlqr_drake.scenario import Scenario  # noqa: E402
+from tlqr_drake.core.algorithms import ALGORITHMS, PAPER_ALGORITHMS
+from tlqr_drake.core.scenario import Scenario
+from tlqr_drake.diagrams.simulate import simulate
+from tlqr_drake.plotting.paths import draw_endpoints, draw_obstacles, draw_run, new_figure
 
 
 def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[float],
@@ -33,8 +28,8 @@ def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[f
         seed: noise seed shared by every run.
         algorithms: registry names, one panel each.
     """
-    fig, axes = plt.subplots(1, len(algorithms), figsize=(4.2 * len(algorithms), 4.4),
-                             sharex=True, sharey=True)
+    fig = new_figure(figsize=(4.2 * len(algorithms), 4.4))
+    axes = fig.subplots(1, len(algorithms), sharex=True, sharey=True, squeeze=False)[0]
     for ax, name in zip(axes, algorithms):
         draw_obstacles(ax, scenario)
         for k, epsilon in enumerate(epsilons):
@@ -51,5 +46,4 @@ def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[f
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
     return path

@@ -13,12 +13,16 @@ import shlex
 import sys
 from pathlib import Path
 
-from tlqr_drake.algorithms import PAPER_ALGORITHMS
-from tlqr_drake.executors import (
+from tlqr_drake.analysis import export
+from tlqr_drake.analysis.report import write_report, write_summary
+from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
+from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
-from tlqr_drake.grid import parse_float_list, parse_int_list
-from tlqr_drake.store import StoreError, check_store
-from tlqr_drake.sweep import RESULTS_FILE, SweepRequest, run_sweep
+from tlqr_drake.montecarlo.grid import parse_float_list, parse_int_list
+from tlqr_drake.montecarlo.store import StoreError, check_store
+from tlqr_drake.montecarlo.sweep import RESULTS_FILE, SweepRequest, run_sweep
+from tlqr_drake.plotting.figures import write_figures
 
 DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
 
@@ -54,8 +58,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="base seed; a run's seed derives from (seed, epsilon, run)")
     sweep.add_argument("--thresholds", type=_option_type(_thresholds, "--thresholds"),
                        default=None, help="J_thresh values for a study, e.g. 0,0.02,0.05")
-    sweep.add_argument("--horizons", type=_option_type(_horizons, "--horizons"),
-                       default=None, help="H_c values for a study, e.g. 3,7,35")
+    sweep.add_argument("--control-horizons", "--horizons", dest="control_horizons",
+                       type=_option_type(_control_horizons, "--control-horizons"),
+                       default=None, help="H_c values for a study, e.g. 3,7,35 "
+                                          "(--horizons is the old name)")
     sweep.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed (default: skip them)")
     sweep.add_argument("--start-method", choices=START_METHODS, default="spawn",
@@ -103,7 +109,7 @@ def _thresholds(text: str, option: str) -> list[float]:
     return parse_float_list(text, option=option, minimum=0.0)
 
 
-def _horizons(text: str, option: str) -> list[int]:
+def _control_horizons(text: str, option: str) -> list[int]:
     return parse_int_list(text, option=option, minimum=1)
 
 
@@ -126,8 +132,6 @@ def _int_at_least(text: str, option: str, minimum: int) -> int:
 
 
 def _algorithms(text: str, option: str) -> list[str]:
-    from tlqr_drake.algorithms import get_algorithm
-
     names = [name.strip() for name in text.split(",")]
     for name in names:
         get_algorithm(name)
@@ -153,8 +157,6 @@ def _store_path(directory: Path, command: str) -> Path:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Validate everything, connect the executor, run, then table and figures."""
-    from tlqr_drake.scenario import load_scenario
-
     try:
         scenario = load_scenario(args.scenario)
     except (ValueError, OSError) as error:
@@ -168,7 +170,8 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise _fail("sweep", f"--out: {error}") from None
     request = SweepRequest(algorithms=args.algorithms, epsilons=args.epsilons,
                            runs=args.runs, base_seed=args.seed,
-                           thresholds=args.thresholds, horizons=args.horizons)
+                           thresholds=args.thresholds,
+                           control_horizons=args.control_horizons)
     command = shlex.join(["tlqr-drake", *sys.argv[1:]])
     try:
         with make_executor(workers=args.workers, scheduler=args.scheduler,
@@ -187,12 +190,8 @@ def sweep_command(args: argparse.Namespace) -> int:
         return 130
     print(f"{outcome.completed} run(s) done, {outcome.skipped} already stored, "
           f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s", file=sys.stderr)
-    from tlqr_drake.report import write_summary
-
     print(write_summary(store_path, args.out))
     if not args.no_figures:
-        from tlqr_drake.figures import write_figures
-
         for path in write_figures(store_path, args.out):
             print(f"wrote {path}", file=sys.stderr)
     if outcome.reused_from_other_code:
@@ -207,9 +206,6 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 def plot_command(args: argparse.Namespace) -> int:
     """Write the summary table and every figure the store supports."""
-    from tlqr_drake.figures import write_figures
-    from tlqr_drake.report import write_summary
-
     store_path = _store_path(args.dir, "plot")
     write_summary(store_path, args.dir)
     for path in write_figures(store_path, args.dir):
@@ -219,16 +215,13 @@ def plot_command(args: argparse.Namespace) -> int:
 
 def report_command(args: argparse.Namespace) -> int:
     """Write DIR/report.md (table, figures, manifest) and print its path."""
-    from tlqr_drake.report import write_report
-
-    print(write_report(_store_path(args.dir, "report"), args.dir))
+    store_path = _store_path(args.dir, "report")
+    print(write_report(store_path, args.dir, write_figures(store_path, args.dir)))
     return 0
 
 
 def export_command(args: argparse.Namespace) -> int:
     """Write one row a run to --csv and/or --parquet."""
-    from tlqr_drake import export
-
     if args.csv is None and args.parquet is None:
         raise _fail("export", "give --csv FILE and/or --parquet FILE")
     if args.parquet is not None and not export.parquet_available():
@@ -243,7 +236,7 @@ def export_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """These commands alone (``python -m tlqr_drake.sweep_cli``), as in tlqr-drake."""
+    """These commands alone (``python -m tlqr_drake.cli.sweep``), as in tlqr-drake."""
     parser = argparse.ArgumentParser(prog="tlqr-drake", description=__doc__)
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)

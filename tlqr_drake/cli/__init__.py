@@ -1,0 +1,5 @@
+"""The tlqr-drake command line."""
+
+from tlqr_drake.cli.main import main
+
+__all__ = ["main"]
