@@ -1,4 +1,4 @@
-"""Wires a scenario and an algorithm into the paper's closed loop (DESIGN.md).
+"""Wires a scenario and an algorithm into the paper's closed loop (docs/architecture.md).
 
 Always M agents: one robot, one noise source and one tracking controller per
 agent; one coordinator, one running cost and one trigger for the team.

@@ -1,4 +1,4 @@
-"""The team diagram's wiring: no communication while tracking (DESIGN.md, M = 3).
+"""The team diagram's wiring: no communication while tracking (docs/architecture.md, M = 3).
 
 Checked on the built Diagram's connection map, by system and port names.
 """

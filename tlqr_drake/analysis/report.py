@@ -60,7 +60,7 @@ def _nearest_epsilon(rows: Sequence[Mapping[str, Any]], target: float,
 
 
 def claims_markdown(rows: Sequence[Mapping[str, Any]], steps: int) -> str:
-    """The paper's claims for the car (REFERENCE-FACTS.md), measured, with 95% CIs.
+    """The paper's claims for the car (Naveed et al.), measured, with 95% CIs.
 
     Each claim is checked against an explicit criterion on its interval, not on
     the mean alone; claims whose cells the store lacks are left out.

@@ -105,7 +105,8 @@ class SolverSpec:
 
 def _default_initial_solver() -> SolverSpec:
     # SPRAL without scaling and with a small supernode size is 3-5x faster
-    # than Ipopt's defaults on these small banded problems (REFERENCE-FACTS).
+    # than Ipopt's defaults on these small banded problems (measured for the car:
+    # 0.11-0.19 s against 0.5-0.6 s per plan).
     return SolverSpec("ipopt", {"spral_scaling": "none", "spral_nemin": 8})
 
 

@@ -1,5 +1,6 @@
 # The paper's single car-like robot (Table 1), with the numbers the paper
-# leaves out taken from the authors' reference code (REFERENCE-FACTS.md).
+# leaves out taken from the authors' public reference code (Naveed et al.,
+# github.com/MohamedNaveed/Stochastic_Optimal_Control_algos, car_like/).
 robot: car
 description: "Car-like robot from (3, 1) facing east to (3.5, 7) facing north"
 dt: 0.1

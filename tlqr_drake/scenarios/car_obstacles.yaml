@@ -1,6 +1,6 @@
 # The car of car.yaml (Table 1, reference-code numbers) among ellipsoidal
 # obstacles (supplement, "Car-like robot in the presence of obstacles").
-# The paper does not give its layout; this one is ours (REFERENCE-FACTS.md):
+# The paper does not give its layout; this one is ours:
 # a unit circle centred on the straight segment from the start (3, 1) to the
 # goal (3.5, 7) blocks it, and an ellipse to its west closes the gap on the
 # side the car does not face at the start, so the nominal goes round east.

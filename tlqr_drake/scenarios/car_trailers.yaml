@@ -1,5 +1,6 @@
 # The paper's car with two trailers (supplement, Table 1), with the numbers the
-# paper leaves out taken from the authors' reference code (REFERENCE-FACTS.md).
+# paper leaves out taken from the authors' public reference code
+# (github.com/MohamedNaveed/Stochastic_Optimal_Control_algos, carlike_w_trailers/).
 robot: car_trailers
 description: "Car with two trailers from (0, 0) heading pi/3 to (2, 2) heading east"
 dt: 0.1                     # Table 1

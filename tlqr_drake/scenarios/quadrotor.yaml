@@ -1,5 +1,6 @@
 # The paper's quadrotor (supplement, Table 1), with the numbers the paper
-# leaves out taken from the authors' reference code (REFERENCE-FACTS.md).
+# leaves out taken from the authors' public reference code
+# (github.com/MohamedNaveed/Stochastic_Optimal_Control_algos, quad/).
 robot: quadrotor
 description: "Quadrotor from rest at the origin to rest at (2, 2, 2)"
 dt: 0.1                     # Table 1

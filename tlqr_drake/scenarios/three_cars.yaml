@@ -1,7 +1,7 @@
 # The paper's labelled point-to-point problem with three car-like robots
 # (Table 2). Each agent has a fixed goal it cannot swap with another. The
-# numbers Table 2 leaves out come from the authors' reference code
-# (REFERENCE-FACTS.md): wheelbase, rate limits, LQR weights, and the
+# numbers Table 2 leaves out come from the authors' public reference code
+# (github.com/MohamedNaveed/Stochastic_Optimal_Control_algos, car_like/): wheelbase, rate limits, LQR weights, and the
 # inter-agent penalty M exp(-(|p_i - p_j|^2 - r_thresh^2)) with M = 1000,
 # r_thresh = 2 L = 1.0 m, added to every stage and the terminal cost.
 robot: car

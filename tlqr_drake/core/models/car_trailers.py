@@ -12,7 +12,7 @@ def car_trailers_step(x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float) ->
 
     The car part is the car's kinematic bicycle; each trailer heading follows
     the supplement's equations with the hitch length d in place of L
-    (REFERENCE-FACTS.md), all right-hand sides evaluated at the old state.
+    (the authors' reference code does the same), all right-hand sides evaluated at the old state.
 
     Args:
         x: state (x [m], y [m], heading theta [rad], steering angle phi [rad],

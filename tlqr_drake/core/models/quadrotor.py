@@ -15,7 +15,8 @@ def quadrotor_step(x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float) -> np
     R = Rz(yaw) Ry(pitch) Rx(roll) and omega the body angular velocity. As in
     the supplement there is no gyroscopic omega x I omega term. Gravity
     g = (0, 0, -gravity) is a parameter so a scenario can set it to 0 (the
-    reference code's choice, see REFERENCE-FACTS.md).
+    authors' reference code multiplies its gravity term by zero, because
+    Table 1's thrust bound of 1.5 N cannot hover 0.5 kg).
 
     Args:
         x: state (position x, y, z [m]; roll, pitch, yaw [rad]; velocity
