@@ -10,15 +10,18 @@ of two independent means.
 
 from __future__ import annotations
 
-import csv
 import math
-from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 from scipy import stats
+
+from tlqr_drake.analysis.cells import value_keys
+from tlqr_drake.analysis.markdown import to_markdown
+from tlqr_drake.montecarlo.grid import KEY_SCALE
 
 REFERENCE_ALGORITHM = "mpc"
 #: Metrics summarized per cell (store column names).
@@ -67,7 +70,8 @@ def estimate(values: Iterable[float], confidence: float = 0.95) -> Estimate:
 
 
 def paired_difference(
-    values: Mapping[int, float], reference: Mapping[int, float], confidence: float = 0.95,
+    values: Mapping[int, float] | pd.Series, reference: Mapping[int, float] | pd.Series,
+    confidence: float = 0.95,
 ) -> Estimate:
     """Estimate of mean(values[k] - reference[k]) over the run indices in both.
 
@@ -76,8 +80,16 @@ def paired_difference(
         reference: run index -> metric, for the reference (MPC), same noise.
         confidence: coverage of the interval.
     """
-    common = sorted(set(values) & set(reference))
-    return estimate((values[k] - reference[k] for k in common), confidence)
+    return estimate(paired(values, reference), confidence)
+
+
+def paired(values: Mapping[int, float] | pd.Series,
+           reference: Mapping[int, float] | pd.Series) -> pd.Series:
+    """values[k] - reference[k] for every run index k in both, indexed by k."""
+    ours = pd.Series(values, dtype="float64")
+    theirs = pd.Series(reference, dtype="float64")
+    common = ours.index.intersection(theirs.index).sort_values()
+    return ours.loc[common] - theirs.loc[common]
 
 
 @dataclass(frozen=True)
@@ -111,14 +123,36 @@ class CellSummary:
         return row
 
 
+#: The columns that identify a cell, as keys (grid values in millionths).
+CELL_KEYS = ("algorithm", "epsilon_key", "threshold_key", "control_horizon")
+
+
+def as_frame(rows: pd.DataFrame | Sequence[Mapping[str, Any]]) -> pd.DataFrame:
+    """Run rows as a DataFrame with the cell keys computed (a frame is not modified)."""
+    frame = rows.copy() if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows))
+    frame["epsilon_key"] = value_keys(frame["epsilon"])
+    frame["threshold_key"] = value_keys(frame["threshold"])
+    frame["control_horizon"] = frame["control_horizon"].astype("int64")
+    return frame
+
+
+def by_run(cell: pd.DataFrame, metric: str) -> pd.Series:
+    """run index -> metric over the cell's 'ok' runs that have the metric."""
+    if metric not in cell:
+        return pd.Series(dtype="float64")
+    ok = cell[(cell["status"] == "ok") & cell[metric].notna()]
+    return pd.Series(ok[metric].to_numpy(dtype="float64"),
+                     index=ok["run"].to_numpy(dtype="int64"))
+
+
 def summarize(
-    rows: Sequence[Mapping[str, Any]],
+    rows: pd.DataFrame | Sequence[Mapping[str, Any]],
     *,
     algorithm_order: Sequence[str] = (),
     reference: str = REFERENCE_ALGORITHM,
     confidence: float = 0.95,
 ) -> list[CellSummary]:
-    """Summaries of every cell in ``rows`` (run rows as ``ResultsStore.runs`` gives).
+    """Summaries of every cell in ``rows`` (a runs frame, or run rows as dicts).
 
     Only runs with status 'ok' enter the estimates; failed and diverged runs are
     counted. The reference cell of a cell is the reference algorithm's cell at
@@ -127,68 +161,61 @@ def summarize(
     not depend on the trigger threshold).
 
     Args:
-        rows: run rows with keys algorithm, epsilon, threshold, control_horizon, run,
+        rows: runs with columns algorithm, epsilon, threshold, control_horizon, run,
             status and the SUMMARY_METRICS.
         algorithm_order: preferred order of algorithms in the output.
         reference: algorithm the paired differences are taken against.
         confidence: coverage of the intervals.
     """
-    cells: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
-    for row in rows:
-        cells[_cell_key(row)].append(row)
-
-    def by_run(cell_rows: Sequence[Mapping[str, Any]], metric: str) -> dict[int, float]:
-        return {int(r["run"]): float(r[metric]) for r in cell_rows
-                if r["status"] == "ok" and r.get(metric) is not None}
-
+    frame = as_frame(rows)
+    if frame.empty:
+        return []
+    cells = {key: cell for key, cell in frame.groupby(list(CELL_KEYS), sort=False)}
     order = {name: i for i, name in enumerate(algorithm_order)}
     summaries = []
     for key in sorted(cells, key=lambda k: (k[2], k[3], order.get(k[0], len(order)), k[0], k[1])):
-        algorithm, epsilon, threshold, control_horizon = key
-        cell_rows = cells[key]
-        statuses = [r["status"] for r in cell_rows]
-        present = [m for m in TEAM_METRICS
-                   if any(r.get(m) is not None for r in cell_rows)]
-        metrics = {m: estimate(by_run(cell_rows, m).values(), confidence)
+        algorithm, epsilon_key, threshold_key, control_horizon = key
+        cell = cells[key]
+        statuses = cell["status"].value_counts()
+        present = [m for m in TEAM_METRICS if m in cell and cell[m].notna().any()]
+        metrics = {m: estimate(by_run(cell, m), confidence)
                    for m in (*SUMMARY_METRICS, *present)}
         versus: dict[str, Estimate] = {}
-        reference_rows = _reference_rows(cells, key, reference)
-        if reference_rows is not None and algorithm != reference:
-            versus = {m: paired_difference(by_run(cell_rows, m),
-                                           by_run(reference_rows, m), confidence)
+        reference_cell = _reference_cell(cells, key, reference)
+        if reference_cell is not None and algorithm != reference:
+            versus = {m: paired_difference(by_run(cell, m), by_run(reference_cell, m), confidence)
                       for m in PAIRED_METRICS}
         summaries.append(CellSummary(
-            algorithm=algorithm, epsilon=epsilon, threshold=threshold, control_horizon=control_horizon,
-            n_ok=statuses.count("ok"), n_failed=statuses.count("failed"),
-            n_diverged=statuses.count("diverged"), metrics=metrics,
+            algorithm=algorithm, epsilon=epsilon_key / KEY_SCALE,
+            threshold=threshold_key / KEY_SCALE, control_horizon=int(control_horizon),
+            n_ok=int(statuses.get("ok", 0)), n_failed=int(statuses.get("failed", 0)),
+            n_diverged=int(statuses.get("diverged", 0)), metrics=metrics,
             versus_reference=versus))
     return summaries
 
 
-def _cell_key(row: Mapping[str, Any]) -> tuple[str, float, float, int]:
-    return (row["algorithm"], round(float(row["epsilon"]), 6),
-            round(float(row["threshold"]), 6), int(row["control_horizon"]))
-
-
-def _reference_rows(cells: Mapping[tuple, list], key: tuple, reference: str):
-    algorithm, epsilon, threshold, control_horizon = key
-    exact = cells.get((reference, epsilon, threshold, control_horizon))
+def _reference_cell(cells: Mapping[tuple, pd.DataFrame], key: tuple,
+                    reference: str) -> pd.DataFrame | None:
+    algorithm, epsilon_key, threshold_key, control_horizon = key
+    exact = cells.get((reference, epsilon_key, threshold_key, control_horizon))
     if exact is not None:
         return exact
-    candidates = [rows for k, rows in cells.items() if k[0] == reference and k[1] == epsilon]
+    candidates = [cell for k, cell in cells.items() if k[0] == reference and k[1] == epsilon_key]
     return max(candidates, key=len) if candidates else None
 
 
+def summary_frame(summaries: Sequence[CellSummary]) -> pd.DataFrame:
+    """The summary table as a DataFrame, one row a cell (``CellSummary.flat``)."""
+    frame = pd.DataFrame([s.flat() for s in summaries])
+    for column in frame.columns:
+        if column.endswith("_pairs"):
+            frame[column] = frame[column].astype("Int64")
+    return frame
+
+
 def write_csv(summaries: Sequence[CellSummary], path: Path | str) -> None:
-    """The summary table as CSV, one row a cell."""
-    rows = [s.flat() for s in summaries]
-    columns: list[str] = []
-    for row in rows:
-        columns.extend(c for c in row if c not in columns)
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
+    """The summary table as CSV, one row a cell (undefined values left empty)."""
+    summary_frame(summaries).to_csv(path, index=False)
 
 
 def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] | None = None) -> str:
@@ -206,7 +233,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         "planning s mean [95% CI]", f"J/Jbar − {labels.get(REFERENCE_ALGORITHM, 'MPC')} [95% CI]"]
     if team:
         head += ["min distance m mean", "close steps mean", "communication rounds mean"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    rows = []
     for s in summaries:
         cost, replans, time_s = (s.metrics[m] for m in SUMMARY_METRICS)
         diff = s.versus_reference.get("cost_ratio")
@@ -221,8 +248,8 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         if team:
             cells += [_num(s.metrics[m].mean, 3) if m in s.metrics else "—"
                       for m in TEAM_METRICS]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        rows.append(cells)
+    return to_markdown(pd.DataFrame(rows, columns=head))
 
 
 def _num(value: float, digits: int = 4) -> str:

@@ -6,11 +6,11 @@ the per-step series stay in the store.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
-from typing import Any, Sequence
 
-from tlqr_drake.montecarlo.store import ResultsStore
+import pandas as pd
+
+from tlqr_drake.analysis.sweep_data import read_runs
 
 BASE_COLUMNS = (
     "algorithm", "epsilon", "run", "seed", "J", "Jbar", "cost_ratio", "replans",
@@ -21,16 +21,15 @@ BASE_COLUMNS = (
 TEAM_COLUMNS = ("min_interagent_distance", "close_steps", "communication_rounds")
 
 
-def export_rows(store_path: Path | str) -> tuple[list[str], list[dict[str, Any]]]:
-    """Columns and rows of every stored run (all scenarios), ordered by id."""
-    with ResultsStore(store_path, readonly=True) as store:
-        rows = store.runs()
-    columns = list(BASE_COLUMNS) + [c for c in TEAM_COLUMNS
-                                    if any(r[c] is not None for r in rows)]
-    return columns, [{c: r[c] for c in columns} for r in rows]
+def export_frame(store_path: Path | str) -> pd.DataFrame:
+    """Every stored run (all scenarios), ordered by id, in the export's columns."""
+    frame = read_runs(store_path)
+    columns = list(BASE_COLUMNS) + [c for c in TEAM_COLUMNS if frame[c].notna().any()]
+    return frame[columns].reset_index(drop=True)
 
 
 def parquet_available() -> bool:
+    """Whether pyarrow (the optional ``tlqr-drake[parquet]``) is installed."""
     try:
         import pyarrow  # noqa: F401
     except ImportError:
@@ -38,17 +37,11 @@ def parquet_available() -> bool:
     return True
 
 
-def write_csv(path: Path | str, columns: Sequence[str], rows: Sequence[dict]) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(columns))
-        writer.writeheader()
-        writer.writerows(rows)
+def write_csv(path: Path | str, frame: pd.DataFrame) -> None:
+    """One row a run; missing values (a failed run's metrics) left empty."""
+    frame.to_csv(path, index=False)
 
 
-def write_parquet(path: Path | str, columns: Sequence[str], rows: Sequence[dict]) -> None:
+def write_parquet(path: Path | str, frame: pd.DataFrame) -> None:
     """Write with pyarrow (an optional dependency: ``tlqr-drake[parquet]``)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pa.table({c: [r[c] for r in rows] for c in columns})
-    pq.write_table(table, path)
+    frame.to_parquet(path, index=False, engine="pyarrow")

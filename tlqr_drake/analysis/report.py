@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table, paired_difference, write_csv
+from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
 from tlqr_drake.core.scenario import parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
@@ -48,15 +49,13 @@ def write_summary(store_path: Path | str, out_dir: Path | str) -> str:
 def _cell(rows: Sequence[Mapping[str, Any]], algorithm: str, epsilon: float,
           metric: str) -> dict[int, float]:
     return {int(r["run"]): float(r[metric]) for r in rows
-            if r["algorithm"] == algorithm and abs(r["epsilon"] - epsilon) < 1e-9
+            if r["algorithm"] == algorithm and same_value(r["epsilon"], epsilon)
             and r["status"] == "ok" and r[metric] is not None}
 
 
 def _nearest_epsilon(rows: Sequence[Mapping[str, Any]], target: float,
                      tolerance: float = 0.026) -> float | None:
-    values = sorted({float(r["epsilon"]) for r in rows})
-    best = min(values, key=lambda v: abs(v - target), default=None)
-    return best if best is not None and abs(best - target) <= tolerance else None
+    return nearest_value((r["epsilon"] for r in rows), target, tolerance)
 
 
 def claims_markdown(rows: Sequence[Mapping[str, Any]], steps: int) -> str:
@@ -154,9 +153,9 @@ def write_report(store_path: Path | str, out_dir: Path | str,
         "",
         table,
     ]
+    default = DefaultCell.of(manifest)
     claims = claims_markdown(
-        [r for r in rows if abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-         and r["control_horizon"] == manifest["default_control_horizon"]],
+        [r for r in rows if default.matches(r["threshold"], r["control_horizon"])],
         steps=_scenario_horizon(manifest))
     if claims:
         lines += ["## The paper's claims, measured", "", claims]

@@ -1,13 +1,24 @@
-"""The latest sweep of a store as summaries: what tables and figures start from."""
+"""The latest sweep of a store as a DataFrame and summaries: what tables and figures start from.
+
+The store is read with ``pandas.read_sql`` into one frame of runs, typed by
+the store's own column declarations, so INTEGER columns stay integers
+(nullable) even where a failed run left them NULL.
+"""
 
 from __future__ import annotations
 
+import sqlite3
+from contextlib import closing
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, Mapping
+
+import pandas as pd
 
 from tlqr_drake.analysis.aggregate import CellSummary, summarize
+from tlqr_drake.analysis.cells import DefaultCell
 from tlqr_drake.core.algorithms import ALGORITHMS
-from tlqr_drake.montecarlo.store import ResultsStore
+from tlqr_drake.montecarlo.store import ResultsStore, check_store
 
 
 def algorithm_label(name: str, num_agents: int = 1) -> str:
@@ -16,28 +27,74 @@ def algorithm_label(name: str, num_agents: int = 1) -> str:
     return entry.display_name(num_agents) if entry is not None else name
 
 
+def read_runs(store_path: Path | str, scenario_hash: str | None = None) -> pd.DataFrame:
+    """Every stored run (one row each, ordered by id), optionally of one scenario.
+
+    Read-only; raises StoreError for a file that is not a tlqr-drake store.
+    The ``metrics`` column stays the JSON text the store holds.
+    """
+    path = Path(store_path)
+    check_store(path)
+    query, params = "SELECT * FROM runs", ()
+    if scenario_hash is not None:
+        query, params = query + " WHERE scenario_hash = ?", (scenario_hash,)
+    with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as connection:
+        frame = pd.read_sql(query + " ORDER BY id", connection, params=params)
+        declared = {row[1]: row[2] for row in connection.execute("PRAGMA table_info(runs)")}
+    for column, kind in declared.items():
+        if kind == "INTEGER":
+            frame[column] = frame[column].astype("Int64")
+        elif kind == "REAL":
+            frame[column] = frame[column].astype("float64")
+    return frame
+
+
 @dataclass(frozen=True)
 class SweepData:
     """What the tables and figures need, read once from a store."""
 
+    manifest: Mapping[str, Any]
+    frame: pd.DataFrame
     summaries: list[CellSummary]
-    default_cells: list[CellSummary]
-    study: bool
-    rows: list[dict[str, Any]]
+    default: DefaultCell
     algorithms: list[str]
     num_agents: int
 
+    @property
+    def default_cells(self) -> list[CellSummary]:
+        """Summaries of the default (J_thresh, H_c) cell, one per algorithm and epsilon."""
+        return [c for c in self.summaries if self.default.matches(c.threshold, c.control_horizon)]
+
+    @property
+    def study(self) -> bool:
+        """Whether the sweep varied J_thresh or H_c (a threshold / H_c study)."""
+        return len({(c.threshold, c.control_horizon) for c in self.summaries}) > 1
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        """The runs as plain dicts (NULL as None), for code that walks them."""
+        return records(self.frame)
+
+    def default_frame(self, ok_only: bool = True) -> pd.DataFrame:
+        """Runs of the default cell (by default only those that finished 'ok')."""
+        mask = self.default.mask(self.frame)
+        if ok_only:
+            mask &= self.frame["status"] == "ok"
+        return self.frame[mask]
+
+
+def records(frame: pd.DataFrame) -> list[dict[str, Any]]:
+    """Rows of a frame as dicts of plain Python values (missing values as None)."""
+    plain = frame.astype(object).where(frame.notna(), None)
+    return plain.to_dict("records")
+
 
 def load_sweep_data(store: ResultsStore) -> SweepData:
-    """Rows and summaries of the latest sweep's scenario."""
+    """Runs and summaries of the latest sweep's scenario."""
     manifest = store.latest_manifest()
-    rows = store.runs(manifest["scenario_hash"])
-    algorithms = manifest["grid"]["algorithms"]
-    order = algorithms + sorted({r["algorithm"] for r in rows} - set(algorithms))
-    summaries = summarize(rows, algorithm_order=order)
-    default = [c for c in summaries
-               if abs(c.threshold - manifest["default_threshold"]) < 1e-9
-               and c.control_horizon == manifest["default_control_horizon"]]
-    study = len({(c.threshold, c.control_horizon) for c in summaries}) > 1
-    return SweepData(summaries, default, study, rows, order,
-                        int(manifest["grid"].get("num_agents", 1)))
+    frame = read_runs(store.path, manifest["scenario_hash"])
+    algorithms = list(manifest["grid"]["algorithms"])
+    order = algorithms + sorted(set(frame["algorithm"]) - set(algorithms))
+    summaries = summarize(frame, algorithm_order=order)
+    return SweepData(manifest, frame, summaries, DefaultCell.of(manifest), order,
+                     int(manifest["grid"].get("num_agents", 1)))

@@ -226,12 +226,12 @@ def export_command(args: argparse.Namespace) -> int:
         raise _fail("export", "give --csv FILE and/or --parquet FILE")
     if args.parquet is not None and not export.parquet_available():
         raise _fail("export", "--parquet needs pyarrow: pip install 'tlqr-drake[parquet]'")
-    columns, rows = export.export_rows(_store_path(args.dir, "export"))
+    frame = export.export_frame(_store_path(args.dir, "export"))
     if args.csv is not None:
-        export.write_csv(args.csv, columns, rows)
+        export.write_csv(args.csv, frame)
     if args.parquet is not None:
-        export.write_parquet(args.parquet, columns, rows)
-    print(f"{len(rows)} run(s) exported", file=sys.stderr)
+        export.write_parquet(args.parquet, frame)
+    print(f"{len(frame)} run(s) exported", file=sys.stderr)
     return 0
 
 

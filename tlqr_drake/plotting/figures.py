@@ -15,6 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from tlqr_drake.analysis.aggregate import CellSummary
+from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.plotting.paths import draw_obstacles
@@ -152,7 +153,7 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
     """
     figure, axes = _new_figure(columns=2, rows=len(epsilons))
     for row, epsilon in zip(axes, epsilons):
-        cells = [c for c in summaries if abs(c.epsilon - epsilon) < 1e-9]
+        cells = [c for c in summaries if same_value(c.epsilon, epsilon)]
         groups: dict[tuple[str, int], list[CellSummary]] = {}
         for cell in cells:
             groups.setdefault((cell.algorithm, cell.control_horizon), []).append(cell)
@@ -180,11 +181,6 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
             ax.grid(alpha=0.3)
             ax.legend(fontsize="small")
     return figure
-
-
-def _nearest(values: Sequence[float], target: float) -> float | None:
-    values = sorted(set(values))
-    return min(values, key=lambda v: abs(v - target)) if values else None
 
 
 def write_figures(store_path: Path | str, out_dir: Path | str, *,
@@ -217,21 +213,19 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         m = inputs.num_agents
         manifest = store.latest_manifest()
         default_rows = [r for r in inputs.rows
-                        if abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-                        and r["control_horizon"] == manifest["default_control_horizon"]
+                        if inputs.default.matches(r["threshold"], r["control_horizon"])
                         and r["run"] == run and r["status"] == "ok"]
         if inputs.default_cells:
             save(cost_ratio_figure(inputs.default_cells, m), "cost_ratio.png")
             save(replans_figure(inputs.default_cells, m), "replans.png")
-        epsilon = _nearest([r["epsilon"] for r in default_rows], timing_epsilon)
+        epsilon = nearest_value([r["epsilon"] for r in default_rows], timing_epsilon)
         timing_run = _median_replans_run(inputs.rows, manifest, timing_algorithms[-1], epsilon)
         times = {}
         for algorithm in timing_algorithms:
             match = [r for r in inputs.rows
-                     if r["algorithm"] == algorithm and r["epsilon"] == epsilon
+                     if r["algorithm"] == algorithm and same_value(r["epsilon"], epsilon)
                      and r["run"] == timing_run and r["status"] == "ok"
-                     and abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-                     and r["control_horizon"] == manifest["default_control_horizon"]]
+                     and inputs.default.matches(r["threshold"], r["control_horizon"])]
             series = store.series(match[0]["id"])["planning_time_per_step"] if match else None
             if series:
                 times[algorithm] = series
@@ -242,7 +236,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             save(paths_figure(paths, nominal, m, _stored_scenario(manifest)), "paths.png")
         if inputs.study:
             available = [c.epsilon for c in inputs.summaries]
-            shown = sorted({_nearest(available, e) for e in study_epsilons})
+            shown = sorted({nearest_value(available, e) for e in study_epsilons})
             save(threshold_study_figure(inputs.summaries, shown, m),
                  "threshold_study.png")
     return written
@@ -251,11 +245,11 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 def _median_replans_run(rows: Sequence[Mapping[str, Any]], manifest: Mapping[str, Any],
                         algorithm: str, epsilon: float) -> int:
     """The run whose replan count is the cell's median: a typical run to show."""
+    default = DefaultCell.of(manifest)
     cell = sorted(((r["replans"], r["run"]) for r in rows
-                   if r["algorithm"] == algorithm and r["epsilon"] == epsilon
-                   and r["status"] == "ok"
-                   and abs(r["threshold"] - manifest["default_threshold"]) < 1e-9
-                   and r["control_horizon"] == manifest["default_control_horizon"]))
+                   if r["algorithm"] == algorithm and epsilon is not None
+                   and same_value(r["epsilon"], epsilon) and r["status"] == "ok"
+                   and default.matches(r["threshold"], r["control_horizon"])))
     return cell[len(cell) // 2][1] if cell else 0
 
 
