@@ -1,0 +1,258 @@
+"""The second-order cost-to-go of a deviation from a trajectory under given gains.
+
+Along a trajectory (xbar_t, ubar_t) and a linear feedback du_t = -L_t dx_t, the
+cost of the rest of the run from x_t = xbar_t + dx is, to second order,
+
+    V_t(x) = value_t + G_t dx + 1/2 dx' P_t dx,
+
+with value_t the trajectory's remaining cost and, backwards from the terminal
+cost's gradient and Hessian (Z_t = [I; -L_t], F_t = [f_x, f_u]),
+
+    G_t = c_z Z_t + G_{t+1} F_t Z_t,
+    P_t = Z_t' (c_zz + sum_i G_{t+1,i} f_zz^i) Z_t + (F_t Z_t)' P_{t+1} (F_t Z_t).
+
+The curvature of the dynamics enters weighted by the costate G_{t+1}, as in
+the T-PFC design of the supplement (Proposition "Decoupled Design") of Gul
+Mohamed, Chakravorty and Shell, "Experiments with Tractable Feedback in
+Robotic Planning under Uncertainty". The same recursion with gains chosen to
+minimize it is T-PFC (``tlqr_drake.core.gains.tpfc_gains``); with given gains
+it predicts the cost of a deviation (replan triggers, short plans' terminal,
+the predicted cost of a tracking policy).
+
+Derivatives come from Drake's symbolic differentiation of the robot's one step
+function and of the scenario's cost (penalties included), evaluated at each
+point of the trajectory: AutoDiffXd is first-order only, and the same
+functions already run on symbolic Expressions for the planner.
+
+Vectors are the team's joint ones: agent j's state is entries j*n .. j*n + n.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Callable
+
+import numpy as np
+from pydrake.symbolic import Evaluate, Jacobian, MakeVectorVariable
+
+from tlqr_drake.core import costs
+from tlqr_drake.core.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class LocalModel:
+    """Second-order expansion of the dynamics and the cost along a trajectory.
+
+    Attributes:
+        states: (H + 1, N) the trajectory's joint states.
+        controls: (H, U) its joint controls.
+        f_z: (H, N, N + U) dynamics Jacobian [f_x, f_u].
+        f_zz: (H, N, N + U, N + U) Hessian of each next-state entry.
+        c: (H + 1,) running costs, then the terminal cost.
+        c_z: (H, N + U) running cost gradient in (x, u).
+        c_zz: (H, N + U, N + U) running cost Hessian.
+        terminal_x: (N,) terminal cost gradient; terminal_xx: (N, N) Hessian.
+    """
+
+    states: np.ndarray
+    controls: np.ndarray
+    f_z: np.ndarray
+    f_zz: np.ndarray
+    c: np.ndarray
+    c_z: np.ndarray
+    c_zz: np.ndarray
+    terminal_x: np.ndarray
+    terminal_xx: np.ndarray
+
+    @property
+    def horizon(self) -> int:
+        return len(self.controls)
+
+    @property
+    def num_states(self) -> int:
+        return self.states.shape[1]
+
+    def restricted(self, x_index: np.ndarray, u_index: np.ndarray) -> "LocalModel":
+        """The model in a subset of the states and controls, the rest held at the trajectory.
+
+        For a team whose agents' dynamics are decoupled this is agent j's own
+        problem with the others on their plans (their deviations zero).
+        """
+        z = np.concatenate([x_index, self.num_states + np.asarray(u_index)])
+        x_index = np.asarray(x_index)
+        return LocalModel(
+            states=self.states[:, x_index], controls=self.controls[:, u_index],
+            f_z=self.f_z[:, x_index][:, :, z], f_zz=self.f_zz[:, x_index][:, :, z][:, :, :, z],
+            c=self.c, c_z=self.c_z[:, z], c_zz=self.c_zz[:, z][:, :, z],
+            terminal_x=self.terminal_x[x_index],
+            terminal_xx=self.terminal_xx[np.ix_(x_index, x_index)])
+
+
+@dataclass(frozen=True)
+class CostToGo:
+    """V_t(x) = value[t] + gradient[t] dx + 1/2 dx' hessian[t] dx, dx = x - states[t].
+
+    Attributes:
+        states: (H + 1, N) the trajectory it is expanded about.
+        value: (H + 1,) the trajectory's remaining cost from each step.
+        gradient: (H + 1, N) G_t.
+        hessian: (H + 1, N, N) P_t.
+    """
+
+    states: np.ndarray
+    value: np.ndarray
+    gradient: np.ndarray
+    hessian: np.ndarray
+
+    def __call__(self, t: int, x: np.ndarray) -> float:
+        """The predicted cost from step t on, from joint state x (N,) or (M, n)."""
+        dx = np.ravel(x) - self.states[t]
+        return float(self.value[t] + self.gradient[t] @ dx
+                     + 0.5 * dx @ self.hessian[t] @ dx)
+
+
+# A gain rule sees (t, Q_z, Q_zz) of the Q-function's expansion at step t and
+# returns L_t (du = -L_t dx).
+GainRule = Callable[[int, np.ndarray, np.ndarray], np.ndarray]
+
+
+def backward_pass(local: LocalModel, rule: GainRule) -> tuple[np.ndarray, CostToGo]:
+    """The recursion of the module docstring, with L_t chosen by ``rule`` at each step.
+
+    Returns:
+        (gains (H, U, N), the cost-to-go under them).
+    """
+    H, N = local.horizon, local.num_states
+    U = local.controls.shape[1]
+    G = np.empty((H + 1, N))
+    P = np.empty((H + 1, N, N))
+    L = np.empty((H, U, N))
+    G[H], P[H] = local.terminal_x, local.terminal_xx
+    for t in reversed(range(H)):
+        F = local.f_z[t]
+        Q_z = local.c_z[t] + G[t + 1] @ F
+        Q_zz = (local.c_zz[t] + np.einsum("i,ijk->jk", G[t + 1], local.f_zz[t])
+                + F.T @ P[t + 1] @ F)
+        L[t] = rule(t, Q_z, Q_zz)
+        Z = np.vstack([np.eye(N), -L[t]])
+        G[t] = Q_z @ Z
+        P[t] = Z.T @ Q_zz @ Z
+        P[t] = 0.5 * (P[t] + P[t].T)
+    value = np.cumsum(local.c[::-1])[::-1]
+    return L, CostToGo(local.states, value, G, P)
+
+
+def evaluate_gains(local: LocalModel, gains: np.ndarray) -> CostToGo:
+    """The cost-to-go of a deviation under given gains L_t (H, U, N), du = -L_t dx."""
+    gains = np.asarray(gains, dtype=float)
+    return backward_pass(local, lambda t, Q_z, Q_zz: gains[t])[1]
+
+
+def expand_functions(step: Callable, stage_cost: Callable, terminal_cost: Callable,
+                     states: np.ndarray, controls: np.ndarray) -> LocalModel:
+    """Expand any step x' = step(x, u) and cost c(x, u), c_T(x) along a trajectory.
+
+    The functions must accept symbolic Expression vectors (numpy operations only).
+
+    Args:
+        states: (H + 1, N), controls: (H, U).
+    """
+    states, controls = np.asarray(states, float), np.asarray(controls, float)
+    return _Derivatives(step, stage_cost, terminal_cost, states.shape[1],
+                        controls.shape[1]).expand(states, controls)
+
+
+def expand(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> LocalModel:
+    """The scenario's own dynamics and cost (penalties included) along a team plan.
+
+    Args:
+        states: (H + 1, M, n), controls: (H, M, m).
+    """
+    H, M, n = states.shape
+    return _scenario_derivatives(scenario).expand(
+        states.reshape(H, M * n), controls.reshape(len(controls), -1))
+
+
+def plan_cost_to_go(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
+                    gains: np.ndarray) -> CostToGo:
+    """The team's cost-to-go of a deviation from a plan tracked with per-agent gains.
+
+    Args:
+        states: (H + 1, M, n), controls: (H, M, m), gains: (H, M, m, n) as in a Plan.
+    """
+    return evaluate_gains(expand(scenario, states, controls), block_diagonal(gains))
+
+
+def block_diagonal(gains: np.ndarray) -> np.ndarray:
+    """Per-agent gains (H, M, m, n) as the team's joint gains (H, M m, M n)."""
+    H, M, m, n = gains.shape
+    joint = np.zeros((H, M * m, M * n))
+    for j in range(M):
+        joint[:, j * m:(j + 1) * m, j * n:(j + 1) * n] = gains[:, j]
+    return joint
+
+
+class _Derivatives:
+    """Symbolic first and second derivatives of a step and a cost, built once."""
+
+    def __init__(self, step, stage_cost, terminal_cost, N: int, U: int):
+        x = MakeVectorVariable(N, "x")
+        u = MakeVectorVariable(U, "u")
+        z = np.concatenate([x, u])
+        self._x, self._z, self._N, self._U = x, z, N, U
+        with np.errstate(invalid="ignore"):
+            f = np.asarray(step(x, u))
+            f_z = Jacobian(f, z)
+            self._f_z = f_z
+            self._f_zz = np.vstack([Jacobian(f_z[i], z) for i in range(N)])
+            c = stage_cost(x, u)
+            self._c = np.array([c])
+            c_z = Jacobian(self._c, z)
+            self._c_z = c_z
+            self._c_zz = Jacobian(c_z[0], z)
+            cT = terminal_cost(x)
+            self._cT = np.array([cT])
+            cT_x = Jacobian(self._cT, x)
+            self._cT_x = cT_x
+            self._cT_xx = Jacobian(cT_x[0], x)
+
+    def expand(self, states: np.ndarray, controls: np.ndarray) -> LocalModel:
+        H, N, U = len(controls), self._N, self._U
+        f_z = np.empty((H, N, N + U))
+        f_zz = np.empty((H, N, N + U, N + U))
+        c = np.empty(H + 1)
+        c_z = np.empty((H, N + U))
+        c_zz = np.empty((H, N + U, N + U))
+        for t in range(H):
+            env = dict(zip(self._z, np.concatenate([states[t], controls[t]])))
+            f_z[t] = Evaluate(self._f_z, env)
+            f_zz[t] = Evaluate(self._f_zz, env).reshape(N, N + U, N + U)
+            c[t] = Evaluate(self._c, env)[0, 0]
+            c_z[t] = Evaluate(self._c_z, env)[0]
+            c_zz[t] = Evaluate(self._c_zz, env)
+        env = dict(zip(self._x, states[H]))
+        c[H] = Evaluate(self._cT, env)[0, 0]
+        return LocalModel(states=np.asarray(states, float), controls=np.asarray(controls, float),
+                          f_z=f_z, f_zz=f_zz, c=c, c_z=c_z, c_zz=c_zz,
+                          terminal_x=Evaluate(self._cT_x, env)[0],
+                          terminal_xx=Evaluate(self._cT_xx, env))
+
+
+@lru_cache(maxsize=16)
+def _scenario_derivatives(scenario: Scenario) -> _Derivatives:
+    model, M = scenario.model, scenario.num_agents
+    n, m = model.num_states, model.num_inputs
+
+    def step(x, u):
+        return np.concatenate([
+            model.step(x[j * n:(j + 1) * n], u[j * m:(j + 1) * m], scenario.parameters,
+                       scenario.dt) for j in range(M)])
+
+    def stage(x, u):
+        return costs.stage_cost(x.reshape(M, n), u.reshape(M, m), scenario)
+
+    def terminal(x):
+        return costs.terminal_cost(x.reshape(M, n), scenario)
+
+    return _Derivatives(step, stage, terminal, M * n, M * m)
