@@ -8,16 +8,25 @@ with one error naming the field before anything is simulated.
 """
 
 
+import contextlib
+import ctypes
 import hashlib
+import math
+import os
+import sys
 from functools import lru_cache
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import yaml
+import pydrake
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from tlqr_drake.core.models import RobotModel, get_model
+from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 
 
 class ScenarioError(ValueError):
@@ -128,7 +137,8 @@ class ScenarioSpec:
 
     robot: str = ""
     description: str = ""
-    dt: float = 0.1
+    #: NaN stands for "not given": a missing step is an error, not a default.
+    dt: float = math.nan
     horizon: int = 0
     parameters: dict[str, float] = field(default_factory=dict)
     agents: list[AgentSpec] = field(default_factory=list)
@@ -211,32 +221,135 @@ def list_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a shipped scenario by name (``car``) or any scenario file by path."""
+def load_scenario(name_or_path: str | Path, *,
+                  limits: SizeLimits | None = SizeLimits()) -> Scenario:
+    """Load a shipped scenario by name (``car``) or any scenario file by path.
+
+    Args:
+        name_or_path: a shipped name or a YAML file.
+        limits: size bounds checked before the file is expanded; None: none.
+    """
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.exists():
         if not path.is_file():
             raise ScenarioError(f"scenario: no such file {str(path)!r}")
-        return parse_scenario(path.read_text(), name=path.stem)
+        if limits is not None:
+            limits.check("file_bytes", f"scenario {path.name}", path.stat().st_size, " bytes")
+        try:
+            text = path.read_text()
+        except UnicodeDecodeError:
+            raise ScenarioError(f"scenario {path.name}: not a UTF-8 text file") from None
+        return parse_scenario(text, name=path.stem, limits=limits)
     name = str(name_or_path)
     if name not in list_scenarios():
         raise ScenarioError(
             f"scenario: unknown scenario {name!r}; shipped: {list_scenarios()}")
     text = resources.files("tlqr_drake.scenarios").joinpath(name + ".yaml").read_text()
-    return parse_scenario(text, name=name)
+    return parse_scenario(text, name=name, limits=limits)
 
 
-def parse_scenario(text: str, name: str = "scenario") -> Scenario:
-    """Parse and validate scenario YAML text (the same object for the same text)."""
-    return _parse(text, name)
+def parse_scenario(text: str, name: str = "scenario", *,
+                   limits: SizeLimits | None = None) -> Scenario:
+    """Parse and validate scenario YAML text (the same object for the same text).
+
+    Args:
+        text: the YAML.
+        name: what error messages and the store call it.
+        limits: size bounds (T, agents, YAML values); None checks none, which
+            is what workers do with a scenario the parent already accepted.
+    """
+    try:
+        if limits is not None:
+            _check_yaml_size(text, name, limits)
+        scenario = _parse(text, name)
+        if limits is not None:
+            limits.check("horizon", "horizon", scenario.horizon, " steps")
+            limits.check("horizon", "control_horizon", scenario.control_horizon, " steps")
+            limits.check("agents", "agents", scenario.num_agents, " agents")
+    except LimitExceeded as error:
+        raise ScenarioError(str(error)) from None
+    return scenario
+
+
+def _check_yaml_size(text: str, name: str, limits: SizeLimits) -> None:
+    """Count the scalars the YAML expands to (aliases included) without expanding it."""
+    root = _compose(text, name)
+    counts: dict[int, int] = {}  # expanded size of each node, by identity
+
+    def count(node: yaml.Node) -> int:
+        if id(node) not in counts:
+            counts[id(node)] = 0  # a recursive alias counts once
+            if isinstance(node, yaml.SequenceNode):
+                counts[id(node)] = sum(count(child) for child in node.value)
+            elif isinstance(node, yaml.MappingNode):
+                counts[id(node)] = sum(count(k) + count(v) for k, v in node.value)
+            else:
+                counts[id(node)] = 1
+        return counts[id(node)]
+
+    try:
+        total = count(root) if root is not None else 0
+    except RecursionError:
+        raise ScenarioError(f"scenario {name}: the YAML is nested too deeply") from None
+    limits.check("yaml_values", f"scenario {name}", total, " YAML values")
+
+
+def _compose(text: str, name: str) -> yaml.Node | None:
+    """The YAML node graph (nothing constructed), or one error naming line and column."""
+    try:
+        return yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as error:
+        raise ScenarioError(f"scenario {name}: {_yaml_message(error)}") from None
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"scenario {name}: YAML error: "
+                            f"{' '.join(str(error).split())}") from None
+    except RecursionError:
+        raise ScenarioError(f"scenario {name}: the YAML is nested too deeply") from None
+
+
+def _refuse_language_tags(root: yaml.Node, name: str) -> None:
+    """Refuse ``!!python/...`` and other language-specific tags, naming the line."""
+    seen: set[int] = set()
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if node.tag.startswith("tag:yaml.org,2002:python/") or not node.tag.startswith(
+                "tag:yaml.org,2002:"):
+            tag = node.tag.replace("tag:yaml.org,2002:", "!!")
+            raise ScenarioError(f"scenario {name}: YAML tag {tag} at line "
+                                f"{node.start_mark.line + 1} is not allowed in a scenario")
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+        elif isinstance(node, yaml.MappingNode):
+            stack.extend(item for pair in node.value for item in pair)
+
+
+def _yaml_message(error: yaml.MarkedYAMLError) -> str:
+    mark = error.problem_mark or error.context_mark
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    what = " ".join(f"{error.context or ''} {error.problem or ''}".split())
+    return f"YAML error{where}: {what}"
 
 
 @lru_cache(maxsize=64)
 def _parse(text: str, name: str) -> Scenario:
+    root = _compose(text, name)
+    if root is None:
+        raise ScenarioError(f"scenario {name}: the file is empty; expected a mapping "
+                            "with robot:, dt:, horizon:, agents:, ...")
+    if not isinstance(root, yaml.MappingNode):
+        raise ScenarioError(f"scenario {name}: the top level must be a mapping "
+                            f"(robot:, dt:, ...), got a YAML {root.id}")
+    _refuse_language_tags(root, name)
     try:
         spec = yaml_load_typed(schema=ScenarioSpec, data=text)
-    except (RuntimeError, ValueError, TypeError) as error:
-        raise ScenarioError(f"scenario {name}: {error}") from None
+    except yaml.MarkedYAMLError as error:
+        raise ScenarioError(f"scenario {name}: {_yaml_message(error)}") from None
+    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as error:
+        raise ScenarioError(f"scenario {name}: {' '.join(str(error).split())}") from None
     return _validate(spec, text, name)
 
 
@@ -252,14 +365,20 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
         raise ScenarioError(
             f"parameters: robot {model.name!r} takes exactly {sorted(expected)}, "
             f"got {sorted(given)}")
+    for key in model.parameter_names:
+        if not math.isfinite(spec.parameters[key]):
+            raise ScenarioError(
+                f"parameters.{key}: must be finite, got {spec.parameters[key]}")
     for key in model.positive_parameters:
         if not spec.parameters[key] > 0:
             raise ScenarioError(
                 f"parameters.{key}: must be > 0, got {spec.parameters[key]}")
     parameters = np.array([float(spec.parameters[k]) for k in model.parameter_names])
 
-    if not spec.dt > 0:
-        raise ScenarioError(f"dt: must be > 0 seconds, got {spec.dt}")
+    if math.isnan(spec.dt):
+        raise ScenarioError("dt: missing (or NaN); the time step in seconds, > 0")
+    if not 0 < spec.dt < math.inf:
+        raise ScenarioError(f"dt: must be > 0 seconds and finite, got {spec.dt}")
     if spec.horizon < 1:
         raise ScenarioError(f"horizon: must be >= 1 steps, got {spec.horizon}")
     if not 1 <= spec.control_horizon:
@@ -280,6 +399,10 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
                     raise ScenarioError(
                         f"agents[{i}].{field_name}: same position as agents[{j}]."
                         f"{field_name} ({positions[i].tolist()}); agents must be apart")
+    if np.allclose(starts, goals):
+        raise ScenarioError(
+            "agents[0].goal: every agent starts at its goal, so the nominal cost Jbar "
+            "is 0 and J/Jbar is undefined; move a goal")
 
     lower = _vector("control_lower", spec.control_lower, m)
     upper = _vector("control_upper", spec.control_upper, m)
@@ -303,21 +426,23 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
     qf = _weight("lqr.Qf", spec.lqr.Qf, n, definite=False)
 
     obstacles = []
-    if spec.obstacles.scale < 0:
-        raise ScenarioError(f"obstacles.scale: must be >= 0, got {spec.obstacles.scale}")
+    if not 0 <= spec.obstacles.scale < math.inf:
+        raise ScenarioError(f"obstacles.scale: must be >= 0 and finite, "
+                            f"got {spec.obstacles.scale}")
     dim = len(model.position_indices)
     for k, e in enumerate(spec.obstacles.ellipsoids):
         center = _vector(f"obstacles.ellipsoids[{k}].center", e.center, dim)
         matrix = _weight(f"obstacles.ellipsoids[{k}].matrix", e.matrix, dim, definite=True)
         obstacles.append(Ellipsoid(center, matrix))
-    if spec.interagent.scale < 0 or spec.interagent.radius < 0:
+    if not (0 <= spec.interagent.scale < math.inf and 0 <= spec.interagent.radius < math.inf):
         raise ScenarioError(
-            f"interagent: scale and radius must be >= 0, got "
+            f"interagent: scale and radius must be >= 0 and finite, got "
             f"{spec.interagent.scale} and {spec.interagent.radius}")
 
     trigger = spec.trigger
-    if not trigger.threshold >= 0:
-        raise ScenarioError(f"trigger.threshold: must be >= 0, got {trigger.threshold}")
+    if not 0 <= trigger.threshold < math.inf:
+        raise ScenarioError(f"trigger.threshold: must be >= 0 and finite, "
+                            f"got {trigger.threshold}")
     if trigger.criterion not in CRITERIA:
         raise ScenarioError(f"trigger.criterion: {trigger.criterion!r} not in {CRITERIA}")
     if trigger.reference not in REFERENCES:
@@ -326,6 +451,10 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
         solver = getattr(spec.solvers, role).solver
         if solver not in SOLVERS:
             raise ScenarioError(f"solvers.{role}.solver: {solver!r} not in {SOLVERS}")
+        options = getattr(spec.solvers, role).options
+        problem = _solver_option_problem(solver, tuple(sorted(options.items())))
+        if problem:
+            raise ScenarioError(f"solvers.{role}.options: {problem}")
 
     return Scenario(
         name=name, text=text, hash=hashlib.sha256(text.encode()).hexdigest(),
@@ -360,6 +489,9 @@ def _weight(name: str, value: np.ndarray, size: int, definite: bool) -> np.ndarr
         raise ScenarioError(
             f"{name}: expected {size} diagonal entries or a {size}x{size} matrix, "
             f"got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ScenarioError(f"{name}: entries must be finite (no .inf or .nan), "
+                            f"got {array.tolist()}")
     if not np.allclose(array, array.T):
         raise ScenarioError(f"{name}: must be symmetric")
     smallest = float(np.linalg.eigvalsh(array).min())
@@ -371,3 +503,57 @@ def _weight(name: str, value: np.ndarray, size: int, definite: bool) -> np.ndarr
         raise ScenarioError(
             f"{name}: must be positive semidefinite, smallest eigenvalue {smallest:g}")
     return array
+
+
+@lru_cache(maxsize=32)
+def _solver_option_problem(solver: str, options: tuple) -> str:
+    """Why the solver refuses these options ('' if it takes them).
+
+    Drake checks option names and types only inside Solve, so each run of a
+    sweep would fail the same way; one solve of a one-variable problem here
+    finds out at load time. The solver's own console complaints go nowhere.
+    """
+    if not options:
+        return ""
+    instance = {"ipopt": IpoptSolver, "snopt": SnoptSolver}[solver]()
+    if not instance.available():
+        return ""  # the planner reports an unavailable solver when it is used
+    settings = SolverOptions()
+    for key, value in options:
+        settings.SetOption(instance.solver_id(), key, value)
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(1)
+    prog.AddQuadraticCost([[2.0]], [0.0], x)
+    try:
+        with _stdout_silenced():
+            instance.Solve(prog, None, settings)
+    except RuntimeError as error:
+        return f"{solver} refuses them: {' '.join(str(error).split())}"
+    return ""
+
+
+@contextlib.contextmanager
+def _stdout_silenced():
+    """Send file descriptor 1 to /dev/null (solvers write there from C and Fortran)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        for flush in _FLUSHES:  # buffered output would reach the terminal later
+            flush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _output_flushes() -> list:
+    """C stdio's fflush, and gfortran's flush of every unit (SNOPT is Fortran)."""
+    flushes = [ctypes.CDLL(None).fflush]
+    for library in (Path(pydrake.__file__).parents[1] / "drake.libs").glob("libgfortran*"):
+        flushes.append(ctypes.CDLL(str(library))._gfortran_flush_i4)
+    return flushes
+
+
+_FLUSHES = _output_flushes()

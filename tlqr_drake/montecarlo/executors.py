@@ -4,21 +4,122 @@ The sweep only sees a ``concurrent.futures.Executor``; this module makes one.
 Local pools use the 'spawn' start method by default: the parent has imported
 Drake (and may hold solver threads), and forking such a process is not
 something Drake promises to survive.
+
+Executors made here also tell the sweep how to survive their faults
+(``capacity``, ``recover``, ``is_culprit``): a process pool whose worker died
+is replaced by a fresh one, a Dask client that lost its scheduler is
+reported as gone, and a task Dask gave up on after it killed several
+workers is named as the culprit.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import concurrent.futures.process
 import contextlib
+import math
 import multiprocessing
+import multiprocessing.connection
 import os
+import threading
+import weakref
 from typing import Callable, Iterator
 
 START_METHODS = ("spawn", "forkserver", "fork")
+#: Exit status of a worker that noticed its parent is gone.
+ORPHAN_EXIT_STATUS = 70
 
 
 class SchedulerUnreachable(ConnectionError):
     """The Dask scheduler given by --scheduler did not answer in time."""
+
+
+def future_error(future: concurrent.futures.Future) -> BaseException | None:
+    """The exception a finished future holds (a CancelledError if cancelled)."""
+    if future.cancelled():
+        return concurrent.futures.CancelledError()
+    return future.exception()
+
+
+def _worker_initializer() -> None:
+    """Run in every local worker: exit with the parent, keep stdout quiet.
+
+    A worker whose parent was SIGKILLed would otherwise live on (ppid 1,
+    ~125 MB each, and the resource tracker with it). The parent's sentinel
+    becomes readable when it dies; a daemon thread waits on it and exits.
+    Solvers write progress to file descriptor 1 from C and Fortran; workers
+    send it to /dev/null so that it never reaches the sweep's terminal.
+    """
+    parent = multiprocessing.parent_process()
+    if parent is not None and parent.sentinel is not None:
+        sentinel = parent.sentinel
+
+        def watch() -> None:
+            multiprocessing.connection.wait([sentinel])
+            os._exit(ORPHAN_EXIT_STATUS)
+    else:
+        parent_pid = os.getppid()
+
+        def watch() -> None:
+            while os.getppid() == parent_pid:
+                threading.Event().wait(0.5)
+            os._exit(ORPHAN_EXIT_STATUS)
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+    with open(os.devnull, "wb") as null:
+        os.dup2(null.fileno(), 1)
+
+
+class RestartingProcessPool(concurrent.futures.Executor):
+    """A local process pool that a dead worker does not end.
+
+    When one worker dies, ``ProcessPoolExecutor`` fails every pending future
+    with ``BrokenProcessPool`` and refuses new work; ``recover`` replaces it
+    with a fresh pool (once per breakage, however many futures report it).
+
+    Args:
+        workers: worker processes, >= 1.
+        context: the multiprocessing context (start method).
+    """
+
+    def __init__(self, workers: int, context: multiprocessing.context.BaseContext) -> None:
+        self.capacity = workers
+        self.restarts = 0
+        self._context = context
+        self._lock = threading.Lock()
+        self._generation = 0
+        self._generation_of: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
+        return concurrent.futures.ProcessPoolExecutor(
+            max_workers=self.capacity, mp_context=self._context,
+            initializer=_worker_initializer)
+
+    def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
+        with self._lock:
+            future = self._pool.submit(fn, *args, **kwargs)
+            self._generation_of[future] = self._generation
+        return future
+
+    def recover(self, future: concurrent.futures.Future) -> bool:
+        """Replace the pool if ``future`` failed because it broke; True if usable."""
+        if not isinstance(future_error(future), concurrent.futures.process.BrokenProcessPool):
+            return False
+        with self._lock:
+            if self._generation_of.get(future) == self._generation:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new_pool()
+                self._generation += 1
+                self.restarts += 1
+        return True
+
+    def is_culprit(self, future: concurrent.futures.Future) -> bool:
+        """True if the run's own task raised; a broken pool does not say which
+        run killed it (the sweep finds out by retrying suspects alone)."""
+        return not isinstance(future_error(future), concurrent.futures.process.BrokenProcessPool)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
 class InlineExecutor(concurrent.futures.Executor):
@@ -64,6 +165,10 @@ def make_executor(
         ValueError: bad worker count or start method.
     """
     if scheduler:
+        if not (isinstance(scheduler_timeout_s, (int, float))
+                and 0 < scheduler_timeout_s < math.inf):
+            raise ValueError(f"--scheduler-timeout: must be > 0 seconds and finite "
+                             f"(got {scheduler_timeout_s})")
         with _dask_executor(scheduler, scheduler_timeout_s) as pair:
             yield pair
         return
@@ -76,11 +181,42 @@ def make_executor(
     if start_method not in START_METHODS:
         raise ValueError(f"start method must be one of {START_METHODS}")
     context = multiprocessing.get_context(start_method)
-    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    pool = RestartingProcessPool(workers, context)
     try:
         yield pool, f"process pool, {workers} worker(s), {start_method}"
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskExecutor(concurrent.futures.Executor):
+    """A Dask client's executor with the sweep's fault protocol.
+
+    Dask reschedules the tasks of a lost worker itself; a task that took
+    ``distributed.scheduler.allowed-failures`` workers down with it comes back
+    as ``KilledWorker`` (the culprit). A lost scheduler cancels every future;
+    there is nothing to resubmit to, so ``recover`` says no.
+    """
+
+    def __init__(self, client) -> None:
+        self._client = client
+        self._executor = client.get_executor(pure=False)
+        self.capacity = max(1, sum(client.nthreads().values()))
+
+    def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
+        return self._executor.submit(fn, *args, **kwargs)
+
+    def recover(self, future: concurrent.futures.Future) -> bool:
+        """Usable again unless the client lost its scheduler (futures cancelled)."""
+        return self._client.status == "running" and not future.cancelled()
+
+    def is_culprit(self, future: concurrent.futures.Future) -> bool:
+        """The task took workers down on every try, or its own code raised."""
+        error = future_error(future)
+        return error is not None and not isinstance(
+            error, (concurrent.futures.CancelledError, OSError, TimeoutError))
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._executor.shutdown(wait=wait)
 
 
 @contextlib.contextmanager
@@ -93,9 +229,12 @@ def _dask_executor(address: str, timeout_s: float):
         raise SchedulerUnreachable(
             f"--scheduler {address}: no Dask scheduler answered within "
             f"{timeout_s:g} s ({type(error).__name__}: {error})") from None
+    except (ValueError, TypeError) as error:
+        raise SchedulerUnreachable(
+            f"--scheduler {address}: not a scheduler address such as "
+            f"tcp://HOST:PORT ({' '.join(str(error).split())})") from None
     try:
-        threads = sum(client.nthreads().values())
-        yield (client.get_executor(pure=False),
-               f"Dask scheduler {address}, {threads} worker thread(s)")
+        executor = DaskExecutor(client)
+        yield executor, f"Dask scheduler {address}, {executor.capacity} worker thread(s)"
     finally:
         client.close()

@@ -15,14 +15,28 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from tlqr_drake.core.size_limits import LimitExceeded
+
 #: Epsilons, thresholds are keyed in millionths so that 0.1 typed twice (or
 #: computed as 3 * 0.1 / 3) is the same grid point.
 KEY_SCALE = 1_000_000
+#: Largest grid value: its key must fit SQLite's 64-bit INTEGER with room to spare.
+MAX_GRID_VALUE = 1e9
+#: Base seeds are stored as SQLite INTEGER (64-bit signed).
+MAX_SEED = 2**63 - 1
 
 
 def value_key(value: float) -> int:
-    """Integer key of a grid value (epsilon or threshold), in millionths."""
-    return int(round(float(value) * KEY_SCALE))
+    """Integer key of a grid value (epsilon or threshold), in millionths.
+
+    Raises:
+        ValueError: the value is not finite or beyond +-MAX_GRID_VALUE.
+    """
+    value = float(value)
+    if not abs(value) <= MAX_GRID_VALUE:
+        raise ValueError(f"grid value {value:g} is outside [-{MAX_GRID_VALUE:g}, "
+                         f"{MAX_GRID_VALUE:g}]")
+    return int(round(value * KEY_SCALE))
 
 
 def canonical(value: float) -> float:
@@ -45,8 +59,9 @@ def run_seed(base_seed: int, epsilon: float, run: int) -> int:
     Returns:
         An int in [0, 2**32 - 1], what ``simulate`` feeds Drake's RandomGenerator.
     """
-    if base_seed < 0 or run < 0:
-        raise ValueError(f"base seed and run must be >= 0 (got {base_seed}, {run})")
+    if not 0 <= base_seed <= MAX_SEED or run < 0:
+        raise ValueError(f"base seed must be in [0, {MAX_SEED}] and run >= 0 "
+                         f"(got {base_seed}, {run})")
     sequence = np.random.SeedSequence([int(base_seed), value_key(epsilon), int(run)])
     return int(sequence.generate_state(1, dtype=np.uint32)[0])
 
@@ -86,6 +101,7 @@ def build_grid(
     default_control_horizon: int | None = None,
     uses_threshold: Callable[[str], bool] = lambda algorithm: True,
     uses_control_horizon: Callable[[str], bool] = lambda algorithm: True,
+    max_runs: int | None = None,
 ) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order (epsilon, run, then the rest).
 
@@ -107,9 +123,16 @@ def build_grid(
             of ``control_horizons``).
         uses_threshold: whether an algorithm's result depends on J_thresh.
         uses_control_horizon: whether an algorithm's result depends on H_c.
+        max_runs: refuse (before building anything) a grid with more runs.
+
+    Raises:
+        LimitExceeded: the grid has more than ``max_runs`` runs.
+        ValueError: runs < 1, or a seed or grid value out of range.
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1 (got {runs})")
+    if not 0 <= base_seed <= MAX_SEED:
+        raise ValueError(f"base seed: must be in [0, {MAX_SEED}] (got {base_seed})")
     threshold_values = _unique(canonical(t) for t in thresholds)
     control_horizon_values = _unique(int(h) for h in control_horizons)
     blind_threshold = [canonical(threshold_values[0] if default_threshold is None
@@ -121,8 +144,16 @@ def build_grid(
         for threshold in (threshold_values if uses_threshold(algorithm) else blind_threshold)
         for control_horizon in (control_horizon_values if uses_control_horizon(algorithm) else blind_control_horizon)
     ]
+    epsilon_values = _unique(canonical(e) for e in epsilons)
+    if max_runs is not None:
+        total = len(epsilon_values) * runs * len(settings)
+        if total > max_runs:
+            raise LimitExceeded(
+                f"grid: {len(epsilon_values)} epsilon(s) x {runs} run(s) x {len(settings)} "
+                f"setting(s) = {total} runs exceeds the limit {max_runs} "
+                f"(raise it with --limit runs=N)")
     specs = []
-    for epsilon in _unique(canonical(e) for e in epsilons):
+    for epsilon in epsilon_values:
         for run in range(runs):
             seed = run_seed(base_seed, epsilon, run)
             specs.extend(RunSpec(algorithm, epsilon, run, seed, threshold, control_horizon)
@@ -137,34 +168,46 @@ def _unique(values: Iterable) -> list:
     return list(seen)
 
 
-def parse_float_list(text: str, *, option: str, minimum: float = 0.0) -> list[float]:
+def parse_float_list(text: str, *, option: str, minimum: float = 0.0,
+                     maximum: float = MAX_GRID_VALUE,
+                     max_count: int | None = None) -> list[float]:
     """Parse ``start:stop:step`` (stop included) or ``a,b,c`` into floats.
+
+    A range's length is computed before any value is made, so a tiny step is
+    one error, not gigabytes of floats.
 
     Args:
         text: the option's value.
         option: the option's name, for the error message.
         minimum: smallest allowed value.
+        maximum: largest allowed value.
+        max_count: most values allowed (the ``grid-values`` limit).
 
     Raises:
-        ValueError: with a message naming ``option`` and saying what is wrong.
+        ValueError: with a message naming ``option`` and saying what is wrong
+            (LimitExceeded when there are more than ``max_count`` values).
     """
     text = text.strip()
     if not text:
         raise ValueError(f"{option}: empty value")
     if ":" in text:
-        values = _parse_range(text, option)
+        values = _parse_range(text, option, max_count)
     else:
-        values = [_parse_number(part, option) for part in text.split(",")]
+        parts = text.split(",")
+        _check_count(len(parts), option, max_count)
+        values = [_parse_number(part, option) for part in parts]
     for value in values:
         if value < minimum:
             raise ValueError(f"{option}: {value:g} is below the minimum {minimum:g}")
+        if value > maximum:
+            raise ValueError(f"{option}: {value:g} is above the maximum {maximum:g}")
     values = [canonical(v) for v in values]
     if len(set(values)) != len(values):
         raise ValueError(f"{option}: repeated value in {text!r}")
     return values
 
 
-def _parse_range(text: str, option: str) -> list[float]:
+def _parse_range(text: str, option: str, max_count: int | None) -> list[float]:
     parts = text.split(":")
     if len(parts) != 3:
         raise ValueError(
@@ -172,10 +215,20 @@ def _parse_range(text: str, option: str) -> list[float]:
     start, stop, step = (_parse_number(p, option) for p in parts)
     if step <= 0:
         raise ValueError(f"{option}: step must be > 0 in {text!r}")
+    if step < 1 / KEY_SCALE:
+        raise ValueError(f"{option}: step {step:g} is finer than the grid's resolution "
+                         f"{1 / KEY_SCALE:g} in {text!r}")
     if stop < start:
         raise ValueError(f"{option}: stop < start in {text!r}")
     count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    _check_count(count, option, max_count)
     return [start + i * step for i in range(count)]
+
+
+def _check_count(count: int, option: str, max_count: int | None) -> None:
+    if max_count is not None and count > max_count:
+        raise LimitExceeded(f"{option}: {count} values exceeds the limit {max_count} "
+                            f"(raise it with --limit grid-values=N)")
 
 
 def _parse_number(part: str, option: str) -> float:
@@ -188,16 +241,22 @@ def _parse_number(part: str, option: str) -> float:
     return value
 
 
-def parse_int_list(text: str, *, option: str, minimum: int = 1) -> list[int]:
-    """Parse ``a,b,c`` into ints >= ``minimum`` (the ``--control-horizons`` option)."""
+def parse_int_list(text: str, *, option: str, minimum: int = 1,
+                   maximum: int | None = None, max_count: int | None = None) -> list[int]:
+    """Parse ``a,b,c`` into ints in [minimum, maximum] (``--control-horizons``)."""
     values = []
-    for part in text.split(","):
+    parts = text.split(",")
+    _check_count(len(parts), option, max_count)
+    for part in parts:
         try:
             value = int(part)
         except ValueError:
             raise ValueError(f"{option}: {part.strip()!r} is not an integer") from None
         if value < minimum:
             raise ValueError(f"{option}: {value} is below the minimum {minimum}")
+        if maximum is not None and value > maximum:
+            raise LimitExceeded(f"{option}: {value} exceeds the limit {maximum} "
+                                f"(raise it with --limit horizon=N)")
         values.append(value)
     if len(set(values)) != len(values):
         raise ValueError(f"{option}: repeated value in {text!r}")

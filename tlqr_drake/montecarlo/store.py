@@ -10,8 +10,11 @@ second insert of the same run a no-op, never a duplicate.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import math
+import os
 import sqlite3
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -83,6 +86,14 @@ class StoreError(ValueError):
     """The results file is not a tlqr-drake store (or of another version)."""
 
 
+class StoreConflict(StoreError):
+    """The store holds another scenario or another base seed than the sweep's."""
+
+
+class StoreBusy(StoreError):
+    """Another sweep is writing to this store."""
+
+
 @dataclass(frozen=True)
 class RunRecord:
     """What a worker sends back for one run: the spec, status, numbers, series."""
@@ -131,20 +142,43 @@ def check_store(path: Path) -> None:
         raise StoreError(f"{path} is not an SQLite file; refusing to touch it")
     if not header:
         raise StoreError(f"{path} is empty and not a tlqr-drake results file")
-    connection = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    connection = _connect_readonly(path)
     try:
         _check_meta(connection, path)
     finally:
         connection.close()
 
 
+def _connect_readonly(path: Path) -> sqlite3.Connection:
+    """Open without writing anything beside the file.
+
+    Plain ``mode=ro`` on a WAL database still creates -wal and -shm files,
+    which would litter a file that is then refused. Without a -wal file
+    there is nothing uncommitted to read, so ``immutable=1`` (no journal at
+    all) sees everything; with one, ``mode=ro`` reads it (the files exist).
+    A read-only folder with a -wal but no -shm cannot be read at all by
+    SQLite: that is reported as an error naming the file.
+    """
+    wal = Path(f"{path}-wal")
+    mode = "mode=ro" if wal.exists() else "mode=ro&immutable=1"
+    return sqlite3.connect(f"file:{_uri_path(path)}?{mode}", uri=True)
+
+
+def _uri_path(path: Path) -> str:
+    from urllib.parse import quote
+    return quote(str(Path(path).resolve()))
+
+
 def _check_meta(connection: sqlite3.Connection, path: Path) -> None:
     try:
         meta = dict(connection.execute("SELECT key, value FROM meta"))
-    except sqlite3.DatabaseError:
-        raise StoreError(
-            f"{path} is an SQLite file but not a tlqr-drake results store "
-            "(no meta table); refusing to touch it") from None
+    except sqlite3.DatabaseError as error:
+        if "no such table" in str(error):
+            raise StoreError(
+                f"{path} is an SQLite file but not a tlqr-drake results store "
+                "(no meta table); refusing to touch it") from None
+        raise StoreError(f"{path} is corrupted or unreadable (SQLite: {error}); "
+                         "refusing to touch it") from None
     if meta.get("format") != FORMAT_NAME:
         raise StoreError(f"{path} is not a tlqr-drake results store "
                          f"(format {meta.get('format')!r})")
@@ -167,19 +201,13 @@ class ResultsStore:
         if readonly:
             if not self.path.exists():
                 raise StoreError(f"{self.path}: no results file")
-            self._db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True)
+            self._db = _connect_readonly(self.path)
         else:
-            fresh = not self.path.exists()
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            if not self.path.exists():
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                _create(self.path)
             self._db = sqlite3.connect(self.path)
-            self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
-            if fresh:
-                with self._db:
-                    self._db.executescript(_SCHEMA)
-                    self._db.executemany(
-                        "INSERT INTO meta VALUES (?, ?)",
-                        [("format", FORMAT_NAME), ("schema_version", str(SCHEMA_VERSION))])
         self._db.row_factory = sqlite3.Row
 
     def __enter__(self) -> "ResultsStore":
@@ -192,6 +220,30 @@ class ResultsStore:
         self._db.close()
 
     # -- writing ---------------------------------------------------------------
+
+    def check_compatible(self, scenario_name: str, scenario_hash: str, base_seed: int) -> None:
+        """Refuse a sweep whose scenario or base seed differs from the stored runs'.
+
+        One store holds one scenario and one base seed: the summary, report
+        and figures describe the whole store, and a run's key does not name
+        the seed, so a second seed would be silently skipped as "done".
+
+        Raises:
+            StoreConflict: naming what the store holds and how to go on.
+        """
+        held = self._db.execute(
+            "SELECT DISTINCT sweeps.scenario_name, sweeps.scenario_hash, sweeps.base_seed "
+            "FROM sweeps JOIN runs ON runs.sweep_id = sweeps.id").fetchall()
+        for name, stored_hash, seed in held:
+            if stored_hash != scenario_hash:
+                raise StoreConflict(
+                    f"{self.path} holds runs of scenario {name!r} ({stored_hash[:12]}), "
+                    f"not of {scenario_name!r} ({scenario_hash[:12]}); one scenario a "
+                    "store: use another --out")
+            if seed != base_seed:
+                raise StoreConflict(
+                    f"{self.path} holds runs of --seed {seed}, not --seed {base_seed}; "
+                    f"resume with --seed {seed} or use another --out for the new seed")
 
     def add_manifest(self, manifest: Manifest) -> int:
         """Record a sweep's manifest; returns its id (runs refer to it)."""
@@ -303,6 +355,68 @@ class ResultsStore:
     def iter_series(self, run_ids: Sequence[int]) -> Iterator[tuple[int, dict[str, Any]]]:
         for run_id in run_ids:
             yield run_id, self.series(run_id)
+
+
+def _create(path: Path) -> None:
+    """Create a complete store (schema and format record) at ``path`` atomically.
+
+    Built in a temporary file beside it, then hard-linked into place: a kill
+    at any instant leaves either no store or a complete one (at worst a
+    stray ``.results.sqlite.*.tmp``), and of two sweeps racing to create it
+    one wins and the other opens the winner's.
+    """
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary.unlink(missing_ok=True)
+    try:
+        db = sqlite3.connect(temporary)
+        try:
+            db.execute("PRAGMA journal_mode=WAL")
+            with db:
+                for statement in _SCHEMA.split(";"):
+                    if statement.strip():
+                        db.execute(statement)
+                db.executemany(
+                    "INSERT INTO meta VALUES (?, ?)",
+                    [("format", FORMAT_NAME), ("schema_version", str(SCHEMA_VERSION))])
+        finally:
+            db.close()
+        try:
+            os.link(temporary, path)
+        except FileExistsError:
+            pass
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def store_lock(path: Path | str) -> Iterator[None]:
+    """Hold ``<store>.lock`` for a sweep's lifetime; refuse if another sweep holds it.
+
+    An advisory ``flock``: the kernel drops it when the holder dies, even by
+    SIGKILL, so a killed sweep never leaves a stale lock behind.
+
+    Raises:
+        StoreBusy: another process holds the lock.
+    """
+    lock_path = Path(f"{path}.lock")
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    handle = open(lock_path, "a+")
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise StoreBusy(
+                f"{path} is being written by another sweep ({holder}); wait for it to "
+                "finish (then rerun to add what is missing) or use another --out") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}")
+        handle.flush()
+        yield
+    finally:
+        handle.close()
 
 
 def _now() -> str:

@@ -4,6 +4,14 @@ The parent process is the only one that touches the results file: workers
 return a RunRecord and the parent commits it as soon as its future completes.
 That is what makes a sweep resumable after SIGKILL (every commit is a whole
 run) and independent of the executor (workers never see the store).
+
+A run is stored 'failed' only when its own computation raised. A run lost
+with its worker (a killed process, a broken pool) is retried: first with
+the others, then, once suspected, alone, so that a run which kills its
+worker on every try is found and stored failed with that cause, once,
+while the runs that happened to share the pool with it are not. An
+executor that cannot be recovered (a lost Dask scheduler) stops the sweep
+with ExecutorLost; what finished is stored and a rerun resumes.
 """
 
 from __future__ import annotations
@@ -22,11 +30,21 @@ from tqdm import tqdm
 
 from tlqr_drake import diagrams, systems
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.size_limits import SizeLimits
+from tlqr_drake.montecarlo.executors import future_error
 from tlqr_drake.montecarlo.grid import RunSpec, build_grid, canonical
-from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord
+from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord, store_lock
 from tlqr_drake.montecarlo.worker import ScenarioSource, run_task
 
 RESULTS_FILE = "results.sqlite"
+#: Losses of a run while others shared the executor, before it is retried alone.
+SHARED_LOSSES = 2
+#: Losses of a run while it ran alone, before it is stored failed.
+SOLO_LOSSES = 2
+
+
+class ExecutorLost(RuntimeError):
+    """The executor failed and cannot be used again; finished runs are stored."""
 
 
 @dataclass(frozen=True)
@@ -40,6 +58,7 @@ class SweepRequest:
         base_seed: the seed every run's seed derives from.
         thresholds: J_thresh values (relative) for a threshold study.
         control_horizons: H_c values (steps) for an H_c study.
+        max_runs: refuse a grid with more runs (``--limit runs=N``).
     """
 
     algorithms: Sequence[str]
@@ -48,6 +67,7 @@ class SweepRequest:
     base_seed: int = 0
     thresholds: Sequence[float] | None = None
     control_horizons: Sequence[int] | None = None
+    max_runs: int | None = SizeLimits().runs
 
     def grid(self, scenario: Any) -> list[RunSpec]:
         """Every run of the sweep, with the scenario's defaults filled in.
@@ -62,7 +82,8 @@ class SweepRequest:
             control_horizons=self.control_horizons or [scenario.control_horizon],
             default_threshold=scenario.trigger.threshold,
             default_control_horizon=scenario.control_horizon,
-            uses_threshold=_uses_threshold, uses_control_horizon=_uses_control_horizon)
+            uses_threshold=_uses_threshold, uses_control_horizon=_uses_control_horizon,
+            max_runs=self.max_runs)
 
 
 def _uses_threshold(algorithm: str) -> bool:
@@ -84,6 +105,8 @@ class SweepOutcome:
     executor: str = ""
     #: stored runs that other code made (a resumed sweep mixes them in)
     reused_from_other_code: int = 0
+    #: runs lost with their worker and submitted again
+    retried: int = 0
 
     @property
     def completed(self) -> int:
@@ -130,6 +153,18 @@ def code_digest() -> str:
     return digest.hexdigest()
 
 
+def check_resumable(scenario: Any, request: SweepRequest, store_path: Path | str) -> None:
+    """Refuse, reading only, a store of another scenario or base seed.
+
+    Raises:
+        StoreConflict: naming what the store holds and how to go on.
+        StoreError: the file is not a store of this program.
+    """
+    if Path(store_path).exists():
+        with ResultsStore(store_path, readonly=True) as store:
+            store.check_compatible(scenario.name, scenario.hash, request.base_seed)
+
+
 def run_sweep(
     scenario: Any,
     request: SweepRequest,
@@ -143,6 +178,9 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run every run of ``request`` not yet in the store, storing each as it ends.
 
+    Holds the store's lock throughout, so a second sweep on the same store
+    is refused (StoreBusy) instead of recomputing this one's runs.
+
     Args:
         scenario: a loaded Scenario (its text and hash travel to the workers).
         request: the grid.
@@ -152,11 +190,16 @@ def run_sweep(
         executor_description: recorded in the outcome, for the summary line.
         progress: show a tqdm bar with an ETA on stderr.
         retry_failed: rerun runs stored as 'failed' instead of skipping them.
+
+    Raises:
+        ExecutorLost: the executor failed for good (finished runs are stored).
+        StoreBusy, StoreConflict: see ``store_lock``, ``check_compatible``.
     """
     grid = request.grid(scenario)
     source = ScenarioSource.from_scenario(scenario)
     start = time.perf_counter()
-    with ResultsStore(store_path) as store:
+    with store_lock(store_path), ResultsStore(store_path) as store:
+        store.check_compatible(scenario.name, scenario.hash, request.base_seed)
         manifest = build_manifest(scenario, request, command)
         sweep_id = store.add_manifest(manifest)
         if retry_failed:
@@ -168,29 +211,104 @@ def run_sweep(
                                executor=executor_description,
                                reused_from_other_code=sum(
                                    n for d, n in by_code.items() if d != manifest.code_digest))
-        futures = {executor.submit(run_task, source, spec): spec for spec in pending}
         with tqdm(total=len(pending), unit="run", disable=not progress,
                   desc=f"{scenario.name} sweep", dynamic_ncols=True) as bar:
-            for future in concurrent.futures.as_completed(futures):
-                record = _record_of(future, futures[future])
+            def store_record(record: RunRecord) -> None:
                 store.add_run(sweep_id, scenario.hash, record)
                 outcome.statuses[record.status] += 1
                 bar.update(1)
                 if record.status != "ok":
                     bar.set_postfix(not_ok=outcome.completed - outcome.statuses["ok"])
+
+            _Dispatcher(executor, source, pending, store_record, outcome).run()
     outcome.wall_time_s = time.perf_counter() - start
     return outcome
 
 
-def _record_of(future: concurrent.futures.Future, spec: RunSpec) -> RunRecord:
-    """The worker's record, or a 'failed' one when the executor itself failed
-    (a worker process died, a Dask worker was lost)."""
-    try:
-        return future.result()
-    except Exception as error:  # noqa: BLE001 - stored, the sweep goes on
-        return RunRecord(spec=spec, status="failed", metrics={}, series={},
-                         wall_time_s=float("nan"),
-                         error=f"executor: {type(error).__name__}: {error}")
+class _Dispatcher:
+    """Keeps at most ``capacity`` runs in flight and sorts out lost ones.
+
+    Bounding the runs in flight to the executor's capacity means a broken
+    pool only loses runs that were actually running, not the whole queue.
+    """
+
+    def __init__(self, executor: concurrent.futures.Executor, source: ScenarioSource,
+                 pending: Sequence[RunSpec], store_record, outcome: SweepOutcome) -> None:
+        self._executor = executor
+        self._source = source
+        self._queue = collections.deque(pending)
+        self._suspects: collections.deque = collections.deque()
+        self._store = store_record
+        self._outcome = outcome
+        self._capacity = getattr(executor, "capacity", None) or max(1, len(pending))
+        self._shared_losses: collections.Counter = collections.Counter()
+        self._solo_losses: collections.Counter = collections.Counter()
+        self._in_flight: dict[concurrent.futures.Future, tuple[RunSpec, bool]] = {}
+
+    def run(self) -> None:
+        try:
+            while self._fill():
+                done, _ = concurrent.futures.wait(
+                    self._in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in done:
+                    spec, alone = self._in_flight.pop(future)
+                    self._settle(future, spec, alone)
+        finally:
+            for future in self._in_flight:
+                future.cancel()
+
+    def _fill(self) -> bool:
+        """Submit what may run now; False when nothing is left at all."""
+        alone_running = any(alone for _, alone in self._in_flight.values())
+        if not alone_running:
+            if self._suspects and not self._in_flight:
+                self._submit(self._suspects.popleft(), alone=True)
+            elif not self._suspects:
+                while self._queue and len(self._in_flight) < self._capacity:
+                    self._submit(self._queue.popleft(), alone=False)
+        return bool(self._in_flight)
+
+    def _submit(self, spec: RunSpec, alone: bool) -> None:
+        self._in_flight[self._executor.submit(run_task, self._source, spec)] = (spec, alone)
+
+    def _settle(self, future: concurrent.futures.Future, spec: RunSpec, alone: bool) -> None:
+        error = future_error(future)
+        if error is None:
+            self._store(future.result())
+            return
+        cause = _describe(error)
+        is_culprit = getattr(self._executor, "is_culprit", None)
+        recover = getattr(self._executor, "recover", None)
+        if recover is None or (is_culprit is not None and is_culprit(future)):
+            self._store(_failed(spec, f"executor: {cause}"))
+            return
+        if not recover(future):
+            raise ExecutorLost(f"the executor was lost ({cause})")
+        self._outcome.retried += 1
+        if alone:
+            self._solo_losses[spec.key] += 1
+            if self._solo_losses[spec.key] >= SOLO_LOSSES:
+                tries = self._solo_losses[spec.key] + self._shared_losses[spec.key]
+                self._store(_failed(spec, f"worker lost on each of {tries} tries, "
+                                          f"{self._solo_losses[spec.key]} of them alone: {cause}"))
+            else:
+                self._suspects.append(spec)
+            return
+        self._shared_losses[spec.key] += 1
+        if self._shared_losses[spec.key] >= SHARED_LOSSES:
+            self._suspects.append(spec)
+        else:
+            self._queue.appendleft(spec)
+
+
+def _failed(spec: RunSpec, error: str) -> RunRecord:
+    return RunRecord(spec=spec, status="failed", metrics={}, series={},
+                     wall_time_s=float("nan"), error=error)
+
+
+def _describe(error: BaseException) -> str:
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
 def _version(distribution: str) -> str:
