@@ -68,7 +68,13 @@ class SimulationResult:
         return [e.step for e in self.plan_events if e.success]
 
     @property
+    def attempt_steps(self) -> list[int]:
+        """Steps of every replanning attempt: each is a solve and a communication round."""
+        return [e.step for e in self.plan_events]
+
+    @property
     def solver_failures(self) -> list[PlanEvent]:
+        """The attempts whose solve failed (the previous plan was kept)."""
         return [e for e in self.plan_events if not e.success]
 
     @property
@@ -93,8 +99,10 @@ class SimulationResult:
             "J": self.J,
             "Jbar": self.Jbar,
             "cost_ratio": metrics.cost_ratio(self.J, self.Jbar),
-            "replans": len(self.replan_steps),
-            "replan_steps": self.replan_steps,
+            # every attempt counts: a failed re-solve costs the time and the
+            # communication round of a successful one (solver_failures says how many)
+            "replans": len(self.attempt_steps),
+            "replan_steps": self.attempt_steps,
             "planning_time_s": float(self.planning_time_per_step.sum()),
             "planning_time_per_step": self.planning_time_per_step.tolist(),
             "initial_plan_time_s": self.initial_plan_time_s,

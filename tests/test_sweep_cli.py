@@ -10,10 +10,14 @@ from test_figures import fill_store
 
 
 def _error(capsys, argv):
-    with pytest.raises(SystemExit) as stop:
-        main(argv)
-    err = capsys.readouterr().err + (stop.value.code if isinstance(stop.value.code, str) else "")
-    return stop.value.code, err
+    """(exit status, stderr) of a command that must fail with one line."""
+    try:
+        status = main(argv)
+    except SystemExit as stop:  # argparse
+        status = stop.code
+    err = capsys.readouterr().err
+    assert status != 0, err
+    return status, err
 
 
 @pytest.mark.parametrize("epsilons, message", [
@@ -46,7 +50,7 @@ def test_bad_counts_and_names_stop_argparse(tmp_path, capsys, argv, message):
 def test_an_unknown_scenario_names_the_option(tmp_path, capsys):
     code, err = _error(capsys, ["sweep", "--scenario", "no-such-robot", "--runs", "1",
                                 "--out", str(tmp_path / "o")])
-    assert "--scenario no-such-robot" in str(code)
+    assert code == 2 and "--scenario no-such-robot" in err
     assert not (tmp_path / "o").exists()
 
 
@@ -54,23 +58,23 @@ def test_a_results_file_that_is_not_ours_is_refused_untouched(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "results.sqlite").write_text("algorithm,epsilon\nmpc,0.1\n")
-    code, _ = _error(capsys, ["sweep", "--scenario", "car", "--runs", "1", "--epsilons", "0",
-                              "--out", str(out), "--workers", "0"])
-    assert "--out" in str(code) and "not an SQLite file" in str(code)
+    code, err = _error(capsys, ["sweep", "--scenario", "car", "--runs", "1", "--epsilons", "0",
+                                "--out", str(out), "--workers", "0"])
+    assert code == 2 and "--out" in err and "not an SQLite file" in err
     assert (out / "results.sqlite").read_text() == "algorithm,epsilon\nmpc,0.1\n"
     assert sorted(p.name for p in out.iterdir()) == ["results.sqlite"]
     for command in (["plot", str(out)], ["report", str(out)],
                     ["export", str(out), "--csv", str(tmp_path / "x.csv")]):
-        code, _ = _error(capsys, command)
-        assert "not an SQLite file" in str(code)
+        code, err = _error(capsys, command)
+        assert code == 2 and "not an SQLite file" in err
     assert not (tmp_path / "x.csv").exists()
 
 
 def test_an_unreachable_scheduler_fails_fast_before_any_file(tmp_path, capsys):
-    code, _ = _error(capsys, ["sweep", "--scenario", "car", "--runs", "1", "--epsilons", "0",
-                              "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9",
-                              "--scheduler-timeout", "1"])
-    assert "--scheduler tcp://127.0.0.1:9: no Dask scheduler answered within 1 s" in str(code)
+    code, err = _error(capsys, ["sweep", "--scenario", "car", "--runs", "1", "--epsilons", "0",
+                                "--out", str(tmp_path / "o"), "--scheduler",
+                                "tcp://127.0.0.1:9", "--scheduler-timeout", "1"])
+    assert "--scheduler tcp://127.0.0.1:9: no Dask scheduler answered within 1 s" in err
     assert not (tmp_path / "o").exists()
 
 
@@ -88,15 +92,15 @@ def test_export_writes_one_row_a_run_with_the_documented_columns(tmp_path, capsy
 
 def test_export_without_a_target_or_without_pyarrow_says_so(tmp_path, capsys):
     fill_store(tmp_path / "results.sqlite")
-    code, _ = _error(capsys, ["export", str(tmp_path)])
-    assert "--csv FILE and/or --parquet FILE" in str(code)
+    code, err = _error(capsys, ["export", str(tmp_path)])
+    assert "--csv FILE and/or --parquet FILE" in err
     if not parquet_available():
-        code, _ = _error(capsys, ["export", str(tmp_path), "--parquet", str(tmp_path / "r.pq"),
-                                  "--csv", str(tmp_path / "r.csv")])
-        assert "--parquet needs pyarrow" in str(code)
+        code, err = _error(capsys, ["export", str(tmp_path), "--parquet",
+                                    str(tmp_path / "r.pq"), "--csv", str(tmp_path / "r.csv")])
+        assert "--parquet needs pyarrow" in err
         assert not (tmp_path / "r.csv").exists()
 
 
 def test_plot_on_a_folder_without_results_says_so(tmp_path, capsys):
-    code, _ = _error(capsys, ["plot", str(tmp_path)])
-    assert "no results.sqlite" in str(code)
+    code, err = _error(capsys, ["plot", str(tmp_path)])
+    assert "no results.sqlite" in err

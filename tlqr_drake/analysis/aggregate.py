@@ -105,6 +105,8 @@ class CellSummary:
     n_diverged: int
     metrics: Mapping[str, Estimate]
     versus_reference: Mapping[str, Estimate]
+    #: runs (of any status) in which at least one re-solve failed
+    n_solver_failures: int = 0
 
     def flat(self) -> dict[str, Any]:
         """One row for CSV: estimates spread into ``<metric>_<field>`` columns."""
@@ -112,6 +114,7 @@ class CellSummary:
             "algorithm": self.algorithm, "epsilon": self.epsilon,
             "threshold": self.threshold, "control_horizon": self.control_horizon,
             "n_ok": self.n_ok, "n_failed": self.n_failed, "n_diverged": self.n_diverged,
+            "n_solver_failures": self.n_solver_failures,
         }
         for name, est in self.metrics.items():
             row.update({f"{name}_mean": est.mean, f"{name}_std": est.std,
@@ -190,8 +193,14 @@ def summarize(
             threshold=threshold_key / KEY_SCALE, control_horizon=int(control_horizon),
             n_ok=int(statuses.get("ok", 0)), n_failed=int(statuses.get("failed", 0)),
             n_diverged=int(statuses.get("diverged", 0)), metrics=metrics,
-            versus_reference=versus))
+            versus_reference=versus, n_solver_failures=_runs_with_solver_failures(cell)))
     return summaries
+
+
+def _runs_with_solver_failures(cell: pd.DataFrame) -> int:
+    if "solver_failures" not in cell:
+        return 0
+    return int((cell["solver_failures"].fillna(0) > 0).sum())
 
 
 def _reference_cell(cells: Mapping[tuple, pd.DataFrame], key: tuple,
@@ -229,7 +238,8 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
     studied = len({(s.threshold, s.control_horizon) for s in summaries}) > 1
     team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
     head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
-        "runs ok", "J/Jbar mean ± std", "J/Jbar 95% CI", "replans mean",
+        "runs ok", "runs with solver failures", "J/Jbar mean ± std", "J/Jbar 95% CI",
+        "replans mean",
         "planning s mean [95% CI]", f"J/Jbar − {labels.get(REFERENCE_ALGORITHM, 'MPC')} [95% CI]"]
     if team:
         head += ["min distance m mean", "close steps mean", "communication rounds mean"]
@@ -242,7 +252,8 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         cells = [labels.get(s.algorithm, s.algorithm), f"{s.epsilon:g}"]
         if studied:
             cells += [f"{s.threshold:g}", f"{s.control_horizon}"]
-        cells += [runs_ok, f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
+        cells += [runs_ok, f"{s.n_solver_failures}",
+                  f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
                   _num(replans.mean, 2), f"{_num(time_s.mean)} {_interval(time_s)}",
                   "—" if diff is None else f"{_signed(diff.mean)} {_interval(diff, signed=True)}"]
         if team:

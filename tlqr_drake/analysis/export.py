@@ -6,6 +6,7 @@ the per-step series stay in the store.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -26,6 +27,63 @@ def export_frame(store_path: Path | str) -> pd.DataFrame:
     frame = read_runs(store_path)
     columns = list(BASE_COLUMNS) + [c for c in TEAM_COLUMNS if frame[c].notna().any()]
     return frame[columns].reset_index(drop=True)
+
+
+def target_problem(path: Path | str, store_path: Path | str, kind: str, *,
+                   force: bool = False) -> str:
+    """Why ``path`` must not be written ('' if it may).
+
+    Never the store or its -wal/-shm/-journal/.lock companions, and never an
+    existing file that is not a previous export (by its header) unless forced.
+
+    Args:
+        path: the output file.
+        store_path: the results store being exported.
+        kind: "csv" or "parquet".
+        force: overwrite a file that is not a previous export.
+    """
+    path, store_path = Path(path), Path(store_path)
+    protected = [store_path] + [Path(f"{store_path}{suffix}")
+                                for suffix in ("-wal", "-shm", "-journal", ".lock")]
+    resolved = path.resolve()
+    if any(resolved == p.resolve() for p in protected):
+        return "is the results store (or one of its files); choose another file"
+    if path.is_dir():
+        return "is a folder; give a file name"
+    if path.exists() and not force and not _is_previous_export(path, kind):
+        return "exists and is not a previous export; remove it or pass --force"
+    return ""
+
+
+def _is_previous_export(path: Path, kind: str) -> bool:
+    """Whether ``path`` starts the way an export of this package does."""
+    header = ",".join(BASE_COLUMNS[:4]).encode()
+    with open(path, "rb") as handle:
+        head = handle.read(len(header))
+    if kind == "csv":
+        return head == header
+    if not head.startswith(b"PAR1"):
+        return False
+    import pyarrow.parquet as pq
+    try:
+        names = pq.read_schema(path).names
+    except Exception:  # noqa: BLE001 - not a readable Parquet file: not ours
+        return False
+    return names[:len(BASE_COLUMNS)] == list(BASE_COLUMNS)
+
+
+def write_table(path: Path | str, kind: str, frame: pd.DataFrame) -> None:
+    """Write CSV or Parquet through a temporary file renamed into place.
+
+    An export interrupted half-way leaves the previous file intact.
+    """
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        (write_csv if kind == "csv" else write_parquet)(temporary, frame)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def parquet_available() -> bool:

@@ -153,6 +153,9 @@ def write_report(store_path: Path | str, out_dir: Path | str,
         "",
         table,
     ]
+    warning = solver_failure_warning(rows)
+    if warning:
+        lines[-1:-1] = [warning, ""]
     default = DefaultCell.of(manifest)
     claims = claims_markdown(
         [r for r in rows if default.matches(r["threshold"], r["control_horizon"])],
@@ -166,6 +169,30 @@ def write_report(store_path: Path | str, out_dir: Path | str,
     report = out_dir / REPORT_MD
     report.write_text("\n".join(lines))
     return report
+
+
+def solver_failure_warning(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A warning naming the cells whose runs had failed re-solves ('' if none).
+
+    A failed re-solve keeps the previous plan: the run goes on and is stored
+    'ok', so its cost and replans describe a controller that did not get the
+    plans it asked for.
+    """
+    cells: dict[tuple, list[int]] = {}
+    for row in rows:
+        key = (row["algorithm"], float(row["epsilon"]))
+        counts = cells.setdefault(key, [0, 0])
+        if (row.get("solver_failures") or 0) > 0:
+            counts[0] += 1
+            counts[1] += int(row["solver_failures"])
+    bad = [(a, e, n, total) for (a, e), (n, total) in sorted(cells.items()) if n]
+    if not bad:
+        return ""
+    listed = "; ".join(f"{a} at eps = {e:g}: {n} run(s), {total} failed re-solve(s)"
+                       for a, e, n, total in bad)
+    return (f"> **Warning: solver failures.** {listed}. A failed re-solve keeps the "
+            "previous plan, so these cells' costs and replans are not those of the "
+            "algorithm as designed.")
 
 
 def _scenario_horizon(manifest: Mapping[str, Any]) -> int:

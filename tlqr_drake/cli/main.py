@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from tlqr_drake.cli import sweep as sweep_commands
+from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import list_scenarios, load_scenario
@@ -15,9 +16,39 @@ from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.plotting.paths import save_paths_figure
 
 
+#: What --plot may end in (matplotlib writes these without extra packages).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def figure_path(plot: str | None, default_name: str) -> Path:
+    """Where simulate writes its figure: the file named, or inside a folder named.
+
+    Raises:
+        CommandError: a path that is neither an existing folder nor a file
+            with a figure suffix in an existing, writable folder.
+    """
+    if plot is None:
+        return Path("results/simulate") / default_name
+    path = Path(plot)
+    if path.is_dir():
+        path = path / default_name
+    elif path.suffix.lower() not in FIGURE_SUFFIXES:
+        raise CommandError("simulate", f"--plot {plot}: neither an existing folder nor a "
+                                       f"file ending in {', '.join(FIGURE_SUFFIXES)}")
+    elif not path.parent.is_dir():
+        raise CommandError("simulate", f"--plot {plot}: folder {path.parent} does not exist")
+    problem = check_writable_folder(path.parent)
+    if problem:
+        raise CommandError("simulate", f"--plot {plot}: {problem}")
+    return path
+
+
 def _simulate(args: argparse.Namespace) -> int:
     try:
-        scenario = load_scenario(args.scenario)
+        limits = sweep_commands.limits_of(args)
+        scenario = load_scenario(args.scenario, limits=limits)
+        figure = figure_path(args.plot, f"{scenario.name}-{args.algorithm}-"
+                                        f"eps{args.epsilon:g}-seed{args.seed}.png")
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
                           threshold=args.threshold,
                           control_horizon=args.control_horizon)
@@ -25,13 +56,9 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"tlqr-drake simulate: the nominal plan failed: {error}", file=sys.stderr)
         return 1
     except ValueError as error:
-        print(f"tlqr-drake simulate: error: {error}", file=sys.stderr)
-        return 2
+        raise CommandError("simulate", str(error), EXIT_INPUT) from None
     metrics = result.metrics()
     label = ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
-    figure = Path(args.plot or (
-        f"results/simulate/{scenario.name}-{args.algorithm}-eps{args.epsilon:g}"
-        f"-seed{args.seed}.png"))
     save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
                       f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}")
     metrics["figure"] = str(figure)
@@ -84,7 +111,10 @@ def build_parser() -> argparse.ArgumentParser:
                      default=None, help="override H_c, the plan length of MPC-SH "
                                         "(--horizon is the old name)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
-    sim.add_argument("--plot", default=None, help="path of the PNG path figure")
+    sim.add_argument("--plot", default=None,
+                     help="the path figure: a .png/.pdf/.svg file, or an existing folder "
+                          "to write it in (default results/simulate/)")
+    sweep_commands.add_limit_option(sim)
     sim.set_defaults(func=_simulate)
 
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")
@@ -96,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    return run_command(args)
 
 
 if __name__ == "__main__":

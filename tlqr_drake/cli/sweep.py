@@ -3,25 +3,33 @@
 Every check that can fail (the epsilon range, the run count, the scenario,
 the results file, the scheduler) happens before the first run starts and
 before anything is written, so a mistyped command never costs a sweep or
-overwrites one.
+overwrites one. Errors are one line, ``tlqr-drake COMMAND: error: ...``,
+with the exit statuses of ``tlqr_drake.cli.errors``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import sys
 from pathlib import Path
 
 from tlqr_drake.analysis import export
 from tlqr_drake.analysis.report import write_report, write_summary
+from tlqr_drake.cli.errors import (
+    EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
+    check_writable_folder, run_command)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
 from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
-from tlqr_drake.montecarlo.grid import parse_float_list, parse_int_list
-from tlqr_drake.montecarlo.store import StoreError, check_store
-from tlqr_drake.montecarlo.sweep import RESULTS_FILE, SweepRequest, run_sweep
+from tlqr_drake.montecarlo.grid import MAX_SEED, parse_float_list, parse_int_list
+from tlqr_drake.montecarlo.store import (
+    ResultsStore, StoreBusy, StoreError, check_store, store_lock)
+from tlqr_drake.montecarlo.sweep import (
+    RESULTS_FILE, ExecutorLost, SweepRequest, check_resumable, run_sweep)
 from tlqr_drake.plotting.figures import write_figures
 
 DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
@@ -36,8 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "table and write the figures.")
     sweep.add_argument("--scenario", required=True,
                        help="shipped scenario name (see `tlqr-drake scenarios`) or YAML path")
-    sweep.add_argument("--epsilons", type=_option_type(_epsilons, "--epsilons"),
-                       default="0:1:0.1",
+    sweep.add_argument("--epsilons", default="0:1:0.1",
                        help="noise levels: start:stop:step (stop included) or a list "
                             "0.05,0.4,1 (default 0:1:0.1)")
     sweep.add_argument("--runs", type=_option_type(_positive_int, "--runs"), default=100,
@@ -52,23 +59,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                             f"{default_workers()}; 0 runs in this process)")
     sweep.add_argument("--scheduler", default=None,
                        help="Dask scheduler address tcp://HOST:PORT (replaces --workers)")
-    sweep.add_argument("--scheduler-timeout", type=float, default=5.0,
-                       help="seconds to wait for the scheduler (default 5)")
-    sweep.add_argument("--seed", type=_option_type(_non_negative_int, "--seed"), default=0,
-                       help="base seed; a run's seed derives from (seed, epsilon, run)")
-    sweep.add_argument("--thresholds", type=_option_type(_thresholds, "--thresholds"),
-                       default=None, help="J_thresh values for a study, e.g. 0,0.02,0.05")
+    sweep.add_argument("--scheduler-timeout",
+                       type=_option_type(_positive_seconds, "--scheduler-timeout"),
+                       default=5.0, help="seconds to wait for the scheduler (default 5)")
+    sweep.add_argument("--seed", type=_option_type(_seed, "--seed"), default=0,
+                       help="base seed in [0, 2^63 - 1]; a run's seed derives from "
+                            "(seed, epsilon, run); one seed a results folder")
+    sweep.add_argument("--thresholds", default=None,
+                       help="J_thresh values for a study, e.g. 0,0.02,0.05")
     sweep.add_argument("--control-horizons", "--horizons", dest="control_horizons",
-                       type=_option_type(_control_horizons, "--control-horizons"),
                        default=None, help="H_c values for a study, e.g. 3,7,35 "
                                           "(--horizons is the old name)")
+    add_limit_option(sweep)
     sweep.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed (default: skip them)")
     sweep.add_argument("--start-method", choices=START_METHODS, default="spawn",
                        help="multiprocessing start method of the local pool")
     sweep.add_argument("--no-figures", action="store_true", help="skip the figures")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sweep.set_defaults(func=sweep_command)
+    sweep.set_defaults(func=sweep_command, parser=sweep)
 
     plot = subparsers.add_parser("plot", help="write the figures of a results folder")
     plot.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
@@ -84,6 +93,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     export.add_argument("--csv", type=Path, default=None, help="CSV file to write")
     export.add_argument("--parquet", type=Path, default=None,
                         help="Parquet file to write (needs pyarrow)")
+    export.add_argument("--force", action="store_true",
+                        help="overwrite an existing file that is not a previous export")
     export.set_defaults(func=export_command)
 
 
@@ -101,16 +112,70 @@ def _option_type(parse, option: str):
     return convert
 
 
-def _epsilons(text: str, option: str) -> list[float]:
-    return parse_float_list(text, option=option, minimum=0.0)
+def add_limit_option(parser: argparse.ArgumentParser) -> None:
+    """``--limit NAME=N`` (repeatable): raise one of the SizeLimits."""
+    parser.add_argument("--limit", action="append", default=[], metavar="NAME=N",
+                        type=_option_type(_limit, "--limit"),
+                        help="raise a size limit, e.g. --limit runs=5000000; names: "
+                             + ", ".join(f"{n}={v}" for n, v in _limit_defaults()))
 
 
-def _thresholds(text: str, option: str) -> list[float]:
-    return parse_float_list(text, option=option, minimum=0.0)
+def _limit_defaults() -> list[tuple[str, int]]:
+    return [(name.replace("_", "-"), value) for name, value in vars(SizeLimits()).items()]
 
 
-def _control_horizons(text: str, option: str) -> list[int]:
-    return parse_int_list(text, option=option, minimum=1)
+def _limit(text: str, option: str) -> str:
+    SizeLimits().raised(text)
+    return text
+
+
+def limits_of(args: argparse.Namespace) -> SizeLimits:
+    limits = SizeLimits()
+    for assignment in args.limit:
+        limits = limits.raised(assignment)
+    return limits
+
+
+def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
+    """Parse the list options with the limits known (argparse's one-line error)."""
+    parsers = {
+        "epsilons": lambda text, option: parse_float_list(
+            text, option=option, minimum=0.0, max_count=limits.grid_values),
+        "thresholds": lambda text, option: parse_float_list(
+            text, option=option, minimum=0.0, max_count=limits.grid_values),
+        "control_horizons": lambda text, option: parse_int_list(
+            text, option=option, minimum=1, maximum=limits.horizon,
+            max_count=limits.grid_values),
+    }
+    for name, parse in parsers.items():
+        text = getattr(args, name)
+        if text is None:
+            continue
+        option = "--" + name.replace("_", "-")
+        try:
+            setattr(args, name, parse(text, option))
+        except ValueError as error:
+            message = str(error)
+            shown = option + ("/--horizons" if name == "control_horizons" else "")
+            args.parser.error(f"argument {shown}: "
+                              f"{message[len(option) + 2:] if message.startswith(option + ': ') else message}")
+
+
+def _positive_seconds(text: str, option: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"{text!r} is not a number") from None
+    if not 0 < value < math.inf:
+        raise ValueError(f"must be > 0 seconds and finite (got {text})")
+    return value
+
+
+def _seed(text: str, option: str) -> int:
+    value = _int_at_least(text, option, 0)
+    if value > MAX_SEED:
+        raise ValueError(f"must be <= {MAX_SEED} (got {value})")
+    return value
 
 
 def _positive_int(text: str, option: str) -> int:
@@ -140,8 +205,8 @@ def _algorithms(text: str, option: str) -> list[str]:
     return names
 
 
-def _fail(command: str, message: str) -> SystemExit:
-    return SystemExit(f"tlqr-drake {command}: error: {message}")
+def _fail(command: str, message: str, status: int = EXIT_INPUT) -> CommandError:
+    return CommandError(command, message, status)
 
 
 def _store_path(directory: Path, command: str) -> Path:
@@ -158,38 +223,68 @@ def _store_path(directory: Path, command: str) -> Path:
 def sweep_command(args: argparse.Namespace) -> int:
     """Validate everything, connect the executor, run, then table and figures."""
     try:
-        scenario = load_scenario(args.scenario)
+        limits = limits_of(args)
+    except ValueError as error:
+        raise _fail("sweep", f"--limit: {error}") from None
+    _grid_options(args, limits)
+    try:
+        scenario = load_scenario(args.scenario, limits=limits)
     except (ValueError, OSError) as error:
         raise _fail("sweep", f"--scenario {args.scenario}: {error}") from None
-    if args.out.exists() and not args.out.is_dir():
-        raise _fail("sweep", f"--out {args.out} exists and is not a folder")
+    problem = check_writable_folder(args.out)
+    if problem:
+        raise _fail("sweep", f"--out {args.out}: {problem}")
     store_path = args.out / RESULTS_FILE
-    try:
-        check_store(store_path)
-    except StoreError as error:
-        raise _fail("sweep", f"--out: {error}") from None
     request = SweepRequest(algorithms=args.algorithms, epsilons=args.epsilons,
                            runs=args.runs, base_seed=args.seed,
                            thresholds=args.thresholds,
-                           control_horizons=args.control_horizons)
+                           control_horizons=args.control_horizons, max_runs=limits.runs)
+    try:
+        check_store(store_path)
+        check_resumable(scenario, request, store_path)
+        total = len(request.grid(scenario))
+    except StoreError as error:
+        raise _fail("sweep", f"--out: {error}") from None
+    except ValueError as error:
+        raise _fail("sweep", str(error)) from None
     command = shlex.join(["tlqr-drake", *sys.argv[1:]])
     try:
+        # Pools start their processes on the first submit; the lock comes after
+        # the scheduler answered, so an unreachable one leaves no folder behind.
         with make_executor(workers=args.workers, scheduler=args.scheduler,
                            start_method=args.start_method,
-                           scheduler_timeout_s=args.scheduler_timeout) as (executor, what):
-            print(f"{scenario.name}: {len(request.grid(scenario))} runs on {what}",
-                  file=sys.stderr)
-            outcome = run_sweep(scenario, request, store_path, executor, command=command,
-                                executor_description=what, progress=not args.no_progress,
-                                retry_failed=args.retry_failed)
+                           scheduler_timeout_s=args.scheduler_timeout) as (executor, what), \
+                store_lock(store_path):
+            return _sweep_locked(args, scenario, request, store_path, total, command,
+                                 executor, what)
     except SchedulerUnreachable as error:
         raise _fail("sweep", str(error)) from None
+    except StoreBusy as error:
+        raise _fail("sweep", str(error), EXIT_BUSY) from None
+
+
+def _sweep_locked(args, scenario, request, store_path: Path, total: int, command: str,
+                  executor, what: str) -> int:
+    try:
+        print(f"{scenario.name}: {total} runs on {what}", file=sys.stderr)
+        outcome = run_sweep(scenario, request, store_path, executor, command=command,
+                            executor_description=what, progress=not args.no_progress,
+                            retry_failed=args.retry_failed, lock=False)
+    except ExecutorLost as error:
+        with ResultsStore(store_path, readonly=True) as store:
+            stored = len(store.finished_keys(scenario.hash))
+        raise _fail("sweep", f"{error}; {stored} of {total} run(s) are stored in "
+                             f"{store_path}: rerun the same command to resume",
+                    EXIT_EXECUTOR_LOST) from None
     except KeyboardInterrupt:
         print(f"interrupted: finished runs are in {store_path}; rerun the same command "
               "to resume", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     print(f"{outcome.completed} run(s) done, {outcome.skipped} already stored, "
           f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s", file=sys.stderr)
+    if outcome.retried:
+        print(f"note: {outcome.retried} run(s) were lost with their worker and run again",
+              file=sys.stderr)
     print(write_summary(store_path, args.out))
     if not args.no_figures:
         for path in write_figures(store_path, args.out):
@@ -221,16 +316,22 @@ def report_command(args: argparse.Namespace) -> int:
 
 
 def export_command(args: argparse.Namespace) -> int:
-    """Write one row a run to --csv and/or --parquet."""
+    """Write one row a run to --csv and/or --parquet (never over the store)."""
     if args.csv is None and args.parquet is None:
         raise _fail("export", "give --csv FILE and/or --parquet FILE")
     if args.parquet is not None and not export.parquet_available():
         raise _fail("export", "--parquet needs pyarrow: pip install 'tlqr-drake[parquet]'")
-    frame = export.export_frame(_store_path(args.dir, "export"))
-    if args.csv is not None:
-        export.write_csv(args.csv, frame)
-    if args.parquet is not None:
-        export.write_parquet(args.parquet, frame)
+    store_path = _store_path(args.dir, "export")
+    targets = [(option, path, kind) for option, path, kind in
+               (("--csv", args.csv, "csv"), ("--parquet", args.parquet, "parquet"))
+               if path is not None]
+    for option, path, kind in targets:
+        problem = export.target_problem(path, store_path, kind, force=args.force)
+        if problem:
+            raise _fail("export", f"{option} {path}: {problem}")
+    frame = export.export_frame(store_path)
+    for option, path, kind in targets:
+        export.write_table(path, kind, frame)
     print(f"{len(frame)} run(s) exported", file=sys.stderr)
     return 0
 
@@ -240,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tlqr-drake", description=__doc__)
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
-    return args.func(args)
+    return run_command(args)
 
 
 if __name__ == "__main__":

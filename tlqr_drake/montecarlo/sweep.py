@@ -17,6 +17,7 @@ with ExecutorLost; what finished is stored and a rerun resumes.
 from __future__ import annotations
 
 import collections
+import contextlib
 import concurrent.futures
 import dataclasses
 import hashlib
@@ -175,10 +176,12 @@ def run_sweep(
     executor_description: str = "",
     progress: bool = True,
     retry_failed: bool = False,
+    lock: bool = True,
 ) -> SweepOutcome:
     """Run every run of ``request`` not yet in the store, storing each as it ends.
 
-    Holds the store's lock throughout, so a second sweep on the same store
+    Holds the store's lock throughout (unless ``lock`` is False: the caller
+    holds it), so a second sweep on the same store
     is refused (StoreBusy) instead of recomputing this one's runs.
 
     Args:
@@ -198,7 +201,8 @@ def run_sweep(
     grid = request.grid(scenario)
     source = ScenarioSource.from_scenario(scenario)
     start = time.perf_counter()
-    with store_lock(store_path), ResultsStore(store_path) as store:
+    with (store_lock(store_path) if lock else contextlib.nullcontext()), \
+            ResultsStore(store_path) as store:
         store.check_compatible(scenario.name, scenario.hash, request.base_seed)
         manifest = build_manifest(scenario, request, command)
         sweep_id = store.add_manifest(manifest)

@@ -1,0 +1,87 @@
+"""One-line errors and the exit statuses of every ``tlqr-drake`` command.
+
+A command either succeeds or prints one line, ``tlqr-drake COMMAND: error:
+...`` naming the input at fault, and exits with one of these statuses.
+Scripts can tell "fix the command" (2) from "rerun it" (3, 4, 130).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sqlite3
+import sys
+from pathlib import Path
+
+#: Success.
+EXIT_OK = 0
+#: A file could not be read or written while the command ran.
+EXIT_IO = 1
+#: The input was refused before anything ran or was written (argparse's too).
+EXIT_INPUT = 2
+#: The executor was lost (e.g. the Dask scheduler); finished runs are stored.
+EXIT_EXECUTOR_LOST = 3
+#: Another sweep holds the results folder.
+EXIT_BUSY = 4
+#: Ctrl-C; finished runs are stored.
+EXIT_INTERRUPTED = 130
+
+
+class CommandError(Exception):
+    """What a command prints (one line) and the status it exits with."""
+
+    def __init__(self, command: str, message: str, status: int = EXIT_INPUT) -> None:
+        super().__init__(message)
+        self.command = command
+        self.status = status
+
+    def line(self) -> str:
+        return f"tlqr-drake {self.command}: error: {' '.join(str(self).split())}"
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run ``args.func``; turn the errors a user can meet into one line and a status."""
+    command = getattr(args, "command", None) or "tlqr-drake"
+    try:
+        return args.func(args)
+    except CommandError as error:
+        print(error.line(), file=sys.stderr)
+        return error.status
+    except OSError as error:
+        where = f"{error.filename}: " if error.filename else ""
+        reason = error.strerror or " ".join(str(error).split())
+        print(f"tlqr-drake {command}: error: {where}{reason}", file=sys.stderr)
+        return EXIT_IO
+    except sqlite3.Error as error:
+        print(f"tlqr-drake {command}: error: the results store: "
+              f"{' '.join(str(error).split())}", file=sys.stderr)
+        return EXIT_IO
+    except KeyboardInterrupt:
+        print(f"tlqr-drake {command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def check_writable_folder(folder: Path) -> str:
+    """Why ``folder`` cannot be (created and) written, or '' if it can.
+
+    Checks the folder, or its nearest existing ancestor, without creating
+    anything: a file in the way, a read-only place.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        return "exists and is not a folder"
+    probe = folder
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        return f"{probe} is a file, not a folder"
+    if not os.access(probe, os.W_OK | os.X_OK):
+        return f"{probe} is not writable"
+    try:
+        if os.statvfs(probe).f_flag & os.ST_RDONLY:
+            return f"{probe} is on a read-only file system"
+    except OSError:
+        pass
+    return ""
