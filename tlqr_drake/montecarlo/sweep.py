@@ -25,7 +25,7 @@ import importlib.metadata
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from tqdm import tqdm
 
@@ -177,11 +177,11 @@ def run_sweep(
     progress: bool = True,
     retry_failed: bool = False,
     lock: bool = True,
+    task: Callable[[ScenarioSource, RunSpec], RunRecord] = run_task,
 ) -> SweepOutcome:
     """Run every run of ``request`` not yet in the store, storing each as it ends.
 
-    Holds the store's lock throughout (unless ``lock`` is False: the caller
-    holds it), so a second sweep on the same store
+    Holds the store's lock throughout, so a second sweep on the same store
     is refused (StoreBusy) instead of recomputing this one's runs.
 
     Args:
@@ -193,6 +193,9 @@ def run_sweep(
         executor_description: recorded in the outcome, for the summary line.
         progress: show a tqdm bar with an ETA on stderr.
         retry_failed: rerun runs stored as 'failed' instead of skipping them.
+        lock: take the store's lock (False: the caller holds it).
+        task: what a worker runs for one run, a picklable top-level function
+            (the fault-injection tests wrap ``run_task`` with one that dies).
 
     Raises:
         ExecutorLost: the executor failed for good (finished runs are stored).
@@ -224,7 +227,7 @@ def run_sweep(
                 if record.status != "ok":
                     bar.set_postfix(not_ok=outcome.completed - outcome.statuses["ok"])
 
-            _Dispatcher(executor, source, pending, store_record, outcome).run()
+            _Dispatcher(executor, task, source, pending, store_record, outcome).run()
     outcome.wall_time_s = time.perf_counter() - start
     return outcome
 
@@ -236,9 +239,11 @@ class _Dispatcher:
     pool only loses runs that were actually running, not the whole queue.
     """
 
-    def __init__(self, executor: concurrent.futures.Executor, source: ScenarioSource,
-                 pending: Sequence[RunSpec], store_record, outcome: SweepOutcome) -> None:
+    def __init__(self, executor: concurrent.futures.Executor, task: Callable,
+                 source: ScenarioSource, pending: Sequence[RunSpec], store_record,
+                 outcome: SweepOutcome) -> None:
         self._executor = executor
+        self._task = task
         self._source = source
         self._queue = collections.deque(pending)
         self._suspects: collections.deque = collections.deque()
@@ -248,6 +253,7 @@ class _Dispatcher:
         self._shared_losses: collections.Counter = collections.Counter()
         self._solo_losses: collections.Counter = collections.Counter()
         self._in_flight: dict[concurrent.futures.Future, tuple[RunSpec, bool]] = {}
+        self._completed = 0
 
     def run(self) -> None:
         try:
@@ -273,12 +279,13 @@ class _Dispatcher:
         return bool(self._in_flight)
 
     def _submit(self, spec: RunSpec, alone: bool) -> None:
-        self._in_flight[self._executor.submit(run_task, self._source, spec)] = (spec, alone)
+        self._in_flight[self._executor.submit(self._task, self._source, spec)] = (spec, alone)
 
     def _settle(self, future: concurrent.futures.Future, spec: RunSpec, alone: bool) -> None:
         error = future_error(future)
         if error is None:
             self._store(future.result())
+            self._completed += 1
             return
         cause = _describe(error)
         is_culprit = getattr(self._executor, "is_culprit", None)
@@ -292,8 +299,11 @@ class _Dispatcher:
         if alone:
             self._solo_losses[spec.key] += 1
             if self._solo_losses[spec.key] >= SOLO_LOSSES:
+                if not self._completed:
+                    # No run finished at all: the workers, not this run, are broken.
+                    raise ExecutorLost(f"every worker died before finishing a run ({cause})")
                 tries = self._solo_losses[spec.key] + self._shared_losses[spec.key]
-                self._store(_failed(spec, f"worker lost on each of {tries} tries, "
+                self._store(_failed(spec, f"executor: worker lost on each of {tries} tries, "
                                           f"{self._solo_losses[spec.key]} of them alone: {cause}"))
             else:
                 self._suspects.append(spec)

@@ -1,0 +1,40 @@
+"""Tasks for the fault-injection tests: the real run, with a worker that dies.
+
+They run in spawned pool workers, so they must be importable top-level
+functions; what to kill is told through environment variables, which the
+workers inherit. A worker dies by SIGKILL, as under the OOM killer.
+"""
+
+import os
+import signal
+from pathlib import Path
+
+from tlqr_drake.montecarlo.worker import run_task
+
+#: "algorithm:epsilon:run" of the run whose worker dies.
+VICTIM = "TLQR_FAULT_VICTIM"
+#: A folder: the worker dies only on the first try (a marker file remembers it).
+ONCE_DIR = "TLQR_FAULT_ONCE_DIR"
+
+
+def _is_victim(spec) -> bool:
+    return os.environ.get(VICTIM) == f"{spec.algorithm}:{spec.epsilon:g}:{spec.run}"
+
+
+def die_once(source, spec):
+    """The victim's worker is SIGKILLed on its first try; every other try runs."""
+    if _is_victim(spec):
+        marker = Path(os.environ[ONCE_DIR]) / "died"
+        try:
+            marker.touch(exist_ok=False)
+        except FileExistsError:
+            return run_task(source, spec)
+        os.kill(os.getpid(), signal.SIGKILL)
+    return run_task(source, spec)
+
+
+def die_always(source, spec):
+    """The victim's worker is SIGKILLed on every try."""
+    if _is_victim(spec):
+        os.kill(os.getpid(), signal.SIGKILL)
+    return run_task(source, spec)

@@ -1,0 +1,81 @@
+"""Fault injection on the workers: a worker SIGKILLed once, or on every try.
+
+Quick cases, with the 'fork' start method (a forked worker needs no second
+Drake import); the same protocol under 'spawn', from outside the process and
+with Dask, is in test_faults_slow.py.
+"""
+
+import os
+
+import pytest
+
+import fault_tasks
+from tlqr_drake.montecarlo.executors import InlineExecutor, make_executor
+from tlqr_drake.montecarlo.store import ResultsStore
+from tlqr_drake.montecarlo.sweep import SOLO_LOSSES, SweepRequest, run_sweep
+
+GRID = SweepRequest(algorithms=["tlqr", "tlqr2"], epsilons=[0.4], runs=3, base_seed=11)
+NUMBERS = ("seed", "status", "J", "Jbar", "cost_ratio", "replans", "noise_sha256")
+
+
+def _rows(path):
+    with ResultsStore(path, readonly=True) as store:
+        return {(r["algorithm"], r["epsilon"], r["run"]): r for r in store.runs()}
+
+
+@pytest.fixture(scope="module")
+def clean(car, tmp_path_factory):
+    """The grid's numbers, in-process and without faults (the oracle)."""
+    path = tmp_path_factory.mktemp("clean") / "r.sqlite"
+    run_sweep(car, GRID, path, InlineExecutor(), progress=False)
+    return {k: tuple(r[c] for c in NUMBERS) for k, r in _rows(path).items()}
+
+
+def _victim(monkeypatch, tmp_path, spec):
+    monkeypatch.setenv(fault_tasks.VICTIM, spec)
+    monkeypatch.setenv(fault_tasks.ONCE_DIR, str(tmp_path))
+
+
+def test_a_worker_killed_once_loses_nothing_and_stores_nothing_failed(
+        car, tmp_path, monkeypatch, clean):
+    """Item 1: before, every run pending when the worker died was stored
+    'failed' (BrokenProcessPool) and the sweep reported success."""
+    _victim(monkeypatch, tmp_path, "tlqr2:0.4:0")
+    with make_executor(workers=2, start_method="fork") as (executor, _):
+        outcome = run_sweep(car, GRID, tmp_path / "r.sqlite", executor, progress=False,
+                            task=fault_tasks.die_once)
+        assert executor.restarts == 1
+    assert (tmp_path / "died").exists()                # the fault did happen
+    assert outcome.statuses == {"ok": 6} and 1 <= outcome.retried <= 2
+    rows = _rows(tmp_path / "r.sqlite")
+    assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()} == clean
+
+
+def test_a_worker_that_dies_on_every_try_is_stored_failed_once_with_its_cause(
+        car, tmp_path, monkeypatch, clean):
+    _victim(monkeypatch, tmp_path, "tlqr:0.4:1")
+    with make_executor(workers=2, start_method="fork") as (executor, _):
+        outcome = run_sweep(car, GRID, tmp_path / "r.sqlite", executor, progress=False,
+                            task=fault_tasks.die_always)
+    assert outcome.statuses == {"ok": 5, "failed": 1}
+    rows = _rows(tmp_path / "r.sqlite")
+    failed = rows[("tlqr", 0.4, 1)]
+    assert failed["status"] == "failed"
+    assert failed["error"].startswith("executor: worker lost on each of ")
+    assert f"{SOLO_LOSSES} of them alone: BrokenProcessPool" in failed["error"]
+    # the runs that shared the pool with it are ok, with the clean numbers
+    assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()
+            if k != ("tlqr", 0.4, 1)} == {k: v for k, v in clean.items()
+                                           if k != ("tlqr", 0.4, 1)}
+    # a rerun skips it (it is a real failure); --retry-failed tries it again
+    with make_executor(workers=1, start_method="fork") as (executor, _):
+        again = run_sweep(car, GRID, tmp_path / "r.sqlite", executor, progress=False)
+    assert (again.skipped, again.completed) == (6, 0)
+
+
+def test_workers_send_solver_console_output_to_dev_null(car, tmp_path):
+    """SNOPT and Ipopt write to file descriptor 1 from C/Fortran; in a worker
+    that is /dev/null, so a sweep's terminal shows only the progress bar."""
+    with make_executor(workers=1, start_method="fork") as (executor, _):
+        target = executor.submit(os.readlink, "/proc/self/fd/1").result()
+    assert target == "/dev/null"
