@@ -11,6 +11,7 @@ import argparse
 import os
 import sqlite3
 import sys
+import tempfile
 from pathlib import Path
 
 #: Success.
@@ -64,8 +65,8 @@ def run_command(args: argparse.Namespace) -> int:
 def check_writable_folder(folder: Path) -> str:
     """Why ``folder`` cannot be (created and) written, or '' if it can.
 
-    Checks the folder, or its nearest existing ancestor, without creating
-    anything: a file in the way, a read-only place.
+    Checks the folder, or its nearest existing ancestor, leaving nothing
+    behind (an unnamed temporary file): a file in the way, a read-only place.
     """
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
@@ -77,11 +78,11 @@ def check_writable_folder(folder: Path) -> str:
         probe = probe.parent
     if not probe.is_dir():
         return f"{probe} is a file, not a folder"
-    if not os.access(probe, os.W_OK | os.X_OK):
-        return f"{probe} is not writable"
     try:
-        if os.statvfs(probe).f_flag & os.ST_RDONLY:
-            return f"{probe} is on a read-only file system"
-    except OSError:
-        pass
+        # A real write is the only test that root, read-only mounts and
+        # special file systems (/proc, /sys) all answer truthfully.
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as error:
+        return f"{probe} is not writable ({error.strerror or error})"
     return ""

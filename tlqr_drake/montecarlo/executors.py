@@ -34,6 +34,25 @@ class SchedulerUnreachable(ConnectionError):
     """The Dask scheduler given by --scheduler did not answer in time."""
 
 
+#: Dask address schemes whose addresses are HOST:PORT.
+_HOST_PORT_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def check_scheduler_address(address: str) -> None:
+    """Refuse an address Dask would spend the whole timeout on (no port, bad port).
+
+    Raises:
+        SchedulerUnreachable: naming the address and the expected form.
+    """
+    scheme, _, rest = address.rpartition("://")
+    host, _, port = rest.rpartition(":")
+    if (scheme or "tcp") in _HOST_PORT_SCHEMES and not (
+            host and port.isdigit() and 0 < int(port) < 65536):
+        raise SchedulerUnreachable(
+            f"--scheduler {address}: not a scheduler address; expected "
+            "tcp://HOST:PORT (or HOST:PORT)")
+
+
 def future_error(future: concurrent.futures.Future) -> BaseException | None:
     """The exception a finished future holds (a CancelledError if cancelled)."""
     if future.cancelled():
@@ -165,6 +184,7 @@ def make_executor(
         ValueError: bad worker count or start method.
     """
     if scheduler:
+        check_scheduler_address(scheduler)
         if not (isinstance(scheduler_timeout_s, (int, float))
                 and 0 < scheduler_timeout_s < math.inf):
             raise ValueError(f"--scheduler-timeout: must be > 0 seconds and finite "

@@ -1,0 +1,206 @@
+"""The catalogue of bad inputs: each is refused before anything runs or is written.
+
+One entry a kind: the command line (built in a scratch folder), the exit
+status, and a fragment of the one-line message. test_bad_inputs.py runs
+every entry; bench/fault_table.py prints the table of docs/reliability.md
+from the same entries.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from tlqr_drake.core.scenario import load_scenario
+
+CAR = load_scenario("car")
+SWEEP = ["sweep", "--algorithms", "tlqr", "--runs", "1", "--epsilons", "0.2",
+         "--workers", "0", "--no-figures", "--no-progress"]
+
+
+@dataclass(frozen=True)
+class BadInput:
+    """One kind of bad input.
+
+    Attributes:
+        kind: what is wrong, for the table.
+        argv: the command line, given the scratch folder.
+        status: the exit status expected.
+        message: a fragment of the one line expected on stderr.
+    """
+
+    kind: str
+    argv: Callable[[Path], list[str]]
+    status: int
+    message: str
+
+
+def _car(folder: Path, old: str, new: str, name: str = "edited") -> str:
+    assert old in CAR.text, old
+    path = folder / f"{name}.yaml"
+    path.write_text(CAR.text.replace(old, new))
+    return str(path)
+
+
+def _text(folder: Path, text: str, name: str = "edited") -> str:
+    path = folder / f"{name}.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def _sweep(folder: Path, *extra: str, scenario: str = "car") -> list[str]:
+    return [*SWEEP, "--scenario", scenario, "--out", str(folder / "out"), *extra]
+
+
+def _alias_bomb(folder: Path) -> str:
+    """lqr.Q as 10000 aliases of one 10000-entry row: 80 KB of text, 10^8 values."""
+    row = "[" + ", ".join(["1"] * 10_000) + "]"
+    rows = "[" + ", ".join(["*r"] * 10_000) + "]"
+    return _text(folder, CAR.text.replace("  Q: [10, 10, 100, 100]", f"  Q: {rows}").replace(
+        "lqr:\n", f"lqr:\n  R0: &r {row}\n"))
+
+
+def _many_agents(folder: Path) -> str:
+    agents = "".join(f"  - start: [{i}.0, 0.0, 0.0, 0.0]\n    goal: [{i}.0, 9.0, 0.0, 0.0]\n"
+                     for i in range(65))
+    start = CAR.text.index("agents:\n")
+    end = CAR.text.index("control_lower")
+    return _text(folder, CAR.text[:start] + "agents:\n" + agents + CAR.text[end:])
+
+
+def _store(folder: Path, corrupt: bool = False) -> Path:
+    """A real store of one car run (corrupted on request)."""
+    from tlqr_drake.montecarlo.executors import InlineExecutor
+    from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
+
+    path = folder / "out" / "results.sqlite"
+    run_sweep(CAR, SweepRequest(["tlqr"], [0.2], 1), path, InlineExecutor(), progress=False)
+    if corrupt:
+        data = bytearray(path.read_bytes())
+        data[100:4096] = b"\xff" * (4096 - 100)
+        path.write_bytes(bytes(data))
+    return path
+
+
+def _foreign_store(folder: Path) -> Path:
+    path = folder / "out" / "results.sqlite"
+    path.parent.mkdir()
+    with sqlite3.connect(path) as db:
+        db.execute("CREATE TABLE runs (x)")
+    db.close()
+    return path
+
+
+def _file(folder: Path, name: str, text: str = "x") -> str:
+    path = folder / name
+    path.write_text(text)
+    return str(path)
+
+
+CATALOGUE: tuple[BadInput, ...] = (
+    # sizes (item 6)
+    BadInput("epsilon range finer than the key resolution",
+             lambda d: _sweep(d, "--epsilons", "0:1:1e-9"), 2,
+             "step 1e-09 is finer than the grid's resolution 1e-06"),
+    BadInput("epsilon range with too many values",
+             lambda d: _sweep(d, "--epsilons", "0:10000:0.0001"), 2,
+             "--epsilons: 100000001 values exceeds the limit 10000"),
+    BadInput("grid with too many runs",
+             lambda d: _sweep(d, "--runs", "100000000000"), 2,
+             "= 100000000000 runs exceeds the limit 1000000 (raise it with --limit runs=N)"),
+    BadInput("horizon too long", lambda d: _sweep(d, scenario=_car(
+        d, "horizon: 35", "horizon: 1000000")), 2,
+        "horizon: 1000000 steps exceeds the limit 10000"),
+    BadInput("YAML aliases expanding to a huge matrix",
+             lambda d: _sweep(d, scenario=_alias_bomb(d)), 2,
+             "100010065 YAML values exceeds the limit 100000"),
+    BadInput("too many agents", lambda d: _sweep(d, scenario=_many_agents(d)), 2,
+             "agents: 65 agents exceeds the limit 64"),
+    BadInput("H_c study value too long",
+             lambda d: _sweep(d, "--algorithms", "mpc-sh", "--control-horizons", "99999999"),
+             2, "--control-horizons/--horizons: 99999999 exceeds the limit 10000"),
+    BadInput("unknown --limit", lambda d: _sweep(d, "--limit", "memory=3"), 2,
+             "unknown limit 'memory'"),
+    # integer overflow (item 7)
+    BadInput("seed beyond 64 bits",
+             lambda d: _sweep(d, "--seed", "99999999999999999999999999"), 2,
+             "argument --seed: must be <= 9223372036854775807"),
+    BadInput("epsilon too large for the store key",
+             lambda d: _sweep(d, "--epsilons", "0.4,1e13"), 2,
+             "--epsilons: 1e+13 is above the maximum 1e+09"),
+    BadInput("threshold too large for the store key",
+             lambda d: _sweep(d, "--algorithms", "tlqr2", "--thresholds", "1e13"), 2,
+             "--thresholds: 1e+13 is above the maximum 1e+09"),
+    # one-line errors (item 8)
+    BadInput("YAML syntax error", lambda d: _sweep(d, scenario=_car(
+        d, "agents:", "agents: [")), 2, "YAML error at line"),
+    BadInput("tab in YAML", lambda d: _sweep(d, scenario=_car(
+        d, "  wheelbase", "\twheelbase")), 2, "found character '\\t' that cannot start"),
+    BadInput("!!python/object tag", lambda d: _sweep(d, scenario=_car(
+        d, "description:", "x: !!python/object:os.system ls\ndescription:")), 2,
+        "YAML tag !!python/object:os.system at line 4 is not allowed"),
+    BadInput("negative scheduler timeout",
+             lambda d: _sweep(d, "--scheduler", "tcp://127.0.0.1:9",
+                              "--scheduler-timeout", "-1"), 2,
+             "--scheduler-timeout: must be > 0 seconds and finite (got -1)"),
+    BadInput("NaN scheduler timeout",
+             lambda d: _sweep(d, "--scheduler", "tcp://127.0.0.1:9",
+                              "--scheduler-timeout", "nan"), 2,
+             "--scheduler-timeout: must be > 0 seconds and finite (got nan)"),
+    BadInput("scheduler address without a port",
+             lambda d: _sweep(d, "--scheduler", "notaurl"), 2,
+             "--scheduler notaurl: not a scheduler address; expected tcp://HOST:PORT"),
+    BadInput("--out below a file",
+             lambda d: [*SWEEP, "--scenario", "car", "--out", _file(d, "afile") + "/sub"], 2,
+             "afile is a file, not a folder"),
+    BadInput("--out in a place that cannot be written",
+             lambda d: [*SWEEP, "--scenario", "car", "--out", "/proc/tlqr-out"], 2,
+             "--out /proc/tlqr-out: /proc is not writable"),
+    BadInput("simulate --plot in a missing folder",
+             lambda d: ["simulate", "--plot", str(d / "missing" / "p.png")], 2,
+             "does not exist"),
+    BadInput("simulate --plot neither a folder nor a figure file",
+             lambda d: ["simulate", "--plot", str(d / "figure")], 2,
+             "neither an existing folder nor a file ending in .png, .pdf, .svg"),
+    BadInput("simulate --plot in a place that cannot be written",
+             lambda d: ["simulate", "--plot", "/proc/p.png"], 2, "/proc is not writable"),
+    # scenario checks (item 9)
+    BadInput("start == goal", lambda d: _sweep(d, scenario=_car(
+        d, "goal: [3.5, 7.0, 1.5707963267948966, 0.0]", "goal: [3.0, 1.0, 0.0, 0.0]")), 2,
+        "every agent starts at its goal"),
+    BadInput("unknown solver option", lambda d: _sweep(d, scenario=_text(
+        d, CAR.text + "solvers:\n  replan:\n    solver: snopt\n"
+                      "    options: {Nosuch option: 3}\n")), 2,
+        "solvers.replan.options: snopt refuses them: Error setting Snopt integer parameter"),
+    BadInput("missing dt", lambda d: _sweep(d, scenario=_car(d, "dt: 0.1\n", "")), 2,
+             "dt: missing"),
+    BadInput(".inf in a weight", lambda d: _sweep(d, scenario=_car(
+        d, "Q: [10, 10, 100, 100]", "Q: [10, .inf, 100, 100]")), 2,
+        "lqr.Q: entries must be finite"),
+    BadInput(".nan in a weight", lambda d: _sweep(d, scenario=_car(
+        d, "control_weight: [20, 200]", "control_weight: [20, .nan]")), 2,
+        "cost.control_weight: entries must be finite"),
+    BadInput("empty scenario file", lambda d: _sweep(d, scenario=_text(d, "")), 2,
+             "the file is empty"),
+    BadInput("corrupted store", lambda d: [
+        "report", str(_store(d, corrupt=True).parent)], 2, "is corrupted or unreadable"),
+    # stores and exports (items 2, 5, 10, 14)
+    BadInput("another program's SQLite file as the store", lambda d: _sweep(
+        d) if _foreign_store(d) else [], 2, "not a tlqr-drake results store (no meta table)"),
+    BadInput("another base seed into a store", lambda d: _sweep(
+        d, "--seed", "4") if _store(d) else [], 2, "holds runs of --seed 0, not --seed 4"),
+    BadInput("another scenario into a store", lambda d: _sweep(d, scenario=_car(
+        d, "horizon: 35", "horizon: 30")) if _store(d) else [], 2,
+        "holds runs of scenario 'car'"),
+    BadInput("export --csv onto the store", lambda d: [
+        "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite")], 2,
+        "is the results store (or one of its files)"),
+    BadInput("export --csv onto the store's -wal", lambda d: [
+        "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite-wal")], 2,
+        "is the results store (or one of its files)"),
+    BadInput("export over a file that is not an export", lambda d: [
+        "export", str(_store(d).parent), "--csv", _file(d, "notes.csv", "my notes\n")], 2,
+        "exists and is not a previous export; remove it or pass --force"),
+)
