@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from tlqr_drake.analysis import export
-from tlqr_drake.analysis.report import write_report, write_summary
+from tlqr_drake.analysis.report import solver_failure_warning, write_report, write_summary
 from tlqr_drake.cli.errors import (
     EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
     check_writable_folder, run_command)
@@ -155,10 +155,9 @@ def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
         try:
             setattr(args, name, parse(text, option))
         except ValueError as error:
-            message = str(error)
+            message = str(error).removeprefix(f"{option}: ")
             shown = option + ("/--horizons" if name == "control_horizons" else "")
-            args.parser.error(f"argument {shown}: "
-                              f"{message[len(option) + 2:] if message.startswith(option + ': ') else message}")
+            args.parser.error(f"argument {shown}: {message}")
 
 
 def _positive_seconds(text: str, option: str) -> float:
@@ -293,6 +292,10 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         print(f"warning: {outcome.reused_from_other_code} stored run(s) of this scenario were "
               f"made by a different version of the code; the figures mix them with this "
               f"version's. Use a fresh --out folder to recompute everything.", file=sys.stderr)
+    with ResultsStore(store_path, readonly=True) as store:
+        warning = solver_failure_warning(store.runs(scenario.hash))
+    if warning:
+        print("warning: " + warning.split("** ", 1)[1], file=sys.stderr)
     if outcome.statuses.get("failed", 0):
         print(f"warning: {outcome.statuses['failed']} run(s) failed; their errors are in "
               f"the store (`tlqr-drake export`), --retry-failed reruns them", file=sys.stderr)
