@@ -44,6 +44,11 @@ def _car(folder: Path, old: str, new: str, name: str = "edited") -> str:
     return str(path)
 
 
+def _line_of(start: str) -> int:
+    """1-based line of the car file that begins with ``start``."""
+    return next(i for i, line in enumerate(CAR.text.splitlines(), 1) if line.startswith(start))
+
+
 def _text(folder: Path, text: str, name: str = "edited") -> str:
     path = folder / f"{name}.yaml"
     path.write_text(text)
@@ -140,7 +145,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         d, "  wheelbase", "\twheelbase")), 2, "found character '\\t' that cannot start"),
     BadInput("!!python/object tag", lambda d: _sweep(d, scenario=_car(
         d, "description:", "x: !!python/object:os.system ls\ndescription:")), 2,
-        "YAML tag !!python/object:os.system at line 4 is not allowed"),
+        f"YAML tag !!python/object:os.system at line {_line_of('description:')} is not allowed"),
     BadInput("negative scheduler timeout",
              lambda d: _sweep(d, "--scheduler", "tcp://127.0.0.1:9",
                               "--scheduler-timeout", "-1"), 2,
