@@ -176,11 +176,9 @@ def two_sweeps_on_one_folder(tmp: Path) -> tuple:
 
 
 def store_creation_killed(tmp: Path) -> str:
-    from test_faults_store import KILL_AT_EVERY_CALL
+    from test_faults_store import kill_store_creation_at_every_call
     from tlqr_drake.montecarlo.store import ResultsStore, StoreError, check_store
-    done = subprocess.run([sys.executable, "-c", KILL_AT_EVERY_CALL, str(tmp / "create")],
-                          capture_output=True, text=True, check=True)
-    outcomes = [tuple(map(int, line.split())) for line in done.stdout.splitlines()]
+    outcomes = kill_store_creation_at_every_call(tmp / "create")
     broken = 0
     for kill_at, _ in outcomes:
         path = tmp / "create" / f"k{kill_at}" / "results.sqlite"

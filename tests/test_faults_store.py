@@ -7,79 +7,83 @@ pools and Dask clusters, are in test_faults_slow.py).
 import os
 import signal
 import sqlite3
-import subprocess
-import sys
-import textwrap
+import types
+from pathlib import Path
 
 import pytest
 
 from tlqr_drake.cli.sweep import main
+from tlqr_drake.montecarlo import store as store_module
 from tlqr_drake.montecarlo.executors import InlineExecutor
 from tlqr_drake.montecarlo.store import (
     ResultsStore, StoreBusy, StoreConflict, StoreError, check_store, store_lock)
 from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
 
-#: For K = 1, 2, ...: a forked child creates FOLDER/kK/results.sqlite and is
-#: SIGKILLed at its K-th call into SQLite; prints K and the child's wait status
-#: until a child gets through. One interpreter, so Drake is imported once.
-KILL_AT_EVERY_CALL = textwrap.dedent("""
-    import os, signal, sqlite3, sys
-    from pathlib import Path
-    from tlqr_drake.montecarlo import store
+class _DyingConnection:
+    """An sqlite3 connection that SIGKILLs its process at the K-th call into it."""
 
-    def create_dying_at(path, kill_at):
-        calls = 0
+    def __init__(self, connection, counter, kill_at):
+        self._connection, self._counter, self._kill_at = connection, counter, kill_at
 
-        class Dying:
-            def __init__(self, connection):
-                self._c = connection
-            def __getattr__(self, name):
-                attribute = getattr(self._c, name)
-                if not callable(attribute):
-                    return attribute
-                def call(*args, **kwargs):
-                    nonlocal calls
-                    calls += 1
-                    if calls == kill_at:
-                        os.kill(os.getpid(), signal.SIGKILL)
-                    return attribute(*args, **kwargs)
-                return call
-            def __enter__(self):
-                self.__getattr__("__enter__")()
-                return self
-            def __exit__(self, *exc):
-                return self.__getattr__("__exit__")(*exc)
+    def __getattr__(self, name):
+        attribute = getattr(self._connection, name)
+        if not callable(attribute):
+            return attribute
 
-        real = sqlite3.connect
-        store.sqlite3.connect = lambda *a, **k: Dying(real(*a, **k))
-        store.ResultsStore(path).close()
+        def call(*args, **kwargs):
+            self._counter[0] += 1
+            if self._counter[0] == self._kill_at:
+                os.kill(os.getpid(), signal.SIGKILL)
+            return attribute(*args, **kwargs)
+        return call
 
-    folder = Path(sys.argv[1])
+    def __enter__(self):
+        self.__getattr__("__enter__")()
+        return self
+
+    def __exit__(self, *exc):
+        return self.__getattr__("__exit__")(*exc)
+
+
+def kill_store_creation_at_every_call(folder):
+    """For K = 1, 2, ...: a forked child creates folder/kK/results.sqlite and is
+    SIGKILLed at its K-th call into SQLite, until a child gets through.
+
+    Returns:
+        [(K, wait status)], the last one 0 (the creation that completed).
+    """
+    outcomes = []
     for kill_at in range(1, 100):
-        path = folder / f"k{kill_at}" / "results.sqlite"
-        path.parent.mkdir()
+        path = Path(folder) / f"k{kill_at}" / "results.sqlite"
+        path.parent.mkdir(parents=True)
         pid = os.fork()
-        if pid == 0:
-            create_dying_at(path, kill_at)
-            os._exit(0)
+        if pid == 0:   # the child: only SQLite work, then SIGKILL or _exit
+            counter = [0]
+            real = sqlite3.connect
+            store_module.sqlite3 = types.SimpleNamespace(
+                connect=lambda *a, **k: _DyingConnection(real(*a, **k), counter, kill_at),
+                Error=sqlite3.Error, DatabaseError=sqlite3.DatabaseError,
+                Connection=sqlite3.Connection, Row=sqlite3.Row)
+            try:
+                ResultsStore(path).close()
+            finally:
+                os._exit(0)
         _, status = os.waitpid(pid, 0)
-        print(kill_at, status, flush=True)
+        outcomes.append((kill_at, status))
         if status == 0:
-            break
-""")
+            return outcomes
+    raise AssertionError("store creation never completed")
 
 
 def test_store_creation_killed_at_every_step_leaves_no_store_or_a_whole_one(tmp_path):
     """Item 3: before the fix a kill after CREATE TABLE left a store without its
     format record, which every later command refused."""
-    done = subprocess.run([sys.executable, "-c", KILL_AT_EVERY_CALL, str(tmp_path)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    outcomes = [tuple(map(int, line.split())) for line in done.stdout.splitlines()]
-    assert len(outcomes) >= 5 and outcomes[-1][1] == 0       # some kills, then a whole run
-    for kill_at, status in outcomes:
+    outcomes = kill_store_creation_at_every_call(tmp_path)
+    assert len(outcomes) >= 5                          # some kills, then a whole run
+    for kill_at, status in outcomes[:-1]:
+        assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL
+    for kill_at, _ in outcomes:
         path = tmp_path / f"k{kill_at}" / "results.sqlite"
-        assert status == 0 or os.WTERMSIG(status) == signal.SIGKILL
         if path.exists():
             check_store(path)          # a whole store, or none at all
         with ResultsStore(path) as store:   # and the next sweep can use it
