@@ -67,7 +67,8 @@ def worker_killed_from_outside(tmp: Path) -> tuple:
     process = start(out, "--workers", "2")
     wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= 2, 600)
     kill(max(p for p in children(process.pid) if alive(p)), signal.SIGKILL)
-    return (*tally(out / "results.sqlite"), str(finish(process)))
+    status = finish(process)
+    return (*tally(out / "results.sqlite"), str(status))
 
 
 def worker_dies_on_every_try(tmp: Path) -> tuple:

@@ -145,8 +145,11 @@ class InlineExecutor(concurrent.futures.Executor):
     """Runs each task at submit time in this process (``--workers 0``).
 
     For debuggers and profilers, and for tests that replace the simulation
-    in-process; results are the same as a pool's.
+    in-process; results are the same as a pool's. One run at a time, so each
+    is stored as it ends (an interrupted sweep keeps what it finished).
     """
+
+    capacity = 1
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
         future: concurrent.futures.Future = concurrent.futures.Future()
