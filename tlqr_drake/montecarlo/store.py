@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
+from urllib.parse import quote
 
 from tlqr_drake.montecarlo.grid import RunSpec, value_key
 
@@ -165,7 +166,6 @@ def _connect_readonly(path: Path) -> sqlite3.Connection:
 
 
 def _uri_path(path: Path) -> str:
-    from urllib.parse import quote
     return quote(str(Path(path).resolve()))
 
 

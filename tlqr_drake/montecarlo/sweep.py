@@ -260,7 +260,8 @@ class _Dispatcher:
             while self._fill():
                 done, _ = concurrent.futures.wait(
                     self._in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
-                for future in done:
+                # Results first: a loss that stops the sweep must not discard them.
+                for future in sorted(done, key=lambda f: future_error(f) is not None):
                     spec, alone = self._in_flight.pop(future)
                     self._settle(future, spec, alone)
         finally:
