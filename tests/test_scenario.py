@@ -71,3 +71,47 @@ def test_unknown_scenario_names_the_shipped_ones():
 def test_same_text_gives_the_same_scenario_object(car):
     assert parse_scenario(car.text, "car") is load_scenario("car")
     assert len(car.hash) == 64
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("dt: 0.1\n", "", "dt: missing"),
+    ("dt: 0.1", "dt: .inf", "dt: must be > 0 seconds and finite"),
+    ("Q: [10, 10, 100, 100]", "Q: [10, .nan, 100, 100]", r"lqr.Q: entries must be finite"),
+    ("wheelbase: 0.5", "wheelbase: .inf", "parameters.wheelbase: must be finite"),
+    ("threshold: 0.02", "threshold: .inf", "trigger.threshold: must be >= 0 and finite"),
+    ("goal: [3.5, 7.0, 1.5707963267948966, 0.0]", "goal: [3.0, 1.0, 0.0, 0.0]",
+     "every agent starts at its goal"),
+    ("robot: car", "robot: car\nsolvers:\n  initial:\n    solver: ipopt\n"
+                   "    options: {no_such_option: 1}",
+     "solvers.initial.options: ipopt refuses them: Error setting IPOPT integer option "
+     "no_such_option=1"),
+])
+def test_load_time_checks_name_the_field(car, old, new, message):
+    with pytest.raises(ScenarioError, match=message):
+        parse_scenario(_car_text(car, old, new), "edited")
+
+
+def test_size_limits_apply_to_loaded_files_and_can_be_raised(car, tmp_path):
+    from tlqr_drake.core.size_limits import SizeLimits
+    path = tmp_path / "long.yaml"
+    path.write_text(_car_text(car, "horizon: 35", "horizon: 12000"))
+    with pytest.raises(ScenarioError, match=r"horizon: 12000 steps exceeds the limit 10000 "
+                                            r"\(raise it with --limit horizon=N\)"):
+        load_scenario(path)
+    assert load_scenario(path, limits=SizeLimits().raised("horizon=12000")).horizon == 12000
+
+
+def test_the_expanded_size_counts_aliases_like_the_loaded_document():
+    import yaml
+    from tlqr_drake.core.yaml_checks import expanded_size
+
+    text = "a: &r [1, 2, 3]\nb: [*r, *r, {c: *r}]\nd: 4\n"
+
+    def leaves(value):   # the oracle: count what PyYAML actually builds
+        if isinstance(value, dict):
+            return sum(1 + leaves(v) for v in value.values())
+        if isinstance(value, list):
+            return sum(leaves(v) for v in value)
+        return 1
+
+    assert expanded_size(text) == leaves(yaml.safe_load(text)) == 17

@@ -8,12 +8,8 @@ with one error naming the field before anything is simulated.
 """
 
 
-import contextlib
-import ctypes
 import hashlib
 import math
-import os
-import sys
 from functools import lru_cache
 from dataclasses import dataclass, field
 from importlib import resources
@@ -21,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-import pydrake
 from pydrake.common.yaml import yaml_load_typed
-from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
+from tlqr_drake.core import yaml_checks
 from tlqr_drake.core.models import RobotModel, get_model
+from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 
 
@@ -260,7 +256,8 @@ def parse_scenario(text: str, name: str = "scenario", *,
     """
     try:
         if limits is not None:
-            _check_yaml_size(text, name, limits)
+            limits.check("yaml_values", f"scenario {name}",
+                         _yaml(yaml_checks.expanded_size, text, name), " YAML values")
         scenario = _parse(text, name)
         if limits is not None:
             limits.check("horizon", "horizon", scenario.horizon, " steps")
@@ -271,84 +268,22 @@ def parse_scenario(text: str, name: str = "scenario", *,
     return scenario
 
 
-def _check_yaml_size(text: str, name: str, limits: SizeLimits) -> None:
-    """Count the scalars the YAML expands to (aliases included) without expanding it."""
-    root = _compose(text, name)
-    counts: dict[int, int] = {}  # expanded size of each node, by identity
-
-    def count(node: yaml.Node) -> int:
-        if id(node) not in counts:
-            counts[id(node)] = 0  # a recursive alias counts once
-            if isinstance(node, yaml.SequenceNode):
-                counts[id(node)] = sum(count(child) for child in node.value)
-            elif isinstance(node, yaml.MappingNode):
-                counts[id(node)] = sum(count(k) + count(v) for k, v in node.value)
-            else:
-                counts[id(node)] = 1
-        return counts[id(node)]
-
+def _yaml(check, text: str, name: str):
+    """Run a yaml_checks function, its YamlProblem as a ScenarioError naming the file."""
     try:
-        total = count(root) if root is not None else 0
-    except RecursionError:
-        raise ScenarioError(f"scenario {name}: the YAML is nested too deeply") from None
-    limits.check("yaml_values", f"scenario {name}", total, " YAML values")
-
-
-def _compose(text: str, name: str) -> yaml.Node | None:
-    """The YAML node graph (nothing constructed), or one error naming line and column."""
-    try:
-        return yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.MarkedYAMLError as error:
-        raise ScenarioError(f"scenario {name}: {_yaml_message(error)}") from None
-    except yaml.YAMLError as error:
-        raise ScenarioError(f"scenario {name}: YAML error: "
-                            f"{' '.join(str(error).split())}") from None
-    except RecursionError:
-        raise ScenarioError(f"scenario {name}: the YAML is nested too deeply") from None
-
-
-def _refuse_language_tags(root: yaml.Node, name: str) -> None:
-    """Refuse ``!!python/...`` and other language-specific tags, naming the line."""
-    seen: set[int] = set()
-    stack = [root]
-    while stack:
-        node = stack.pop()
-        if id(node) in seen:
-            continue
-        seen.add(id(node))
-        if node.tag.startswith("tag:yaml.org,2002:python/") or not node.tag.startswith(
-                "tag:yaml.org,2002:"):
-            tag = node.tag.replace("tag:yaml.org,2002:", "!!")
-            raise ScenarioError(f"scenario {name}: YAML tag {tag} at line "
-                                f"{node.start_mark.line + 1} is not allowed in a scenario")
-        if isinstance(node, yaml.SequenceNode):
-            stack.extend(node.value)
-        elif isinstance(node, yaml.MappingNode):
-            stack.extend(item for pair in node.value for item in pair)
-
-
-def _yaml_message(error: yaml.MarkedYAMLError) -> str:
-    mark = error.problem_mark or error.context_mark
-    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-    what = " ".join(f"{error.context or ''} {error.problem or ''}".split())
-    return f"YAML error{where}: {what}"
+        return check(text)
+    except yaml_checks.YamlProblem as error:
+        raise ScenarioError(f"scenario {name}: {error}") from None
 
 
 @lru_cache(maxsize=64)
 def _parse(text: str, name: str) -> Scenario:
-    root = _compose(text, name)
-    if root is None:
-        raise ScenarioError(f"scenario {name}: the file is empty; expected a mapping "
-                            "with robot:, dt:, horizon:, agents:, ...")
-    if not isinstance(root, yaml.MappingNode):
-        raise ScenarioError(f"scenario {name}: the top level must be a mapping "
-                            f"(robot:, dt:, ...), got a YAML {root.id}")
-    _refuse_language_tags(root, name)
+    _yaml(yaml_checks.check_structure, text, name)
     try:
         spec = yaml_load_typed(schema=ScenarioSpec, data=text)
-    except yaml.MarkedYAMLError as error:
-        raise ScenarioError(f"scenario {name}: {_yaml_message(error)}") from None
-    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as error:
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"scenario {name}: {yaml_checks.describe(error)}") from None
+    except (RuntimeError, ValueError, TypeError) as error:
         raise ScenarioError(f"scenario {name}: {' '.join(str(error).split())}") from None
     return _validate(spec, text, name)
 
@@ -452,7 +387,7 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
         if solver not in SOLVERS:
             raise ScenarioError(f"solvers.{role}.solver: {solver!r} not in {SOLVERS}")
         options = getattr(spec.solvers, role).options
-        problem = _solver_option_problem(solver, tuple(sorted(options.items())))
+        problem = solver_option_problem(solver, tuple(sorted(options.items())))
         if problem:
             raise ScenarioError(f"solvers.{role}.options: {problem}")
 
@@ -503,57 +438,3 @@ def _weight(name: str, value: np.ndarray, size: int, definite: bool) -> np.ndarr
         raise ScenarioError(
             f"{name}: must be positive semidefinite, smallest eigenvalue {smallest:g}")
     return array
-
-
-@lru_cache(maxsize=32)
-def _solver_option_problem(solver: str, options: tuple) -> str:
-    """Why the solver refuses these options ('' if it takes them).
-
-    Drake checks option names and types only inside Solve, so each run of a
-    sweep would fail the same way; one solve of a one-variable problem here
-    finds out at load time. The solver's own console complaints go nowhere.
-    """
-    if not options:
-        return ""
-    instance = {"ipopt": IpoptSolver, "snopt": SnoptSolver}[solver]()
-    if not instance.available():
-        return ""  # the planner reports an unavailable solver when it is used
-    settings = SolverOptions()
-    for key, value in options:
-        settings.SetOption(instance.solver_id(), key, value)
-    prog = MathematicalProgram()
-    x = prog.NewContinuousVariables(1)
-    prog.AddQuadraticCost([[2.0]], [0.0], x)
-    try:
-        with _stdout_silenced():
-            instance.Solve(prog, None, settings)
-    except RuntimeError as error:
-        return f"{solver} refuses them: {' '.join(str(error).split())}"
-    return ""
-
-
-@contextlib.contextmanager
-def _stdout_silenced():
-    """Send file descriptor 1 to /dev/null (solvers write there from C and Fortran)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
-        yield
-    finally:
-        for flush in _FLUSHES:  # buffered output would reach the terminal later
-            flush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
-def _output_flushes() -> list:
-    """C stdio's fflush, and gfortran's flush of every unit (SNOPT is Fortran)."""
-    flushes = [ctypes.CDLL(None).fflush]
-    for library in (Path(pydrake.__file__).parents[1] / "drake.libs").glob("libgfortran*"):
-        flushes.append(ctypes.CDLL(str(library))._gfortran_flush_i4)
-    return flushes
-
-
-_FLUSHES = _output_flushes()
