@@ -329,7 +329,8 @@ def export_command(args: argparse.Namespace) -> int:
                (("--csv", args.csv, "csv"), ("--parquet", args.parquet, "parquet"))
                if path is not None]
     for option, path, kind in targets:
-        problem = export.target_problem(path, store_path, kind, force=args.force)
+        problem = (export.target_problem(path, store_path, kind, force=args.force)
+                   or check_writable_folder(path.parent))
         if problem:
             raise _fail("export", f"{option} {path}: {problem}")
     frame = export.export_frame(store_path)
