@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from tlqr_drake.cli import animate as animate_command
 from tlqr_drake.cli import sweep as sweep_commands
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import PlanningError
@@ -17,6 +18,8 @@ from tlqr_drake.plotting.paths import save_paths_figure
 
 def _simulate(args: argparse.Namespace) -> int:
     try:
+        if args.animate is not None:
+            animate_command.probe_writable(args.animate, "--animate")
         scenario = load_scenario(args.scenario)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
                           threshold=args.threshold,
@@ -35,6 +38,9 @@ def _simulate(args: argparse.Namespace) -> int:
     save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
                       f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}")
     metrics["figure"] = str(figure)
+    if args.animate is not None:
+        metrics["animation"] = str(animate_command.animate_simulation(
+            result, scenario, label, args.animate))
     if args.json:
         metrics.pop("planning_time_per_step")
         print(json.dumps(metrics))
@@ -51,6 +57,8 @@ def _simulate(args: argparse.Namespace) -> int:
         if key in metrics:
             rows.append((key.replace("_", " "), f"{metrics[key]:.3g}"))
     rows.append(("figure", str(figure)))
+    if "animation" in metrics:
+        rows.append(("animation", metrics["animation"]))
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"  {key:<{width}}  {value}")
@@ -85,12 +93,15 @@ def build_parser() -> argparse.ArgumentParser:
                                         "(--horizon is the old name)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", default=None, help="path of the PNG path figure")
+    sim.add_argument("--animate", type=Path, default=None, metavar="FILE.html",
+                     help="also write a Meshcat page of the run")
     sim.set_defaults(func=_simulate)
 
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")
     listing.set_defaults(func=_scenarios)
 
     sweep_commands.register(commands)
+    animate_command.register(commands)
     return parser
 
 

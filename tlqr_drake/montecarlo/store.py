@@ -32,7 +32,10 @@ METRIC_COLUMNS = (
 )
 _INTEGER_METRICS = ("replans", "solver_failures", "close_steps", "communication_rounds")
 #: Per-step series kept in the side table (JSON arrays).
-SERIES_COLUMNS = ("planning_time_per_step", "replan_steps", "path", "nominal_path")
+SERIES_COLUMNS = ("planning_time_per_step", "replan_steps", "path", "nominal_path",
+                  "states", "nominal_states")
+#: Added to schema 3 later (full states, for animations); older files get them on open.
+_LATER_SERIES_COLUMNS = ("states", "nominal_states")
 
 _SCHEMA = f"""
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -180,7 +183,17 @@ class ResultsStore:
                     self._db.executemany(
                         "INSERT INTO meta VALUES (?, ?)",
                         [("format", FORMAT_NAME), ("schema_version", str(SCHEMA_VERSION))])
+            else:
+                self._add_later_series_columns()
         self._db.row_factory = sqlite3.Row
+
+    def _add_later_series_columns(self) -> None:
+        """Give a store made before the full-state series their (empty) columns."""
+        present = {row[1] for row in self._db.execute("PRAGMA table_info(series)")}
+        with self._db:
+            for column in _LATER_SERIES_COLUMNS:
+                if column not in present:
+                    self._db.execute(f"ALTER TABLE series ADD COLUMN {column} TEXT")
 
     def __enter__(self) -> "ResultsStore":
         return self
@@ -297,7 +310,8 @@ class ResultsStore:
         row = self._db.execute("SELECT * FROM series WHERE run_id = ?", (run_id,)).fetchone()
         if row is None:
             return {c: None for c in SERIES_COLUMNS}
-        return {c: json.loads(row[c]) if row[c] is not None else None
+        present = row.keys()  # a read-only older store may lack the later columns
+        return {c: json.loads(row[c]) if c in present and row[c] is not None else None
                 for c in SERIES_COLUMNS}
 
     def iter_series(self, run_ids: Sequence[int]) -> Iterator[tuple[int, dict[str, Any]]]:

@@ -79,6 +79,8 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
         series = {name: metrics.pop(name, None) for name in SERIES_METRICS}
         series["path"] = _positions(result.states)
         series["nominal_path"] = _positions(result.nominal_states)
+        series["states"] = _rounded(result.states)  # every state, for animations
+        series["nominal_states"] = _rounded(result.nominal_states)
         noise_sha256 = noise_digest(result.noise)
     except Exception as error:  # noqa: BLE001 - any failure is a result here
         return RunRecord(
@@ -108,6 +110,12 @@ def _positions(states: np.ndarray | None) -> list | None:
         return None
     states = np.asarray(states, dtype=float)
     return np.round(states[..., :PATH_DIMENSIONS], 6).tolist()
+
+
+def _rounded(states: np.ndarray | None) -> list | None:
+    if states is None:
+        return None
+    return np.round(np.asarray(states, dtype=float), 9).tolist()
 
 
 def _finite(value: Any) -> bool:
