@@ -35,6 +35,10 @@ def probe_writable(path: Path, option: str) -> Path:
     if path.is_dir():
         raise ValueError(f"{option} {path}: is a folder, give a file name")
     existed = path.exists()
+    ancestor = next(a for a in path.parents if a.exists())
+    if not ancestor.is_dir():
+        raise ValueError(f"{option} {path}: cannot write there ({ancestor} is a file, "
+                         "not a folder)")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("ab"):

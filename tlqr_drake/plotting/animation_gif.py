@@ -12,8 +12,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Circle, Polygon
+from PIL import Image
 from pydrake.geometry import Box, Cylinder, Ellipsoid, Shape, Sphere
 from scipy.spatial import ConvexHull
 
@@ -75,7 +75,7 @@ def save_animation_gif(path: Path, scenario: Scenario, runs: Sequence[AnimatedRu
     scene = layout(scenario, runs)
     parameters = dict(zip(scenario.model.parameter_names, scenario.parameters))
     ix, iy = scenario.model.position_indices[:2]
-    figure = new_figure(figsize=(4.2 * len(runs), 4.6))
+    figure = new_figure(figsize=(4.2 * len(runs), 4.6), dpi=80)
     axes = figure.subplots(1, len(runs), squeeze=False)[0]
     figure.suptitle(title, fontsize=10)
     frame_artists = []  # per frame: a callable that moves every moving artist
@@ -128,7 +128,25 @@ def save_animation_gif(path: Path, scenario: Scenario, runs: Sequence[AnimatedRu
             moved += [trail, replans, *patches] + ([disc] if disc is not None else [])
         return moved
 
-    animation = FuncAnimation(figure, update, frames=scene.frames, blit=False)
+    # Blitting: the axes, obstacles and nominals are drawn once; each frame
+    # redraws only the moving artists over that background.
+    moving = update(0)
+    for artist in moving:
+        artist.set_animated(True)
+    canvas = figure.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(figure.bbox)
+    rgb = []
+    for k in range(scene.frames):
+        canvas.restore_region(background)
+        for artist in update(k):
+            artist.axes.draw_artist(artist)
+        rgb.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()))
+    # One palette for all frames (the last one shows every colour): smaller files.
+    palette = rgb[-1].quantize(colors=96, method=Image.Quantize.MEDIANCUT)
+    frames = [image.quantize(palette=palette, dither=Image.Dither.NONE) for image in rgb]
     path = Path(path)
-    animation.save(path, writer=PillowWriter(fps=fps or scene.fps), dpi=80)
+    duration_ms = int(round(1000.0 / (fps or scene.fps)))
+    frames[0].save(path, save_all=True, append_images=frames[1:], duration=duration_ms,
+                   loop=0, optimize=False)
     return path
