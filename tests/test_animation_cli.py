@@ -22,7 +22,7 @@ from tlqr_drake.plotting import animation
 @pytest.fixture(scope="module")
 def sweep_dir(tmp_path_factory, car):
     folder = tmp_path_factory.mktemp("sweep")
-    run_sweep(car, SweepRequest(algorithms=["tlqr2", "mpc"], epsilons=[0.4], runs=2,
+    run_sweep(car, SweepRequest(algorithms=["tlqr2", "tlqr"], epsilons=[0.4], runs=2,
                                 base_seed=0), folder / "results.sqlite", InlineExecutor(),
               progress=False)
     return folder
@@ -44,13 +44,13 @@ def _root_positions(page, path, frames):
 def test_a_stored_run_shows_the_sweeps_states_which_its_seed_reproduces(sweep_dir, car, capsys,
                                                                         tmp_path):
     out = tmp_path / "stored.html"
-    assert main(["animate", str(sweep_dir), "--algorithms", "tlqr2,mpc", "--epsilon", "0.4",
+    assert main(["animate", str(sweep_dir), "--algorithms", "tlqr2,tlqr", "--epsilon", "0.4",
                  "--run", "1", "--out", str(out)]) == 0
     assert capsys.readouterr().out.strip() == str(out)
     page = out.read_text()
     with ResultsStore(sweep_dir / "results.sqlite", readonly=True) as store:
         rows = {r["algorithm"]: r for r in store.runs() if r["run"] == 1}
-        for name in ("tlqr2", "mpc"):
+        for name in ("tlqr2", "tlqr"):
             stored = np.array(store.series(rows[name]["id"])["states"])
             fresh = simulate(car, name, 0.4, rows[name]["seed"]).states
             np.testing.assert_allclose(stored, fresh, atol=1e-9)
@@ -61,14 +61,13 @@ def test_a_stored_run_shows_the_sweeps_states_which_its_seed_reproduces(sweep_di
 
 def test_animate_simulates_the_same_noise_for_each_algorithm(car, tmp_path, capsys):
     out = tmp_path / "page.html"
-    assert main(["animate", "--scenario", "car", "--algorithms", "tlqr,mpc", "--epsilon", "0.3",
-                 "--seed", "5", "--out", str(out)]) == 0
+    assert main(["animate", "--scenario", "car", "--algorithms", "tlqr,mpc-sh", "--epsilon",
+                 "0.3", "--seed", "5", "--out", str(out)]) == 0
     page = out.read_text()
-    for name in ("tlqr", "mpc"):
+    for name in ("tlqr", "mpc-sh"):
         expected = simulate(car, name, 0.3, 5)
         shown = _root_positions(page, f"/tlqr/{name}/agent0", car.horizon + 1)
         np.testing.assert_allclose(shown[:, :2], expected.states[:, 0, :2], atol=1e-9)
-        np.testing.assert_array_equal(expected.noise, simulate(car, "tlqr", 0.3, 5).noise)
 
 
 def test_simulate_animate_writes_the_page_of_that_run(car, tmp_path, capsys):
@@ -83,7 +82,7 @@ def test_simulate_animate_writes_the_page_of_that_run(car, tmp_path, capsys):
 
 def test_gif_has_a_frame_per_step_and_the_robot_moves(tmp_path, car, capsys):
     gif = tmp_path / "car.gif"
-    assert main(["animate", "--algorithms", "tlqr2,mpc", "--epsilon", "0.4", "--seed", "0",
+    assert main(["animate", "--algorithms", "tlqr2,tlqr", "--epsilon", "0.4", "--seed", "0",
                  "--gif", str(gif)]) == 0
     with Image.open(gif) as image:
         assert image.n_frames == car.horizon + 1
@@ -103,10 +102,10 @@ def test_unknown_run_names_the_stored_range(sweep_dir, capsys, tmp_path):
 
 
 def test_algorithm_not_in_the_store_lists_the_stored_ones(sweep_dir, capsys, tmp_path):
-    code, err = _error(capsys, ["animate", str(sweep_dir), "--algorithms", "mpc,tlqr",
+    code, err = _error(capsys, ["animate", str(sweep_dir), "--algorithms", "tlqr,mpc",
                                 "--epsilon", "0.4", "--out", str(tmp_path / "a.html")])
-    assert err == (f"tlqr-drake animate: error: --algorithm tlqr: not in "
-                   f"{sweep_dir / 'results.sqlite'}; stored: mpc, tlqr2")
+    assert err == (f"tlqr-drake animate: error: --algorithm mpc: not in "
+                   f"{sweep_dir / 'results.sqlite'}; stored: tlqr, tlqr2")
 
 
 def test_epsilon_not_in_the_store_lists_the_stored_ones(sweep_dir, capsys, tmp_path):

@@ -112,8 +112,8 @@ def _ellipsoid_axes(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return 1.0 / np.sqrt(values), vectors
 
 
-def _scene_box(scenario: Scenario, runs: Sequence[AnimatedRun]) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper corners (3,) of everything a pane draws."""
+def scene_box(scenario: Scenario, runs: Sequence[AnimatedRun]) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners (3,) of everything a pane draws (scene coordinates)."""
     points = [_positions(scenario, r.states).reshape(-1, 3) for r in runs]
     points += [_positions(scenario, r.nominal_states).reshape(-1, 3) for r in runs]
     points += [_positions(scenario, scenario.starts), _positions(scenario, scenario.goals)]
@@ -135,7 +135,7 @@ def _pad3(vector: np.ndarray) -> np.ndarray:
 
 def layout(scenario: Scenario, runs: Sequence[AnimatedRun]) -> SceneLayout:
     """Pane offsets (side by side along x, 15% apart) and the marker size."""
-    low, high = _scene_box(scenario, runs)
+    low, high = scene_box(scenario, runs)
     extent = float(np.max(high - low)) or 1.0
     width = float(high[0] - low[0]) or extent
     offsets = np.array([[k * 1.15 * width, 0.0, 0.0]
@@ -299,7 +299,7 @@ def record(meshcat: Meshcat, scenario: Scenario, runs: Sequence[AnimatedRun]) ->
 def _set_camera(meshcat: Meshcat, scenario: Scenario, runs: Sequence[AnimatedRun],
                 scene: SceneLayout) -> None:
     """Look at all panes from the south, raised, so every pane fits the view."""
-    low, high = _scene_box(scenario, runs)
+    low, high = scene_box(scenario, runs)
     high = high + scene.offsets[-1]
     center = 0.5 * (low + high)
     span = float(np.max(high[:2] - low[:2]))

@@ -18,7 +18,8 @@ from pydrake.geometry import Box, Cylinder, Ellipsoid, Shape, Sphere
 from scipy.spatial import ConvexHull
 
 from tlqr_drake.core.scenario import Scenario
-from tlqr_drake.plotting.animation import AnimatedRun, agent_color, check_runs, layout
+from tlqr_drake.plotting.animation import (AnimatedRun, agent_color, check_runs, layout,
+                                          scene_box)
 from tlqr_drake.plotting.paths import draw_obstacles, new_figure
 from tlqr_drake.plotting.robot_drawings import draw_robot, world_poses
 
@@ -76,7 +77,7 @@ def save_animation_gif(path: Path, scenario: Scenario, runs: Sequence[AnimatedRu
     parameters = dict(zip(scenario.model.parameter_names, scenario.parameters))
     ix, iy = scenario.model.position_indices[:2]
     figure = new_figure(figsize=(4.2 * len(runs), 4.6), dpi=80)
-    axes = figure.subplots(1, len(runs), squeeze=False)[0]
+    axes = figure.subplots(1, len(runs), squeeze=False, sharex=True, sharey=True)[0]
     figure.suptitle(title, fontsize=10)
     frame_artists = []  # per frame: a callable that moves every moving artist
     for p, (ax, run) in enumerate(zip(axes, runs)):
@@ -106,13 +107,18 @@ def save_animation_gif(path: Path, scenario: Scenario, runs: Sequence[AnimatedRu
             steps = np.array(run.replan_steps, dtype=int) + 1
             frame_artists.append((run.states[:, j], trail, replans, steps, shaped,
                                   patches, poses, disc))
-        low, high = run.states[..., [ix, iy]].min((0, 1)), run.states[..., [ix, iy]].max((0, 1))
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
         ax.set_xlabel("x [m]")
-        ax.update_datalim(np.array([low - 0.5, high + 0.5]))
-        ax.update_datalim(scenario.goals[:, [ix, iy]])
-        ax.autoscale_view()
+    low, high = scene_box(scenario, runs)
+    outlines = [footprint(part.shape, poses[part.path][k])
+                for *_, shaped, _, poses, _ in frame_artists
+                for part in shaped for k in range(scene.frames)]
+    low[:2] = np.minimum(low[:2], np.min([o.min(axis=0) for o in outlines], axis=0))
+    high[:2] = np.maximum(high[:2], np.max([o.max(axis=0) for o in outlines], axis=0))
+    margin = 0.04 * float(np.max(high[:2] - low[:2]))
+    axes[0].set_xlim(low[0] - margin, high[0] + margin)
+    axes[0].set_ylim(low[1] - margin, high[1] + margin)
     axes[0].set_ylabel("y [m]")
 
     def update(k: int):
