@@ -68,6 +68,13 @@ class Page:
         self._events: list[dict] = []
         self._next_id = 0
         threading.Thread(target=self._read, daemon=True).start()
+        try:
+            self._attach(width, height)
+        except BaseException:
+            self.close()
+            raise
+
+    def _attach(self, width: int, height: int) -> None:
         targets = self.call("Target.getTargets")["targetInfos"]
         page = next(t for t in targets if t["type"] == "page")
         self._session = self.call("Target.attachToTarget",

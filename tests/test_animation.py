@@ -7,12 +7,14 @@ or Drake's own RollPitchYaw (the quadrotor), not by the drawing code.
 
 import numpy as np
 import pytest
+from pydrake.geometry import Box
 from pydrake.math import RollPitchYaw
 
 from meshcat_page import float32_array, fixed_transforms, objects, pose_at, tracks
 from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.plotting.animation import AnimatedRun, AnimationError, animation_html
+from tlqr_drake.plotting.animation_gif import footprint
 
 
 def _random_run(scenario, name, seed, replans=()):
@@ -181,3 +183,15 @@ def test_runs_that_do_not_fit_the_scenario_are_refused(car):
         animation_html(car, [good, short], "bad")
     with pytest.raises(AnimationError, match="each pane needs its own name"):
         animation_html(car, [good, good], "bad")
+
+
+def test_gif_outline_of_a_box_is_its_turned_rectangle():
+    angle, centre = 0.3, np.array([2.0, -1.0, 0.5])
+    pose = np.eye(4)
+    pose[:3, :3] = RollPitchYaw(0.0, 0.0, angle).ToRotationMatrix().matrix()
+    pose[:3, 3] = centre
+    outline = footprint(Box(2.0, 1.0, 0.4), pose)
+    c, s = np.cos(angle), np.sin(angle)
+    corners = {tuple(np.round(centre[:2] + [c * x - s * y, s * x + c * y], 9))
+               for x in (-1, 1) for y in (-0.5, 0.5)}
+    assert {tuple(np.round(p, 9)) for p in outline} == corners

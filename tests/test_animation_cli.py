@@ -5,6 +5,9 @@ fresh simulation with the run's seed gives (same seed, same run). Bad input
 stops with one line, before any simulation.
 """
 
+import shutil
+import sqlite3
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -161,3 +164,23 @@ def test_meshcat_that_cannot_start_is_one_line(tmp_path, capsys, monkeypatch):
                                 "--out", str(tmp_path / "a.html")])
     assert err == ("tlqr-drake animate: error: Meshcat could not start: Meshcat failed to "
                    "open a websocket port.")
+
+
+def test_a_store_made_before_full_states_is_refused_then_upgraded_on_write(sweep_dir, tmp_path,
+                                                                         capsys):
+    old = tmp_path / "old"
+    old.mkdir()
+    shutil.copy(sweep_dir / "results.sqlite", old / "results.sqlite")
+    with sqlite3.connect(old / "results.sqlite") as db:
+        for column in ("states", "nominal_states"):
+            db.execute(f"ALTER TABLE series DROP COLUMN {column}")
+    code, err = _error(capsys, ["animate", str(old), "--epsilon", "0.4", "--run", "0",
+                                "--out", str(tmp_path / "a.html")])
+    assert err == (f"tlqr-drake animate: error: {old / 'results.sqlite'}: run 0 of tlqr2 was "
+                   "stored without its states (a sweep made before animations); rerun the "
+                   "sweep into a new folder")
+    with ResultsStore(old / "results.sqlite") as store:  # writable: the columns come back
+        pass
+    with sqlite3.connect(old / "results.sqlite") as db:
+        columns = [row[1] for row in db.execute("PRAGMA table_info(series)")]
+    assert columns[-2:] == ["states", "nominal_states"]

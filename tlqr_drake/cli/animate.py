@@ -138,7 +138,7 @@ def animate_command(args: argparse.Namespace) -> int:
             scenario, runs = load_stored_runs(store_path, algorithms, args.epsilon,
                                               args.run or 0, args.threshold,
                                               args.control_horizon)
-        except (StoreError, SelectionError) as error:
+        except (StoreError, SelectionError, ValueError) as error:
             raise _fail(str(error)) from None
         noise = f"run {args.run or 0}"
     else:

@@ -16,6 +16,7 @@ names them.
 from __future__ import annotations
 
 import html
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -166,12 +167,21 @@ def check_runs(scenario: Scenario, runs: Sequence[AnimatedRun]) -> None:
 
 
 def start_meshcat() -> Meshcat:
-    """A Meshcat on a free local port, or AnimationError saying why not."""
+    """A Meshcat on a free local port, or AnimationError saying why not.
+
+    Its "listening at http://localhost:..." notice is held back: the page is
+    exported, nobody connects to that server.
+    """
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(level, logging.WARNING))
     try:
         return Meshcat(MeshcatParams(host="localhost"))
     except RuntimeError as error:
         message = str(error).strip().splitlines()[0] if str(error).strip() else "no reason given"
         raise AnimationError(f"Meshcat could not start: {message}") from None
+    finally:
+        logger.setLevel(level)
 
 
 def _rigid(matrix: np.ndarray) -> RigidTransform:
