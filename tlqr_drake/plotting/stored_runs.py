@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from tlqr_drake.analysis.cells import DefaultCell, same_value
 from tlqr_drake.analysis.sweep_data import algorithm_label
 from tlqr_drake.core.scenario import Scenario, parse_scenario
-from tlqr_drake.montecarlo.grid import value_key
 from tlqr_drake.montecarlo.store import ResultsStore
 from tlqr_drake.plotting.animation import AnimatedRun
 
@@ -45,23 +45,23 @@ def load_stored_runs(store_path: Path, algorithms: Sequence[str], epsilon: float
     with ResultsStore(store_path, readonly=True) as store:
         manifest = store.latest_manifest()
         scenario = parse_scenario(manifest["scenario_text"], name=manifest["scenario_name"])
-        threshold = manifest["default_threshold"] if threshold is None else threshold
-        horizon = (manifest["default_control_horizon"] if control_horizon is None
-                   else control_horizon)
+        default = DefaultCell.of(manifest)
+        cell = DefaultCell(default.threshold if threshold is None else float(threshold),
+                           default.control_horizon if control_horizon is None
+                           else int(control_horizon))
         rows = [r for r in store.runs(manifest["scenario_hash"])
-                if r["threshold_key"] == value_key(threshold)
-                and r["control_horizon"] == horizon]
+                if cell.matches(r["threshold"], r["control_horizon"])]
         if not rows:
             raise SelectionError(
-                f"--threshold {threshold:g} / --control-horizon {horizon}: no runs in "
-                f"{store_path} for this cell")
+                f"--threshold {cell.threshold:g} / --control-horizon {cell.control_horizon}: "
+                f"no runs in {store_path} for this cell")
         out = []
         for name in algorithms:
             mine = [r for r in rows if r["algorithm"] == name]
             if not mine:
                 raise SelectionError(f"--algorithm {name}: not in {store_path}; stored: "
                                      f"{_listing(r['algorithm'] for r in rows)}")
-            at_eps = [r for r in mine if r["epsilon_key"] == value_key(epsilon)]
+            at_eps = [r for r in mine if same_value(r["epsilon"], epsilon)]
             if not at_eps:
                 raise SelectionError(f"--epsilon {epsilon:g}: {name} has no runs at it; "
                                      f"stored: {_listing(r['epsilon'] for r in mine)}")
