@@ -7,7 +7,7 @@ or Drake's own RollPitchYaw (the quadrotor), not by the drawing code.
 
 import numpy as np
 import pytest
-from pydrake.geometry import Box
+from pydrake.geometry import Box, Sphere
 from pydrake.math import RollPitchYaw
 
 from meshcat_page import float32_array, fixed_transforms, objects, pose_at, tracks
@@ -15,6 +15,7 @@ from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.plotting.animation import AnimatedRun, AnimationError, animation_html
 from tlqr_drake.plotting.animation_gif import footprint
+from tlqr_drake.plotting.robot_drawings import draw_robot
 
 
 def _random_run(scenario, name, seed, replans=()):
@@ -195,3 +196,13 @@ def test_gif_outline_of_a_box_is_its_turned_rectangle():
     corners = {tuple(np.round(centre[:2] + [c * x - s * y, s * x + c * y], 9))
                for x in (-1, 1) for y in (-0.5, 0.5)}
     assert {tuple(np.round(p, 9)) for p in outline} == corners
+
+
+def test_a_model_without_a_drawing_is_a_sphere_at_its_position():
+    states = np.random.default_rng(6).normal(size=(5, 3))
+    drawing = draw_robot("cart_pole_of_a_user", states, {}, (2, 0), 0.1)
+    np.testing.assert_allclose(drawing.root[:, :3, 3], np.column_stack(
+        [states[:, 2], states[:, 0], np.zeros(5)]))
+    np.testing.assert_allclose(drawing.root[:, :3, :3], np.broadcast_to(np.eye(3), (5, 3, 3)))
+    [part] = drawing.parts
+    assert isinstance(part.shape, Sphere) and part.shape.radius() == 0.1

@@ -32,7 +32,7 @@ def _pixels(png: bytes) -> np.ndarray:
 
 def test_the_page_plays_in_chromium_without_errors(car, tmp_path):
     runs = [AnimatedRun.from_result(simulate(car, name, 0.4, 0), name.upper())
-            for name in ("tlqr2", "mpc")]
+            for name in ("tlqr", "tlqr2")]
     page_file = tmp_path / "car.html"
     page_file.write_text(animation_html(car, runs, "car in a browser"))
     with Page(CHROMIUM, width=800, height=600) as page:
