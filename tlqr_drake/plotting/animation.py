@@ -217,7 +217,7 @@ def _add_static(meshcat: Meshcat, scenario: Scenario, pane: str, scene: SceneLay
     u = scene.unit
     for k, obstacle in enumerate(scenario.obstacles):
         axes, vectors = _ellipsoid_axes(obstacle.matrix)
-        if len(axes) == 2:  # a planar obstacle: an ellipsoid as high as it is narrow
+        if len(axes) == 2:  # a planar obstacle: half its short semi-axis high
             axes = np.append(axes, 0.5 * axes.min())
             vectors = np.block([[vectors, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]])
         path = f"{pane}/obstacles/{k}"
