@@ -9,11 +9,12 @@ separated by NUL bytes, so nothing listens on a socket.
 from __future__ import annotations
 
 import base64
+import fcntl
 import json
 import os
 import queue
 import shutil
-import subprocess
+import signal
 import tempfile
 import threading
 import time
@@ -51,19 +52,23 @@ class Page:
         self._profile = tempfile.mkdtemp(prefix="tlqr-chromium-")
         to_chrome_r, self._to_chrome = os.pipe()
         self._from_chrome, from_chrome_w = os.pipe()
-
-        def wire_fds() -> None:  # in the child: its fd 3 reads, fd 4 writes
-            read_end, write_end = os.dup(to_chrome_r), os.dup(from_chrome_w)
-            os.dup2(read_end, 3)
-            os.dup2(write_end, 4)
-
-        self._process = subprocess.Popen(
-            [executable, *FLAGS, f"--window-size={width},{height}",
-             f"--user-data-dir={self._profile}", "about:blank"],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL, pass_fds=(3, 4), preexec_fn=wire_fds)
+        # posix_spawn places the pipe ends at the child's fds 3 (it reads) and 4
+        # (it writes) without running Python in the child (safe with threads).
+        # The sources are first moved above 10 so that no dup2 maps an fd onto itself.
+        high = [fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 10) for fd in (to_chrome_r, from_chrome_w)]
         os.close(to_chrome_r)
         os.close(from_chrome_w)
+        actions = [(os.POSIX_SPAWN_DUP2, high[0], 3), (os.POSIX_SPAWN_DUP2, high[1], 4)]
+        actions += [(os.POSIX_SPAWN_OPEN, fd, os.devnull, flags, 0)
+                    for fd, flags in ((0, os.O_RDONLY), (1, os.O_WRONLY), (2, os.O_WRONLY))]
+        try:
+            self._pid: int | None = os.posix_spawn(
+                executable, [executable, *FLAGS, f"--window-size={width},{height}",
+                             f"--user-data-dir={self._profile}", "about:blank"],
+                os.environ, file_actions=actions)
+        finally:
+            for fd in high:
+                os.close(fd)
         self._messages: queue.Queue = queue.Queue()
         self._events: list[dict] = []
         self._next_id = 0
@@ -92,14 +97,19 @@ class Page:
         self.close()
 
     def close(self) -> None:
-        if self._process.poll() is None:
-            self._process.terminate()
-            try:
-                self._process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self._process.kill()
-                self._process.wait()
-        os.close(self._to_chrome)
+        if self._pid is not None:
+            os.kill(self._pid, signal.SIGTERM)
+            deadline = time.monotonic() + 10
+            while os.waitpid(self._pid, os.WNOHANG) == (0, 0):
+                if time.monotonic() > deadline:
+                    os.kill(self._pid, signal.SIGKILL)
+                    os.waitpid(self._pid, 0)
+                    break
+                time.sleep(0.05)
+            self._pid = None
+        if self._to_chrome is not None:
+            os.close(self._to_chrome)
+            self._to_chrome = None
         shutil.rmtree(self._profile, ignore_errors=True)
 
     # -- the protocol -----------------------------------------------------------
@@ -133,7 +143,7 @@ class Page:
         except queue.Empty:
             raise TimeoutError("Chromium did not answer in time") from None
         if message is None:
-            raise RuntimeError(f"Chromium exited (code {self._process.poll()})")
+            raise RuntimeError("Chromium exited before answering")
         return message
 
     def call(self, method: str, params: dict | None = None, session: bool = True) -> dict:
