@@ -62,7 +62,7 @@ def run_example(scenario: str, description: str, argv: Sequence[str] | None = No
     parser.add_argument("--epsilon", type=float, default=0.4, help="noise level")
     parser.add_argument("--seed", type=int, default=0, help="noise seed")
     parser.add_argument("--out", type=Path,
-                        default=Path(f"results/examples/{scenario}-paths.png"),
+                        default=Path(f"results/examples/{Path(scenario).stem}-paths.png"),
                         help="PNG of the paths of all algorithms at --epsilon")
     parser.add_argument("--noise-paths", type=Path, default=None,
                         help="also write a panel per algorithm, a path per eps in 0, 0.3, "

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
-from tlqr_drake.core.models import RobotModel, get_model
+from tlqr_drake.core.models import RobotModel, resolve_model
 
 
 class ScenarioError(ValueError):
@@ -242,7 +242,7 @@ def _parse(text: str, name: str) -> Scenario:
 
 def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
     try:
-        model = get_model(spec.robot)
+        model = resolve_model(spec.robot)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     n, m = model.num_states, model.num_inputs
