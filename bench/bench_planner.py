@@ -7,7 +7,6 @@ Run: .venv/bin/python bench/bench_planner.py [--repeats N]
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import sys
 import time
@@ -32,8 +31,7 @@ def plan_times(scenario, spec: SolverSpec, repeats: int) -> tuple[float, float]:
     Cold starts from the default guess (every agent standing still); warm from
     the previous optimum.
     """
-    s = dataclasses.replace(scenario, solvers=dataclasses.replace(scenario.solvers,
-                                                                  initial=spec))
+    s = scenario.replace(solvers={"initial": spec})
     planner = NominalPlanner(s)
     planner.program(s.horizon)
     cold, warm = [], []

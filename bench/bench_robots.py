@@ -10,7 +10,6 @@ Run: .venv/bin/python bench/bench_robots.py [--repeats N] [--robots a,b]
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import sys
 import time
@@ -32,8 +31,7 @@ def plan_times(scenario: Scenario, spec: SolverSpec, repeats: int) -> tuple[floa
         spec: the solver used for the plan (as the ``initial`` role).
         repeats: solves per median.
     """
-    s = dataclasses.replace(scenario, solvers=dataclasses.replace(scenario.solvers,
-                                                                  initial=spec))
+    s = scenario.replace(solvers={"initial": spec})
     planner = NominalPlanner(s)
     planner.program(s.horizon)  # building the program is not part of a plan
     plan = planner.nominal(feedback=False)

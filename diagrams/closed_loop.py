@@ -64,18 +64,24 @@ class ClosedLoop:
 
 def with_overrides(scenario: Scenario, threshold: float | None = None,
                    control_horizon: int | None = None) -> Scenario:
-    """The scenario with J_thresh and/or H_c replaced, after checking them."""
+    """The scenario with J_thresh and/or H_c replaced, after checking them.
+
+    A changed value makes a variant through ``Scenario.replace`` (its text
+    and hash follow); an unchanged one keeps the scenario itself.
+    """
+    changes: dict = {}
     if threshold is not None:
         if not (threshold >= 0):
             raise ScenarioError(f"threshold: J_thresh must be >= 0, got {threshold}")
-        scenario = dataclasses.replace(
-            scenario, trigger=dataclasses.replace(scenario.trigger, threshold=float(threshold)))
+        if float(threshold) != scenario.trigger.threshold:
+            changes["trigger"] = {"threshold": float(threshold)}
     if control_horizon is not None:
         if int(control_horizon) != control_horizon or control_horizon < 1:
             raise ScenarioError(
                 f"control_horizon: H_c must be an integer >= 1, got {control_horizon}")
-        scenario = dataclasses.replace(scenario, control_horizon=int(control_horizon))
-    return scenario
+        if int(control_horizon) != scenario.control_horizon:
+            changes["control_horizon"] = int(control_horizon)
+    return scenario.replace(**changes) if changes else scenario
 
 
 @lru_cache(maxsize=8)

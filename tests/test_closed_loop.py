@@ -1,6 +1,5 @@
 """The closed loop's outputs: noise-free tracking, seeds, the trigger, failures."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -87,8 +86,7 @@ def test_two_percent_threshold_fires_exactly_where_the_deviation_exceeds_it(car)
 
 
 def test_failing_replans_keep_the_previous_plan_and_are_recorded(car):
-    limited = dataclasses.replace(car, solvers=dataclasses.replace(
-        car.solvers, replan=SolverSpec("snopt", {"Major iterations limit": 1})))
+    limited = car.replace(solvers={"replan": SolverSpec("snopt", {"Major iterations limit": 1})})
     result = simulate(limited, "tlqr2", 0.4, seed=3)
     # One SNOPT iteration cannot close the dynamics gaps: every attempt fails,
     # from the step where the 2% trigger first fires to the end.

@@ -25,10 +25,7 @@ def test_diagram_matches_plain_numpy_algorithm_1(car, name):
 @pytest.mark.parametrize("criterion, reference", [("one_sided", "initial"),
                                                   ("two_sided", "current")])
 def test_trigger_options_match_the_oracle(car, criterion, reference):
-    import dataclasses
-
-    variant = dataclasses.replace(car, trigger=dataclasses.replace(
-        car.trigger, criterion=criterion, reference=reference))
+    variant = car.replace(trigger={"criterion": criterion, "reference": reference})
     result = simulate(variant, "tlqr2", 0.4, seed=3)
     oracle = run_algorithm_1(variant, ALGORITHMS["tlqr2"], 0.4, result.noise,
                              shared_planner(variant))

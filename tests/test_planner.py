@@ -1,6 +1,5 @@
 """The nominal planner: optimum, solvers, goal, constraints, failures, reuse."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -11,8 +10,7 @@ from tlqr_drake.core.scenario import SolverSpec
 
 
 def _with_initial_solver(scenario, spec):
-    return dataclasses.replace(scenario, solvers=dataclasses.replace(
-        scenario.solvers, initial=spec))
+    return scenario.replace(solvers={"initial": spec})
 
 
 @pytest.fixture(scope="module")

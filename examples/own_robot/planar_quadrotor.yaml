@@ -30,9 +30,10 @@ trigger:
   reference: initial
 control_horizon: 10
 solvers:
-  # Ipopt with the default tolerance stops with a step-computation error on
-  # this problem; accepting 1e-4 five iterations running reaches the same
-  # optimum (J = 1335.66) that Ipopt with MC64 scaling reaches at 1e-8.
+  # The package's Ipopt settings (SPRAL without scaling, small supernodes)
+  # stop with a step-computation error on this problem at the default
+  # tolerance; accepting 1e-4 five iterations running reaches the same optimum
+  # (J = 1335.66) that Ipopt with MC64 scaling reaches at 1e-8.
   initial:
     solver: ipopt
-    options: {acceptable_tol: 1.0e-4, acceptable_iter: 5}
+    options: {spral_scaling: none, spral_nemin: 8, acceptable_tol: 1.0e-4, acceptable_iter: 5}

@@ -8,14 +8,17 @@ with one error naming the field before anything is simulated.
 """
 
 
+import copy
+import dataclasses
 import hashlib
 from functools import lru_cache
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from tlqr_drake.core.models import RobotModel, resolve_model
 
@@ -144,6 +147,10 @@ class ScenarioSpec:
     solvers: SolverSettings = field(default_factory=SolverSettings)
 
 
+#: What one entry of a list section is, for ``Scenario.replace`` given dicts.
+_SECTION_ITEMS = {"agents": AgentSpec, "ellipsoids": EllipsoidSpec}
+
+
 # ----------------------------------------------------------------------------
 # The validated scenario (what the code uses).
 
@@ -158,6 +165,13 @@ class Ellipsoid:
 class Scenario:
     """A validated scenario: full matrices, checked shapes and ranges.
 
+    The YAML ``text`` is the one source of truth: every other field is derived
+    from it when the object is made, ``hash`` is its sha256, and workers
+    rebuild the scenario from it. Derived fields cannot be passed in, so
+    ``dataclasses.replace(scenario, horizon=50)`` is refused; make variants
+    with ``scenario.replace(horizon=50)``, which writes the changed fields
+    back to text (Drake's ``yaml_dump_typed``) and parses that.
+
     Arrays are indexed by agent first: ``starts[j]`` is agent j's x_0.
     Equality and hashing are by identity (planners are cached per object);
     ``parse_scenario`` returns the same object for the same text.
@@ -165,30 +179,60 @@ class Scenario:
 
     name: str
     text: str
-    hash: str
-    description: str
-    model: RobotModel
-    parameters: np.ndarray
-    dt: float
-    horizon: int
-    starts: np.ndarray
-    goals: np.ndarray
-    control_lower: np.ndarray
-    control_upper: np.ndarray
-    rate_limit: np.ndarray | None
-    state_weight: np.ndarray
-    control_weight: np.ndarray
-    terminal_weight: np.ndarray
-    lqr_Q: np.ndarray
-    lqr_R: np.ndarray
-    lqr_Qf: np.ndarray
-    obstacle_scale: float
-    obstacles: tuple[Ellipsoid, ...]
-    interagent_scale: float
-    interagent_radius: float
-    trigger: TriggerSpec
-    control_horizon: int
-    solvers: SolverSettings
+    hash: str = field(init=False)
+    #: The parsed file (read-only: change a scenario with ``replace``).
+    spec: "ScenarioSpec" = field(init=False, repr=False)
+    description: str = field(init=False)
+    model: RobotModel = field(init=False)
+    parameters: np.ndarray = field(init=False)
+    dt: float = field(init=False)
+    horizon: int = field(init=False)
+    starts: np.ndarray = field(init=False)
+    goals: np.ndarray = field(init=False)
+    control_lower: np.ndarray = field(init=False)
+    control_upper: np.ndarray = field(init=False)
+    rate_limit: np.ndarray | None = field(init=False)
+    state_weight: np.ndarray = field(init=False)
+    control_weight: np.ndarray = field(init=False)
+    terminal_weight: np.ndarray = field(init=False)
+    lqr_Q: np.ndarray = field(init=False)
+    lqr_R: np.ndarray = field(init=False)
+    lqr_Qf: np.ndarray = field(init=False)
+    obstacle_scale: float = field(init=False)
+    obstacles: tuple[Ellipsoid, ...] = field(init=False)
+    interagent_scale: float = field(init=False)
+    interagent_radius: float = field(init=False)
+    trigger: TriggerSpec = field(init=False)
+    control_horizon: int = field(init=False)
+    solvers: SolverSettings = field(init=False)
+
+    def __post_init__(self) -> None:
+        try:
+            # A map the text gives replaces the default map (solver options
+            # included), so what the text says is all there is.
+            spec = yaml_load_typed(schema=ScenarioSpec, data=self.text,
+                                   retain_map_defaults=False)
+        except (RuntimeError, ValueError, TypeError) as error:
+            raise ScenarioError(f"scenario {self.name}: {error}") from None
+        derived = _validate(spec, self.name)
+        derived.update(hash=hashlib.sha256(self.text.encode()).hexdigest(), spec=spec)
+        for key, value in derived.items():
+            object.__setattr__(self, key, value)
+
+    def replace(self, *, name: str | None = None, **changes: Any) -> "Scenario":
+        """A variant with some file fields changed; its text and hash follow from them.
+
+        Keys are the scenario file's top-level fields. A nested section takes a
+        dict of the sub-fields to change, e.g.
+        ``car.replace(horizon=50, trigger={"threshold": 0.05}, lqr={"R": [10, 100]})``.
+        The variant is validated like a file (errors name the field).
+
+        Args:
+            name: the variant's name (default: this scenario's).
+            changes: field -> new value.
+        """
+        spec = _changed(copy.deepcopy(self.spec), changes, prefix="")
+        return parse_scenario(yaml_dump_typed(spec), name=self.name if name is None else name)
 
     @property
     def num_agents(self) -> int:
@@ -233,14 +277,33 @@ def parse_scenario(text: str, name: str = "scenario") -> Scenario:
 
 @lru_cache(maxsize=64)
 def _parse(text: str, name: str) -> Scenario:
-    try:
-        spec = yaml_load_typed(schema=ScenarioSpec, data=text)
-    except (RuntimeError, ValueError, TypeError) as error:
-        raise ScenarioError(f"scenario {name}: {error}") from None
-    return _validate(spec, text, name)
+    return Scenario(name=name, text=text)
 
 
-def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
+def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
+    """``spec`` (a schema dataclass) with ``changes`` applied; nested dicts recurse."""
+    fields = {f.name for f in dataclasses.fields(spec)}
+    updates = {}
+    for key, value in changes.items():
+        if key not in fields:
+            raise ScenarioError(
+                f"{prefix}{key}: not a scenario field; fields here: {sorted(fields)}")
+        current = getattr(spec, key)
+        if isinstance(value, dict) and dataclasses.is_dataclass(current):
+            value = _changed(current, value, prefix=f"{prefix}{key}.")
+        elif isinstance(value, dict) and isinstance(current, dict) and key == "parameters":
+            value = {**current, **value}      # change some constants, keep the others
+        elif isinstance(current, list) and value and isinstance(value[0], dict):
+            item = _SECTION_ITEMS[key]
+            value = [_changed(item(), entry, prefix=f"{prefix}{key}[{k}].")
+                     for k, entry in enumerate(value)]
+        elif isinstance(current, np.ndarray):
+            value = np.asarray(value, dtype=float)
+        updates[key] = value
+    return dataclasses.replace(spec, **updates)
+
+
+def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
     try:
         model = resolve_model(spec.robot)
     except ValueError as error:
@@ -327,8 +390,7 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
         if solver not in SOLVERS:
             raise ScenarioError(f"solvers.{role}.solver: {solver!r} not in {SOLVERS}")
 
-    return Scenario(
-        name=name, text=text, hash=hashlib.sha256(text.encode()).hexdigest(),
+    return dict(
         description=spec.description, model=model, parameters=parameters,
         dt=float(spec.dt), horizon=int(spec.horizon), starts=starts, goals=goals,
         control_lower=lower, control_upper=upper, rate_limit=rate,
