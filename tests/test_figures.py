@@ -8,6 +8,9 @@ from tlqr_drake.plotting.figures import (
     cost_ratio_figure, paths_figure, planning_time_figure, replans_figure,
     threshold_study_figure, write_figures)
 from tlqr_drake.montecarlo.grid import RunSpec, run_seed
+from scipy import stats
+
+from tlqr_drake.analysis.claims import load_report_spec, shipped_report_spec
 from tlqr_drake.analysis.report import write_report
 from tlqr_drake.analysis.sweep_data import load_sweep_data
 from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord
@@ -123,12 +126,19 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
     assert sorted(p.name for p in written) == [
         "cost_ratio.png", "paths.png", "planning_time.png", "replans.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
-    report = write_report(store_path, tmp_path, write_figures(store_path, tmp_path)).read_text()
+    car_claims = load_report_spec(shipped_report_spec("car"))
+    report = write_report(store_path, tmp_path, write_figures(store_path, tmp_path),
+                          car_claims).read_text()
     assert "![cost_ratio](cost_ratio.png)" in report
     assert report.count("| T-LQR2 |") == len(EPSILONS)
     assert (tmp_path / "summary.csv").read_text().startswith("algorithm,epsilon,threshold")
-    # the synthetic T-LQR2 replans 0 or 1 times of T = 5 at eps 0.4: the replan claim is there
-    assert "| far fewer replans than MPC's one per step | 0.4 | T-LQR2 0.5" in report
+    # The synthetic T-LQR2 replans 0 and 1 times of T = 5 at eps 0.4: mean 0.5, and
+    # with two runs the t interval is 0.5 +- t(0.975, 1) * std / sqrt(2), far above T / 2.
+    half = stats.t.ppf(0.975, 1) * np.std([0, 1], ddof=1) / np.sqrt(2)
+    assert (f"| far fewer replans than MPC's one per step | 0.4 | T-LQR2 replans: 0.5 "
+            f"[{0.5 - half:.4g}, {0.5 + half:.4g}] (max 1) | CI below 2.5 (0.5 T) | no |") in report
+    # No T-LQR or MPC-SH in this store: those claims are listed as not measured.
+    assert "| T-LQR's J/J̄ within 1% of MPC's | — | not in this sweep | CI inside ±1% | — |" in report
 
 
 def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horizon(tmp_path):

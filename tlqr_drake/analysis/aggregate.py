@@ -21,9 +21,9 @@ from scipy import stats
 
 from tlqr_drake.analysis.cells import value_keys
 from tlqr_drake.analysis.markdown import to_markdown
+from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
 from tlqr_drake.montecarlo.grid import KEY_SCALE
 
-REFERENCE_ALGORITHM = "mpc"
 #: Metrics summarized per cell (store column names).
 SUMMARY_METRICS = ("cost_ratio", "replans", "planning_time_s")
 #: Team metrics, summarized too where the runs have them (M > 1).
@@ -226,11 +226,12 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         labels: algorithm name -> display label (e.g. "mpc-sh" -> "MPC-SH").
     """
     labels = labels or {}
+    reference = labels.get(REFERENCE_ALGORITHM, ALGORITHMS[REFERENCE_ALGORITHM].label)
     studied = len({(s.threshold, s.control_horizon) for s in summaries}) > 1
     team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
     head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
         "runs ok", "J/Jbar mean ± std", "J/Jbar 95% CI", "replans mean",
-        "planning s mean [95% CI]", f"J/Jbar − {labels.get(REFERENCE_ALGORITHM, 'MPC')} [95% CI]"]
+        "planning s mean [95% CI]", f"J/Jbar − {reference} [95% CI]"]
     if team:
         head += ["min distance m mean", "close steps mean", "communication rounds mean"]
     rows = []

@@ -1,18 +1,26 @@
-"""The summary table (CSV, Markdown) and a one-page Markdown report of a sweep.
+"""The summary table (CSV, Markdown), a one-page report of a sweep, and results pages.
 
-The table and the report are regenerated from the store, never kept as state:
-whatever the store holds (a partial sweep, a widened one) is what they show.
+Everything here is regenerated from the store, never kept as state: whatever
+the store holds (a partial sweep, a widened one) is what the pages show. A
+results page (``report DIR --markdown docs/results/car.md``) is the same
+report written elsewhere, with its figures copied beside it and, on its first
+line, the command that wrote it.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table, paired_difference, write_csv
-from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
-from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
+import pandas as pd
+
+from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table, write_csv
+from tlqr_drake.analysis.claims import ReportSpec, claims_markdown, evaluate
+from tlqr_drake.analysis.markdown import to_markdown
+from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data
+from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
 from tlqr_drake.core.scenario import parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
 
@@ -21,9 +29,10 @@ SUMMARY_MD = "summary.md"
 REPORT_MD = "report.md"
 
 _FIGURE_CAPTIONS = {
-    "cost_ratio.png": "J/J̄ against ε (mean, ±1 std band); right: detail for ε ≤ 0.4.",
+    "cost_ratio.png": "J/J̄ against ε (mean, ±1 std band); right: detail for low ε.",
     "replans.png": "Replanning operations per run against ε.",
-    "planning_time.png": "Planning time at each time step of one run (MPC against T-LQR2).",
+    "planning_time.png": "Planning time at each time step of one run (the run with the "
+                         "median replan count).",
     "paths.png": "Paths of one run for several ε, one panel per algorithm.",
     "threshold_study.png": "J/J̄ and total planning time against J_thresh, one line per H_c.",
 }
@@ -46,126 +55,109 @@ def write_summary(store_path: Path | str, out_dir: Path | str) -> str:
     return table
 
 
-def _cell(rows: Sequence[Mapping[str, Any]], algorithm: str, epsilon: float,
-          metric: str) -> dict[int, float]:
-    return {int(r["run"]): float(r[metric]) for r in rows
-            if r["algorithm"] == algorithm and same_value(r["epsilon"], epsilon)
-            and r["status"] == "ok" and r[metric] is not None}
+def team_markdown(data: SweepData) -> str:
+    """Team figures per cell of the default setting (teams only; '' otherwise).
+
+    A pair closer than r_thresh at some step counts as a close run; communication
+    rounds are the joint replans (every agent's plan changes at once).
+    """
+    runs = data.default_frame()
+    if runs.empty or not runs["communication_rounds"].notna().any():
+        return ""
+    rows = []
+    order = {name: k for k, name in enumerate(data.algorithms)}
+    for (algorithm, epsilon), cell in sorted(
+            runs.groupby(["algorithm", "epsilon"]),
+            key=lambda item: (item[0][1], order.get(item[0][0], len(order)))):
+        rounds = estimate(cell["communication_rounds"].astype(float))
+        distance = estimate(cell["min_interagent_distance"].astype(float))
+        close = cell["close_steps"].astype(float)
+        rows.append([algorithm_label(algorithm, data.num_agents), f"{epsilon:g}", len(cell),
+                     _ci(rounds, 1), _ci(distance, 3), int((close > 0).sum()),
+                     f"{close.mean():.2f}"])
+    return to_markdown(pd.DataFrame(rows, columns=[
+        "algorithm", "eps", "runs", "communication rounds [95% CI]",
+        "min distance m [95% CI]", "runs with a pair < r_thresh", "close steps mean"]))
 
 
-def _nearest_epsilon(rows: Sequence[Mapping[str, Any]], target: float,
-                     tolerance: float = 0.026) -> float | None:
-    return nearest_value((r["epsilon"] for r in rows), target, tolerance)
+def _ci(e, digits: int) -> str:
+    return f"{e.mean:.{digits}f} [{e.ci_low:.{digits}f}, {e.ci_high:.{digits}f}]"
 
 
-def claims_markdown(rows: Sequence[Mapping[str, Any]], steps: int) -> str:
-    """The paper's claims for the car (Naveed et al.), measured, with 95% CIs.
-
-    Each claim is checked against an explicit criterion on its interval, not on
-    the mean alone; claims whose cells the store lacks are left out.
+def report_markdown(store_path: Path | str, page_dir: Path | str,
+                    figures: Sequence[Path] = (), report_spec: ReportSpec | None = None,
+                    header: Sequence[str] = ()) -> str:
+    """The report page as text; figure links are relative to ``page_dir``.
 
     Args:
-        rows: runs at the scenario's default threshold and H_c.
-        steps: T, the number of steps (MPC replans at each).
+        store_path: the results file.
+        page_dir: the folder the page will be written to.
+        figures: PNGs to show.
+        report_spec: the scenario's claims (None: no claims section).
+        header: lines put above the title (a results page's provenance).
     """
-    lines = ["| claim | ε | measured (mean [95% CI]) | criterion | holds |",
-             "|---|---|---|---|---|"]
-
-    def fmt(est, scale=1.0, unit=""):
-        return (f"{scale * est.mean:+.4g}{unit} [{scale * est.ci_low:+.4g}, "
-                f"{scale * est.ci_high:+.4g}]{unit}")
-
-    low = _nearest_epsilon(rows, 0.05)
-    if low is not None and _cell(rows, "tlqr", low, "cost_ratio") and \
-            _cell(rows, "mpc", low, "cost_ratio"):
-        mpc = estimate(_cell(rows, "mpc", low, "cost_ratio").values())
-        diff = paired_difference(_cell(rows, "tlqr", low, "cost_ratio"),
-                                 _cell(rows, "mpc", low, "cost_ratio"))
-        holds = abs(diff.ci_low) <= 0.01 * mpc.mean and abs(diff.ci_high) <= 0.01 * mpc.mean
-        lines.append(f"| T-LQR's J/J̄ within 1% of MPC's | {low:g} | "
-                     f"(T-LQR − MPC) / MPC: {fmt(diff, 100 / mpc.mean, '%')} | "
-                     f"CI inside ±1% | {'yes' if holds else 'no'} |")
-        replans = estimate(_cell(rows, "tlqr2", low, "replans").values())
-        if replans.n:
-            lines.append(f"| no replanning needed (T-LQR2's trigger) | {low:g} | "
-                         f"T-LQR2 replans: {replans.mean:.3g} per run "
-                         f"(max {max(_cell(rows, 'tlqr2', low, 'replans').values()):.0f}) | "
-                         f"mean < 1 | {'yes' if replans.mean < 1 else 'no'} |")
-    medium = _nearest_epsilon(rows, 0.4)
-    if medium is not None and _cell(rows, "tlqr2", medium, "cost_ratio"):
-        if _cell(rows, "tlqr", medium, "cost_ratio"):
-            diff = paired_difference(_cell(rows, "tlqr2", medium, "cost_ratio"),
-                                     _cell(rows, "tlqr", medium, "cost_ratio"))
-            lines.append(f"| T-LQR2 well below T-LQR's cost | {medium:g} | "
-                         f"J/J̄ T-LQR2 − T-LQR: {fmt(diff)} | CI below 0 | "
-                         f"{'yes' if diff.ci_high < 0 else 'no'} |")
-        replans = estimate(_cell(rows, "tlqr2", medium, "replans").values())
-        lines.append(f"| far fewer replans than MPC's one per step | {medium:g} | "
-                     f"T-LQR2 {replans.mean:.3g} [{replans.ci_low:.3g}, {replans.ci_high:.3g}]"
-                     f" vs MPC {steps} | CI below T/2 | "
-                     f"{'yes' if replans.ci_high < steps / 2 else 'no'} |")
-        if _cell(rows, "mpc", medium, "planning_time_s"):
-            ours = estimate(_cell(rows, "tlqr2", medium, "planning_time_s").values())
-            mpc = estimate(_cell(rows, "mpc", medium, "planning_time_s").values())
-            diff = paired_difference(_cell(rows, "tlqr2", medium, "planning_time_s"),
-                                     _cell(rows, "mpc", medium, "planning_time_s"))
-            lines.append(f"| a fraction of MPC's compute time | {medium:g} | "
-                         f"planning s T-LQR2 {ours.mean:.3g}, MPC {mpc.mean:.3g} "
-                         f"(ratio {ours.mean / mpc.mean:.2f}); paired diff {fmt(diff)} s | "
-                         f"ratio < 0.5 | {'yes' if ours.mean < 0.5 * mpc.mean else 'no'} |")
-    high = _nearest_epsilon(rows, 1.0)
-    if high is not None and _cell(rows, "mpc-sh", high, "cost_ratio") and \
-            _cell(rows, "mpc", high, "cost_ratio"):
-        mpc = estimate(_cell(rows, "mpc", high, "cost_ratio").values())
-        diff = paired_difference(_cell(rows, "mpc-sh", high, "cost_ratio"),
-                                 _cell(rows, "mpc", high, "cost_ratio"))
-        holds = diff.ci_high <= 0.05 * mpc.mean
-        h_c = next(int(r["control_horizon"]) for r in rows if r["algorithm"] == "mpc-sh")
-        lines.append(f"| MPC-SH (H_c = {h_c}) close to full-horizon MPC | {high:g} | "
-                     f"(MPC-SH − MPC) / MPC: {fmt(diff, 100 / mpc.mean, '%')} | "
-                     f"CI upper bound ≤ +5% | {'yes' if holds else 'no'} |")
-    return "\n".join(lines) + "\n" if len(lines) > 2 else ""
+    with ResultsStore(store_path, readonly=True) as store:
+        data = load_sweep_data(store)
+    manifest = data.manifest
+    frame = data.frame
+    statuses = frame["status"].value_counts()
+    cells, labels = data.summaries, {a: algorithm_label(a, data.num_agents)
+                                     for a in data.algorithms}
+    grid = manifest["grid"]
+    lines = [*header, f"# Sweep report: {manifest['scenario_name']}", "",
+             f"- scenario hash `{manifest['scenario_hash'][:16]}`, "
+             f"tlqr-drake {manifest['package_version']}, drake {manifest['drake_version']}",
+             f"- algorithms {', '.join(grid['algorithms'])}; epsilons "
+             f"{', '.join(f'{e:g}' for e in grid['epsilons'])}; {grid['runs']} runs each; "
+             f"base seed {manifest['base_seed']}",
+             f"- runs stored: {len(frame)} ({statuses.get('ok', 0)} ok, "
+             f"{statuses.get('failed', 0)} failed, {statuses.get('diverged', 0)} diverged)",
+             f"- sweep command: `{manifest['command']}`", "",
+             f"## Summary (95% t intervals; differences paired with "
+             f"{algorithm_label(REFERENCE_ALGORITHM, data.num_agents)} by run)", "",
+             markdown_table(cells, labels)]
+    team = team_markdown(data)
+    if team:
+        lines += ["## Team figures (default J_thresh and H_c)", "", team]
+    if report_spec is not None and report_spec.claims:
+        results = evaluate(report_spec, data.default_frame(), _scenario_horizon(manifest),
+                           data.num_agents)
+        lines += ["## The paper's claims, measured", "", claims_markdown(results)]
+    lines += ["## Figures", ""]
+    for path in figures:
+        relative = os.path.relpath(path, page_dir)
+        lines += [f"![{path.stem}]({relative})", "", _FIGURE_CAPTIONS.get(path.name, ""), ""]
+    return "\n".join(lines)
 
 
 def write_report(store_path: Path | str, out_dir: Path | str,
-                 figures: Sequence[Path] = ()) -> Path:
-    """One Markdown page: what was run, the table, the given figures; returns its path."""
+                 figures: Sequence[Path] = (), report_spec: ReportSpec | None = None) -> Path:
+    """Write summary.csv/md and DIR/report.md (table, claims, figures); returns its path."""
     out_dir = Path(out_dir)
-    table = write_summary(store_path, out_dir)
-    with ResultsStore(store_path, readonly=True) as store:
-        manifest = store.latest_manifest()
-        rows = store.runs(manifest["scenario_hash"])
-    statuses = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "diverged")}
-    grid = manifest["grid"]
-    lines = [
-        f"# Sweep report: {manifest['scenario_name']}",
-        "",
-        f"- scenario hash `{manifest['scenario_hash'][:16]}`, "
-        f"tlqr-drake {manifest['package_version']}, drake {manifest['drake_version']}",
-        f"- algorithms {', '.join(grid['algorithms'])}; epsilons "
-        f"{', '.join(f'{e:g}' for e in grid['epsilons'])}; {grid['runs']} runs each; "
-        f"base seed {manifest['base_seed']}",
-        f"- runs stored: {len(rows)} ({statuses['ok']} ok, {statuses['failed']} failed, "
-        f"{statuses['diverged']} diverged)",
-        f"- command: `{manifest['command']}`",
-        "",
-        "## Summary (95% t intervals; differences paired with MPC by run)",
-        "",
-        table,
-    ]
-    default = DefaultCell.of(manifest)
-    claims = claims_markdown(
-        [r for r in rows if default.matches(r["threshold"], r["control_horizon"])],
-        steps=_scenario_horizon(manifest))
-    if claims:
-        lines += ["## The paper's claims, measured", "", claims]
-    lines += ["## Figures", ""]
-    for path in figures:
-        relative = os.path.relpath(path, out_dir)
-        lines += [f"![{path.stem}]({relative})", "", _FIGURE_CAPTIONS.get(path.name, ""), ""]
+    write_summary(store_path, out_dir)
     report = out_dir / REPORT_MD
-    report.write_text("\n".join(lines))
+    report.write_text(report_markdown(store_path, out_dir, figures, report_spec))
     return report
+
+
+def write_results_page(store_path: Path | str, page: Path | str, figures: Sequence[Path],
+                       report_spec: ReportSpec | None, command: str) -> Path:
+    """The report as a page of its own (e.g. docs/results/car.md), figures copied beside it.
+
+    The figures go to ``<page folder>/img/<page name>/`` so that the page
+    works wherever it is committed; its first line names ``command``.
+    """
+    page = Path(page)
+    folder = page.parent / "img" / page.stem
+    folder.mkdir(parents=True, exist_ok=True)
+    copies = []
+    for path in figures:
+        copies.append(folder / path.name)
+        shutil.copyfile(path, copies[-1])
+    header = [f"*Generated by `{command}` from the store it names; regenerate, "
+              "do not edit.*", ""]
+    page.write_text(report_markdown(store_path, page.parent, copies, report_spec, header))
+    return page
 
 
 def _scenario_horizon(manifest: Mapping[str, Any]) -> int:

@@ -14,13 +14,14 @@ import sys
 from pathlib import Path
 
 from tlqr_drake.analysis import export
-from tlqr_drake.analysis.report import write_report, write_summary
+from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
+from tlqr_drake.analysis.report import write_report, write_results_page, write_summary
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
 from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
 from tlqr_drake.montecarlo.grid import parse_float_list, parse_int_list
-from tlqr_drake.montecarlo.store import StoreError, check_store
+from tlqr_drake.montecarlo.store import ResultsStore, StoreError, check_store
 from tlqr_drake.montecarlo.sweep import RESULTS_FILE, SweepRequest, run_sweep
 from tlqr_drake.plotting.figures import write_figures
 
@@ -75,8 +76,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     plot.set_defaults(func=plot_command)
 
     report = subparsers.add_parser(
-        "report", help="one Markdown page with the summary table and the figures")
+        "report", help="one Markdown page with the summary table, claims and figures",
+        description="Write DIR/report.md: the summary table, the scenario's claims "
+                    "(its .report.yaml) measured, and the figures.")
     report.add_argument("dir", type=Path, help="results folder")
+    report.add_argument("--markdown", type=Path, default=None,
+                        help="also write the report as a results page here (e.g. "
+                             "docs/results/car.md), figures copied beside it and the "
+                             "command on its first line")
+    report.add_argument("--claims", type=Path, default=None,
+                        help="claims file (default: the .report.yaml beside the scenario)")
     report.set_defaults(func=report_command)
 
     export = subparsers.add_parser("export", help="one row a run as CSV / Parquet")
@@ -192,7 +201,9 @@ def sweep_command(args: argparse.Namespace) -> int:
           f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s", file=sys.stderr)
     print(write_summary(store_path, args.out))
     if not args.no_figures:
-        for path in write_figures(store_path, args.out):
+        spec = _report_spec(store_path, None, "sweep")
+        for path in write_figures(store_path, args.out,
+                                  settings=spec.figures if spec else None):
             print(f"wrote {path}", file=sys.stderr)
     if outcome.reused_from_other_code:
         print(f"warning: {outcome.reused_from_other_code} stored run(s) of this scenario were "
@@ -207,16 +218,35 @@ def sweep_command(args: argparse.Namespace) -> int:
 def plot_command(args: argparse.Namespace) -> int:
     """Write the summary table and every figure the store supports."""
     store_path = _store_path(args.dir, "plot")
+    spec = _report_spec(store_path, None, "plot")
     write_summary(store_path, args.dir)
-    for path in write_figures(store_path, args.dir):
+    for path in write_figures(store_path, args.dir, settings=spec.figures if spec else None):
         print(path)
     return 0
 
 
+def _report_spec(store_path: Path, explicit: Path | None, command: str) -> ReportSpec | None:
+    with ResultsStore(store_path, readonly=True) as store:
+        manifest = store.latest_manifest()
+    try:
+        return find_report_spec(manifest, explicit)
+    except ClaimsError as error:
+        raise _fail(command, f"--claims: {error}" if explicit else str(error)) from None
+
+
 def report_command(args: argparse.Namespace) -> int:
-    """Write DIR/report.md (table, figures, manifest) and print its path."""
+    """Write DIR/report.md (table, claims, figures, manifest) and print its path."""
     store_path = _store_path(args.dir, "report")
-    print(write_report(store_path, args.dir, write_figures(store_path, args.dir)))
+    if args.markdown is not None and args.markdown.suffix != ".md":
+        raise _fail("report", f"--markdown {args.markdown}: expected a .md file")
+    spec = _report_spec(store_path, args.claims, "report")
+    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None)
+    print(write_report(store_path, args.dir, figures, spec))
+    if args.markdown is not None:
+        words = ["tlqr-drake", "report", str(args.dir), "--markdown", str(args.markdown)]
+        words += ["--claims", str(args.claims)] if args.claims is not None else []
+        command = shlex.join(words)
+        print(write_results_page(store_path, args.markdown, figures, spec, command))
     return 0
 
 

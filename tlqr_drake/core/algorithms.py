@@ -49,6 +49,10 @@ ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
 #: The paper's four algorithms, the default of examples and sweeps.
 PAPER_ALGORITHMS: tuple[str, ...] = ("tlqr", "tlqr2", "mpc", "mpc-sh")
 
+#: What the others are measured against, run by run: full-horizon MPC, the
+#: paper's baseline (tables pair every cell with it under common noise).
+REFERENCE_ALGORITHM: str = "mpc"
+
 
 def get_algorithm(name: str) -> Algorithm:
     """The registered algorithm; ValueError naming the allowed ones."""

@@ -252,7 +252,9 @@ REFERENCES = ("initial", "current")
 def list_scenarios() -> list[str]:
     """Names of the scenarios shipped in tlqr_drake/scenarios."""
     folder = resources.files("tlqr_drake.scenarios")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+    # Beside each scenario may lie <name>.report.yaml (its claims): not a scenario.
+    return sorted(p.name[:-5] for p in folder.iterdir()
+                  if p.name.endswith(".yaml") and not p.name.endswith(".report.yaml"))
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

@@ -7,6 +7,7 @@ builder returns the Figure so tests can inspect its lines and labels.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -16,15 +17,16 @@ from matplotlib.figure import Figure
 
 from tlqr_drake.analysis.aggregate import CellSummary
 from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
+from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
-from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
 from tlqr_drake.plotting.paths import draw_obstacles
 from tlqr_drake.core.scenario import ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
 
 EPSILON_LABEL = "noise level ε"
 COST_LABEL = "J / J̄"
-DETAIL_MAX_EPSILON = 0.4
+
 def _new_figure(columns: int = 1, rows: int = 1, width: float = 5.0, height: float = 3.6):
     figure = Figure(figsize=(width * columns, height * rows), layout="constrained")
     FigureCanvasAgg(figure)
@@ -48,21 +50,26 @@ def _mean_band(ax, cells: Sequence[CellSummary], metric: str, label: str) -> Non
                     linewidth=0)
 
 
-def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1) -> Figure:
-    """J/Jbar against epsilon, mean and ±1 std band: full range and 0-0.4 detail.
+def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1,
+                      detail_max_epsilon: float | None = None) -> Figure:
+    """J/Jbar against epsilon, mean and ±1 std band: full range and a low-noise detail.
 
     Args:
         summaries: the default-setting cells (one threshold and control_horizon).
+        num_agents: M, for the algorithms' names.
+        detail_max_epsilon: the detail panel's largest epsilon (default: the median).
     """
+    if detail_max_epsilon is None:
+        detail_max_epsilon = _quantile_value([c.epsilon for c in summaries], 0.5) or 0.0
     figure, axes = _new_figure(columns=2)
     for ax, detail in zip(axes[0], (False, True)):
         for algorithm, cells in _by_algorithm(summaries).items():
-            shown = [c for c in cells if not detail or c.epsilon <= DETAIL_MAX_EPSILON + 1e-9]
+            shown = [c for c in cells if not detail or c.epsilon <= detail_max_epsilon + 1e-9]
             if shown:
                 _mean_band(ax, shown, "cost_ratio", algorithm_label(algorithm, num_agents))
         ax.set_xlabel(EPSILON_LABEL)
         ax.set_ylabel(COST_LABEL)
-        ax.set_title(f"detail, ε ≤ {DETAIL_MAX_EPSILON:g}" if detail else "cost evolution")
+        ax.set_title(f"detail, ε ≤ {detail_max_epsilon:g}" if detail else "cost evolution")
         ax.grid(alpha=0.3)
         ax.legend()
     return figure
@@ -183,22 +190,34 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
     return figure
 
 
+def timing_algorithms(algorithms: Sequence[str]) -> list[str]:
+    """Who the planning-time figure compares: the reference and the first triggered one."""
+    triggered = [a for a in algorithms
+                 if a in ALGORITHMS and ALGORITHMS[a].replan == "threshold"][:1]
+    return [a for a in (REFERENCE_ALGORITHM, *triggered) if a in algorithms] or list(algorithms[:1])
+
+
+def _quantile_value(values: Sequence[float], q: float) -> float | None:
+    values = sorted(set(values))
+    return values[int(round(q * (len(values) - 1)))] if values else None
+
+
 def write_figures(store_path: Path | str, out_dir: Path | str, *,
-                  run: int = 0, timing_epsilon: float = 0.4,
-                  timing_algorithms: Sequence[str] = ("mpc", "tlqr2"),
-                  study_epsilons: Sequence[float] = (0.1, 0.7),
+                  settings: FigureSpec | None = None, run: int = 0,
                   path_epsilons: int = 4) -> list[Path]:
     """Write every figure the stored sweep supports; returns the PNG paths.
 
     Args:
         store_path: the results file.
         out_dir: where the PNGs go.
-        run: which run index the per-run figures (timing, paths) show.
-        timing_epsilon: noise level of the planning-time figure (nearest stored).
-        timing_algorithms: algorithms compared in the planning-time figure.
-        study_epsilons: noise levels of the threshold study (nearest stored).
+        settings: the noise levels to show (a scenario's ``.report.yaml``);
+            what it leaves unset is chosen from the stored epsilons (the
+            median for the timing figure and the detail panel, the quartiles
+            for the threshold study).
+        run: which run index the paths figure shows.
         path_epsilons: how many noise levels the paths figure shows.
     """
+    settings = settings or FigureSpec()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -215,13 +234,20 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         default_rows = [r for r in inputs.rows
                         if inputs.default.matches(r["threshold"], r["control_horizon"])
                         and r["run"] == run and r["status"] == "ok"]
+        stored = [c.epsilon for c in inputs.default_cells]
+        median = _quantile_value(stored, 0.5)
         if inputs.default_cells:
-            save(cost_ratio_figure(inputs.default_cells, m), "cost_ratio.png")
+            detail = settings.detail_max_epsilon
+            save(cost_ratio_figure(inputs.default_cells, m,
+                                   median if math.isnan(detail) else detail), "cost_ratio.png")
             save(replans_figure(inputs.default_cells, m), "replans.png")
-        epsilon = nearest_value([r["epsilon"] for r in default_rows], timing_epsilon)
-        timing_run = _median_replans_run(inputs.rows, manifest, timing_algorithms[-1], epsilon)
+        wanted = settings.timing_epsilon
+        epsilon = nearest_value([r["epsilon"] for r in default_rows],
+                                median if math.isnan(wanted) and median is not None else wanted)
+        compared = timing_algorithms(inputs.algorithms)
+        timing_run = _median_replans_run(inputs.rows, manifest, compared[-1], epsilon)
         times = {}
-        for algorithm in timing_algorithms:
+        for algorithm in compared:
             match = [r for r in inputs.rows
                      if r["algorithm"] == algorithm and same_value(r["epsilon"], epsilon)
                      and r["run"] == timing_run and r["status"] == "ok"
@@ -236,7 +262,9 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             save(paths_figure(paths, nominal, m, _stored_scenario(manifest)), "paths.png")
         if inputs.study:
             available = [c.epsilon for c in inputs.summaries]
-            shown = sorted({nearest_value(available, e) for e in study_epsilons})
+            targets = settings.study_epsilons or [
+                _quantile_value(available, 0.25), _quantile_value(available, 0.75)]
+            shown = sorted({nearest_value(available, e) for e in targets})
             save(threshold_study_figure(inputs.summaries, shown, m),
                  "threshold_study.png")
     return written
