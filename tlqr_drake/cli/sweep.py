@@ -86,6 +86,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "command on its first line")
     report.add_argument("--claims", type=Path, default=None,
                         help="claims file (default: the .report.yaml beside the scenario)")
+    report.add_argument("--note", default=None,
+                        help="a line for the results page's top, e.g. 'Partial: 10 runs'")
     report.set_defaults(func=report_command)
 
     export = subparsers.add_parser("export", help="one row a run as CSV / Parquet")
@@ -245,8 +247,9 @@ def report_command(args: argparse.Namespace) -> int:
     if args.markdown is not None:
         words = ["tlqr-drake", "report", str(args.dir), "--markdown", str(args.markdown)]
         words += ["--claims", str(args.claims)] if args.claims is not None else []
+        words += ["--note", args.note] if args.note is not None else []
         command = shlex.join(words)
-        print(write_results_page(store_path, args.markdown, figures, spec, command))
+        print(write_results_page(store_path, args.markdown, figures, spec, command, args.note))
     return 0
 
 
