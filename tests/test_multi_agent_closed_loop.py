@@ -27,7 +27,12 @@ def test_without_noise_every_agent_follows_the_joint_nominal(team, name):
     m = result.metrics()
     assert m["communication_rounds"] == 0
     assert m["close_steps"] == 0
-    assert m["min_interagent_distance"] == pytest.approx(1.9267, abs=1e-3)
+    # Noise-free, the team flies the nominal: its closest approach, by numpy.
+    xy = result.nominal_states[:, :, :2]
+    closest = min(np.linalg.norm(xy[:, i] - xy[:, j], axis=1).min()
+                  for i in range(3) for j in range(i + 1, 3))
+    assert m["min_interagent_distance"] == pytest.approx(closest, rel=1e-6)
+    assert closest > team.interagent_radius
 
 
 def _check_against_oracle(team, name, epsilon, seed):

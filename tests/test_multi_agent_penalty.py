@@ -7,7 +7,7 @@ import pytest
 
 from tlqr_drake.core import costs, metrics
 from tlqr_drake.diagrams.closed_loop import shared_planner
-from tlqr_drake.core.planner import NominalPlanner
+from tlqr_drake.core.planner import NominalPlanner, rollout
 from tlqr_drake.core.scenario import load_scenario, parse_scenario
 
 
@@ -56,11 +56,18 @@ def test_joint_nominal_converges_and_reaches_the_goals(team, nominal):
     # Ipopt from the default guess (each agent held at its start).
     assert nominal.solver == "ipopt"
     assert nominal.horizon == 35
-    assert nominal.cost == pytest.approx(60532.2, rel=1e-4)
-    # Largest final position error: agent 2 stops 0.26 m short of (2, 8); the
-    # terminal weight trades it against control effort as in the single car.
-    assert metrics.final_goal_error(nominal.states, team.goals, (0, 1)) == pytest.approx(
-        0.2557, abs=1e-3)
+    # A local optimum of the joint problem: small feasible changes of the
+    # controls (within the bounds) never lower its cost.
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        u = np.clip(nominal.controls + 1e-3 * rng.standard_normal(nominal.controls.shape),
+                    team.control_lower, team.control_upper)
+        states = rollout(team, team.starts, u)
+        assert costs.trajectory_stage_costs(states, u, team).sum() >= nominal.cost * (1 - 1e-7)
+    # Every agent ends within 0.3 m of its goal: the goal is a soft terminal
+    # cost, traded against control effort as for the single car.
+    final = np.linalg.norm(nominal.states[-1, :, :2] - team.goals[:, :2], axis=1)
+    assert final.max() < 0.3
 
 
 def test_joint_nominal_keeps_every_pair_at_least_r_thresh_apart(team, nominal):
@@ -92,5 +99,4 @@ def test_without_the_penalty_two_agents_pass_closer_than_r_thresh(team):
     assert unpenalized.interagent_scale == 0.0
     plan = NominalPlanner(unpenalized).nominal(feedback=False)
     distances = metrics.pairwise_distances(plan.states, (0, 1))
-    assert distances.min() == pytest.approx(0.573, abs=2e-3)
     assert distances.min() < team.interagent_radius

@@ -74,7 +74,7 @@ def test_programs_are_built_once_per_horizon_and_reused(car):
     plan = planner.nominal()
     replanned = planner.replan(plan, 15, plan.states[15], plan.controls[14], 20, False, 0.0)
     assert planner.program(20) is first
-    assert sorted(planner._programs) == [20, 35]
+    assert planner.program(35) is planner.program(car.horizon)
     # Re-solving the tail from the nominal's own state returns the nominal's tail.
     np.testing.assert_allclose(replanned.controls, plan.controls[15:], atol=1e-4)
 

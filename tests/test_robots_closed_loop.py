@@ -91,3 +91,21 @@ def test_diagram_matches_plain_numpy_algorithm_1(name, algorithm, epsilon, seed)
     if ALGORITHMS[algorithm].replan != "never":
         assert len(result.replan_steps) > 0
     assert np.abs(result.states - result.nominal_states).max() > 0.05
+
+
+def test_a_short_quadrotor_flight_matches_plain_numpy_algorithm_1():
+    """The quadrotor in the default suite: 1 s to (0.3, 0.3, 0.3), T-LQR2 with 12-state gains.
+
+    A variant of the shipped scenario (``replace``), so the first plan takes
+    about a second instead of the full flight's several.
+    """
+    s = load_scenario("quadrotor").replace(
+        horizon=10, agents=[{"start": [0.0] * 12, "goal": [0.3] * 3 + [0.0] * 9}])
+    result = simulate(s, "tlqr2", 0.3, seed=2)
+    oracle = run_algorithm_1(s, ALGORITHMS["tlqr2"], 0.3, result.noise, shared_planner(s))
+    np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(result.controls, oracle.controls, rtol=0, atol=1e-6)
+    assert result.J == pytest.approx(oracle.J, rel=1e-6)
+    assert result.replan_steps == oracle.replan_steps
+    assert result.states.shape == (11, 1, 12)
+    assert np.abs(result.states - result.nominal_states).max() > 0.05

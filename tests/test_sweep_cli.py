@@ -4,7 +4,7 @@ import csv
 
 import pytest
 
-from tlqr_drake.analysis.export import parquet_available
+from tlqr_drake.analysis import export
 from tlqr_drake.cli.sweep import main
 from test_figures import fill_store
 
@@ -86,15 +86,15 @@ def test_export_writes_one_row_a_run_with_the_documented_columns(tmp_path, capsy
     assert "min_interagent_distance" not in rows[0]
 
 
-def test_export_without_a_target_or_without_pyarrow_says_so(tmp_path, capsys):
+def test_export_without_a_target_or_without_pyarrow_says_so(tmp_path, capsys, monkeypatch):
     fill_store(tmp_path / "results.sqlite")
     code, _ = _error(capsys, ["export", str(tmp_path)])
     assert "--csv FILE and/or --parquet FILE" in str(code)
-    if not parquet_available():
-        code, _ = _error(capsys, ["export", str(tmp_path), "--parquet", str(tmp_path / "r.pq"),
-                                  "--csv", str(tmp_path / "r.csv")])
-        assert "--parquet needs pyarrow" in str(code)
-        assert not (tmp_path / "r.csv").exists()
+    monkeypatch.setattr(export, "parquet_available", lambda: False)   # as without pyarrow
+    code, _ = _error(capsys, ["export", str(tmp_path), "--parquet", str(tmp_path / "r.pq"),
+                              "--csv", str(tmp_path / "r.csv")])
+    assert "--parquet needs pyarrow" in str(code)
+    assert not (tmp_path / "r.csv").exists()
 
 
 def test_plot_on_a_folder_without_results_says_so(tmp_path, capsys):

@@ -77,7 +77,7 @@ def test_every_algorithm_sees_the_same_noise_for_the_same_epsilon_and_run(car):
 
 def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
         car, tmp_path, monkeypatch):
-    real = worker._simulate
+    real = worker.simulate           # the name the worker calls; replaced below
 
     class Diverged:
         """A real result whose cost is reported as infinite."""
@@ -98,7 +98,7 @@ def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
             return Diverged(result)
         return result
 
-    monkeypatch.setattr(worker, "_simulate", flaky)
+    monkeypatch.setattr(worker, "simulate", flaky)
     outcome = run_sweep(car, TINY, tmp_path / "r.sqlite", InlineExecutor(), progress=False)
     assert outcome.statuses == {"ok": 6, "failed": 1, "diverged": 1}
     with ResultsStore(tmp_path / "r.sqlite", readonly=True) as store:
@@ -110,7 +110,7 @@ def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
     assert diverged["status"] == "diverged" and diverged["J"] == float("inf")
     assert diverged["Jbar"] > 0
     # a rerun skips all of them; --retry-failed reruns only the failed one
-    monkeypatch.setattr(worker, "_simulate", real)
+    monkeypatch.setattr(worker, "simulate", real)
     again = run_sweep(car, TINY, tmp_path / "r.sqlite", InlineExecutor(), progress=False)
     assert (again.skipped, again.completed) == (8, 0)
     retry = run_sweep(car, TINY, tmp_path / "r.sqlite", InlineExecutor(), progress=False,

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 
 COMMAND = [sys.executable, "-m", "tlqr_drake.cli.sweep", "sweep", "--scenario", "car",
            "--algorithms", "tlqr,tlqr2", "--epsilons", "0.3,0.6", "--runs", "6",
@@ -28,6 +29,7 @@ def _count(path):
         return 0
 
 
+@pytest.mark.slow      # a subprocess sweep with a pool: about 15 s
 def test_sigkill_then_rerun_completes_with_every_run_exactly_once(tmp_path):
     out = tmp_path / "out"
     store = out / "results.sqlite"
