@@ -5,6 +5,8 @@ Monte Carlo sweeps. Each name is documented where it is defined:
 
 - ``load_scenario(name_or_path)``: a shipped scenario (``car``, ``three_cars``,
   ...) or any scenario YAML file, validated; ``parse_scenario(text)`` for text.
+  ``scenario.replace(horizon=50, trigger={"threshold": 0.05})`` makes a variant
+  whose text and hash follow from its fields (what workers rebuild).
 - ``build_closed_loop(scenario, algorithm, epsilon, seed)``: the Drake Diagram
   (robots with actuator-noise ports, tracking controllers, plan coordinator,
   running cost, replan trigger) and a context ready to simulate.
@@ -13,7 +15,8 @@ Monte Carlo sweeps. Each name is documented where it is defined:
 - ``run_sweep(scenario, SweepRequest(...), store_path, executor)``: the
   algorithm x epsilon x run grid into an SQLite store that resumes.
 - ``RobotModel`` and ``register_model(model)``: bring your own robot (one
-  discrete-time step function).
+  discrete-time step function); a scenario may also name it as
+  ``robot: module:attribute`` (docs/own-robot.md).
 - ``ALGORITHMS``: the algorithm registry (``tlqr``, ``tlqr2``, ``mpc``, ...).
 - ``compare_algorithms`` / ``run_example``: every algorithm on the same noise, the
   examples' one command line.
