@@ -78,7 +78,7 @@ def test_same_text_gives_the_same_scenario_object(car):
     ("dt: 0.1", "dt: .inf", "dt: must be > 0 seconds and finite"),
     ("Q: [10, 10, 100, 100]", "Q: [10, .nan, 100, 100]", r"lqr.Q: entries must be finite"),
     ("wheelbase: 0.5", "wheelbase: .inf", "parameters.wheelbase: must be finite"),
-    ("threshold: 0.02", "threshold: .inf", "trigger.threshold: must be >= 0 and finite"),
+    ("threshold: 0.02", "threshold: .nan", "trigger.threshold: must be >= 0"),
     ("goal: [3.5, 7.0, 1.5707963267948966, 0.0]", "goal: [3.0, 1.0, 0.0, 0.0]",
      "every agent starts at its goal"),
     ("robot: car", "robot: car\nsolvers:\n  initial:\n    solver: ipopt\n"

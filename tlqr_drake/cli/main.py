@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from tlqr_drake.cli import animate as animate_command
 from tlqr_drake.cli import sweep as sweep_commands
 from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
 from tlqr_drake.core.algorithms import ALGORITHMS
@@ -45,6 +46,8 @@ def figure_path(plot: str | None, default_name: str) -> Path:
 
 def _simulate(args: argparse.Namespace) -> int:
     try:
+        if args.animate is not None:
+            animate_command.probe_writable(args.animate, "--animate")
         limits = sweep_commands.limits_of(args)
         scenario = load_scenario(args.scenario, limits=limits)
         figure = figure_path(args.plot, f"{scenario.name}-{args.algorithm}-"
@@ -62,6 +65,9 @@ def _simulate(args: argparse.Namespace) -> int:
     save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
                       f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}")
     metrics["figure"] = str(figure)
+    if args.animate is not None:
+        metrics["animation"] = str(animate_command.animate_simulation(
+            result, scenario, label, args.animate))
     if args.json:
         metrics.pop("planning_time_per_step")
         print(json.dumps(metrics))
@@ -78,6 +84,8 @@ def _simulate(args: argparse.Namespace) -> int:
         if key in metrics:
             rows.append((key.replace("_", " "), f"{metrics[key]:.3g}"))
     rows.append(("figure", str(figure)))
+    if "animation" in metrics:
+        rows.append(("animation", metrics["animation"]))
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"  {key:<{width}}  {value}")
@@ -114,6 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--plot", default=None,
                      help="the path figure: a .png/.pdf/.svg file, or an existing folder "
                           "to write it in (default results/simulate/)")
+    sim.add_argument("--animate", type=Path, default=None, metavar="FILE.html",
+                     help="also write a Meshcat page of the run")
     sweep_commands.add_limit_option(sim)
     sim.set_defaults(func=_simulate)
 
@@ -121,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     listing.set_defaults(func=_scenarios)
 
     sweep_commands.register(commands)
+    animate_command.register(commands)
     return parser
 
 

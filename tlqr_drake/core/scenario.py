@@ -8,19 +8,22 @@ with one error naming the field before anything is simulated.
 """
 
 
+import copy
+import dataclasses
 import hashlib
 import math
 from functools import lru_cache
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from tlqr_drake.core import yaml_checks
-from tlqr_drake.core.models import RobotModel, get_model
+from tlqr_drake.core.models import RobotModel, resolve_model
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 
@@ -150,6 +153,10 @@ class ScenarioSpec:
     solvers: SolverSettings = field(default_factory=SolverSettings)
 
 
+#: What one entry of a list section is, for ``Scenario.replace`` given dicts.
+_SECTION_ITEMS = {"agents": AgentSpec, "ellipsoids": EllipsoidSpec}
+
+
 # ----------------------------------------------------------------------------
 # The validated scenario (what the code uses).
 
@@ -164,6 +171,13 @@ class Ellipsoid:
 class Scenario:
     """A validated scenario: full matrices, checked shapes and ranges.
 
+    The YAML ``text`` is the one source of truth: every other field is derived
+    from it when the object is made, ``hash`` is its sha256, and workers
+    rebuild the scenario from it. Derived fields cannot be passed in, so
+    ``dataclasses.replace(scenario, horizon=50)`` is refused; make variants
+    with ``scenario.replace(horizon=50)``, which writes the changed fields
+    back to text (Drake's ``yaml_dump_typed``) and parses that.
+
     Arrays are indexed by agent first: ``starts[j]`` is agent j's x_0.
     Equality and hashing are by identity (planners are cached per object);
     ``parse_scenario`` returns the same object for the same text.
@@ -171,30 +185,64 @@ class Scenario:
 
     name: str
     text: str
-    hash: str
-    description: str
-    model: RobotModel
-    parameters: np.ndarray
-    dt: float
-    horizon: int
-    starts: np.ndarray
-    goals: np.ndarray
-    control_lower: np.ndarray
-    control_upper: np.ndarray
-    rate_limit: np.ndarray | None
-    state_weight: np.ndarray
-    control_weight: np.ndarray
-    terminal_weight: np.ndarray
-    lqr_Q: np.ndarray
-    lqr_R: np.ndarray
-    lqr_Qf: np.ndarray
-    obstacle_scale: float
-    obstacles: tuple[Ellipsoid, ...]
-    interagent_scale: float
-    interagent_radius: float
-    trigger: TriggerSpec
-    control_horizon: int
-    solvers: SolverSettings
+    hash: str = field(init=False)
+    #: The parsed file (read-only: change a scenario with ``replace``).
+    spec: "ScenarioSpec" = field(init=False, repr=False)
+    description: str = field(init=False)
+    model: RobotModel = field(init=False)
+    parameters: np.ndarray = field(init=False)
+    dt: float = field(init=False)
+    horizon: int = field(init=False)
+    starts: np.ndarray = field(init=False)
+    goals: np.ndarray = field(init=False)
+    control_lower: np.ndarray = field(init=False)
+    control_upper: np.ndarray = field(init=False)
+    rate_limit: np.ndarray | None = field(init=False)
+    state_weight: np.ndarray = field(init=False)
+    control_weight: np.ndarray = field(init=False)
+    terminal_weight: np.ndarray = field(init=False)
+    lqr_Q: np.ndarray = field(init=False)
+    lqr_R: np.ndarray = field(init=False)
+    lqr_Qf: np.ndarray = field(init=False)
+    obstacle_scale: float = field(init=False)
+    obstacles: tuple[Ellipsoid, ...] = field(init=False)
+    interagent_scale: float = field(init=False)
+    interagent_radius: float = field(init=False)
+    trigger: TriggerSpec = field(init=False)
+    control_horizon: int = field(init=False)
+    solvers: SolverSettings = field(init=False)
+
+    def __post_init__(self) -> None:
+        _yaml(yaml_checks.check_structure, self.text, self.name)
+        try:
+            # A map the text gives replaces the default map (solver options
+            # included), so what the text says is all there is.
+            spec = yaml_load_typed(schema=ScenarioSpec, data=self.text,
+                                   retain_map_defaults=False)
+        except yaml.YAMLError as error:
+            raise ScenarioError(f"scenario {self.name}: {yaml_checks.describe(error)}") from None
+        except (RuntimeError, ValueError, TypeError) as error:
+            raise ScenarioError(
+                f"scenario {self.name}: {' '.join(str(error).split())}") from None
+        derived = _validate(spec, self.name)
+        derived.update(hash=hashlib.sha256(self.text.encode()).hexdigest(), spec=spec)
+        for key, value in derived.items():
+            object.__setattr__(self, key, value)
+
+    def replace(self, *, name: str | None = None, **changes: Any) -> "Scenario":
+        """A variant with some file fields changed; its text and hash follow from them.
+
+        Keys are the scenario file's top-level fields. A nested section takes a
+        dict of the sub-fields to change, e.g.
+        ``car.replace(horizon=50, trigger={"threshold": 0.05}, lqr={"R": [10, 100]})``.
+        The variant is validated like a file (errors name the field).
+
+        Args:
+            name: the variant's name (default: this scenario's).
+            changes: field -> new value.
+        """
+        spec = _changed(copy.deepcopy(self.spec), changes, prefix="")
+        return parse_scenario(yaml_dump_typed(spec), name=self.name if name is None else name)
 
     @property
     def num_agents(self) -> int:
@@ -214,7 +262,9 @@ REFERENCES = ("initial", "current")
 def list_scenarios() -> list[str]:
     """Names of the scenarios shipped in tlqr_drake/scenarios."""
     folder = resources.files("tlqr_drake.scenarios")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+    # Beside each scenario may lie <name>.report.yaml (its claims): not a scenario.
+    return sorted(p.name[:-5] for p in folder.iterdir()
+                  if p.name.endswith(".yaml") and not p.name.endswith(".report.yaml"))
 
 
 def load_scenario(name_or_path: str | Path, *,
@@ -278,19 +328,35 @@ def _yaml(check, text: str, name: str):
 
 @lru_cache(maxsize=64)
 def _parse(text: str, name: str) -> Scenario:
-    _yaml(yaml_checks.check_structure, text, name)
-    try:
-        spec = yaml_load_typed(schema=ScenarioSpec, data=text)
-    except yaml.YAMLError as error:
-        raise ScenarioError(f"scenario {name}: {yaml_checks.describe(error)}") from None
-    except (RuntimeError, ValueError, TypeError) as error:
-        raise ScenarioError(f"scenario {name}: {' '.join(str(error).split())}") from None
-    return _validate(spec, text, name)
+    return Scenario(name=name, text=text)
 
 
-def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
+def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
+    """``spec`` (a schema dataclass) with ``changes`` applied; nested dicts recurse."""
+    fields = {f.name for f in dataclasses.fields(spec)}
+    updates = {}
+    for key, value in changes.items():
+        if key not in fields:
+            raise ScenarioError(
+                f"{prefix}{key}: not a scenario field; fields here: {sorted(fields)}")
+        current = getattr(spec, key)
+        if isinstance(value, dict) and dataclasses.is_dataclass(current):
+            value = _changed(current, value, prefix=f"{prefix}{key}.")
+        elif isinstance(value, dict) and isinstance(current, dict) and key == "parameters":
+            value = {**current, **value}      # change some constants, keep the others
+        elif isinstance(current, list) and value and isinstance(value[0], dict):
+            item = _SECTION_ITEMS[key]
+            value = [_changed(item(), entry, prefix=f"{prefix}{key}[{k}].")
+                     for k, entry in enumerate(value)]
+        elif isinstance(current, np.ndarray):
+            value = np.asarray(value, dtype=float)
+        updates[key] = value
+    return dataclasses.replace(spec, **updates)
+
+
+def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
     try:
-        model = get_model(spec.robot)
+        model = resolve_model(spec.robot)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     n, m = model.num_states, model.num_inputs
@@ -375,9 +441,8 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
             f"{spec.interagent.scale} and {spec.interagent.radius}")
 
     trigger = spec.trigger
-    if not 0 <= trigger.threshold < math.inf:
-        raise ScenarioError(f"trigger.threshold: must be >= 0 and finite, "
-                            f"got {trigger.threshold}")
+    if not trigger.threshold >= 0:   # +inf is allowed: a trigger that never fires
+        raise ScenarioError(f"trigger.threshold: must be >= 0, got {trigger.threshold}")
     if trigger.criterion not in CRITERIA:
         raise ScenarioError(f"trigger.criterion: {trigger.criterion!r} not in {CRITERIA}")
     if trigger.reference not in REFERENCES:
@@ -391,8 +456,7 @@ def _validate(spec: ScenarioSpec, text: str, name: str) -> Scenario:
         if problem:
             raise ScenarioError(f"solvers.{role}.options: {problem}")
 
-    return Scenario(
-        name=name, text=text, hash=hashlib.sha256(text.encode()).hexdigest(),
+    return dict(
         description=spec.description, model=model, parameters=parameters,
         dt=float(spec.dt), horizon=int(spec.horizon), starts=starts, goals=goals,
         control_lower=lower, control_upper=upper, rate_limit=rate,
