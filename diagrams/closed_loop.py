@@ -17,7 +17,8 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import (Gain, LogVectorOutput, RandomSource,
                                         VectorLogSink, ZeroOrderHold)
 
-from tlqr_drake.core.algorithms import Algorithm, get_algorithm
+from tlqr_drake.core.algorithms import TERMINALS, Algorithm, get_algorithm
+from tlqr_drake.core.gains import design_gains, tpfc_cost_to_go
 from tlqr_drake.core.planner import NominalPlanner, Plan
 from tlqr_drake.core.scenario import Scenario, ScenarioError
 from tlqr_drake.systems.plan_coordinator import PlanCoordinator
@@ -85,9 +86,20 @@ def with_overrides(scenario: Scenario, threshold: float | None = None,
 
 
 @lru_cache(maxsize=8)
-def shared_planner(scenario: Scenario) -> NominalPlanner:
-    """The planner of ``scenario`` in this process, built once (its programs are reused)."""
-    return NominalPlanner(scenario)
+def shared_planner(scenario: Scenario, terminal: str = "goal") -> NominalPlanner:
+    """The planner of ``scenario`` in this process, built once (its programs are reused).
+
+    ``terminal``: ``goal`` (plans end in the scenario's terminal cost) or
+    ``cost-to-go`` (plans that end before T end in the nominal's cost-to-go).
+    """
+    if terminal not in TERMINALS:
+        raise ValueError(f"terminal: {terminal!r} not in {TERMINALS}")
+    if terminal == "goal":
+        return NominalPlanner(scenario)
+    nominal = nominal_plan(scenario)
+    M, m = scenario.num_agents, scenario.model.num_inputs
+    return NominalPlanner(scenario, terminal=tpfc_cost_to_go(
+        scenario, nominal.states, nominal.controls, np.zeros((M, m))))
 
 
 @lru_cache(maxsize=8)
@@ -97,19 +109,20 @@ def nominal_plan(scenario: Scenario) -> Plan:
     Deterministic given the scenario, so cached per process: a sweep solves
     it once per scenario, not once per run.
     """
-    return shared_planner(scenario).nominal(feedback=True)
+    return shared_planner(scenario).nominal(feedback="lqr")
 
 
 @lru_cache(maxsize=32)
-def first_plan(scenario: Scenario, horizon_cap: int, feedback: bool) -> Plan:
-    """The plan applied at step 0: the nominal, or its H_c-step version."""
-    if horizon_cap >= scenario.horizon:
-        first = nominal_plan(scenario)
-    else:
-        first = shared_planner(scenario).nominal(feedback=feedback, horizon=horizon_cap)
-    if not feedback:
-        first = dataclasses.replace(first, gains=np.zeros_like(first.gains))
-    return first
+def first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
+               terminal: str = "goal") -> Plan:
+    """The plan applied at step 0: the nominal (with ``feedback``'s gains), or its H_c-step version."""
+    if horizon_cap < scenario.horizon:
+        return shared_planner(scenario, terminal).nominal(feedback=feedback,
+                                                          horizon=horizon_cap)
+    nominal = nominal_plan(scenario)
+    M, m = scenario.num_agents, scenario.model.num_inputs
+    return dataclasses.replace(nominal, gains=design_gains(
+        feedback, scenario, nominal.states, nominal.controls, np.zeros((M, m))))
 
 
 def check_run_arguments(epsilon: float, seed: int) -> None:
@@ -144,13 +157,13 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
     horizon_cap = scenario.control_horizon if algorithm.short_horizon else scenario.horizon
     # Overrides change only the trigger and H_c: plans are cached per base scenario.
     nominal = nominal_plan(base)
-    first = first_plan(base, horizon_cap, algorithm.feedback)
+    first = first_plan(base, horizon_cap, algorithm.feedback, algorithm.terminal)
 
     model, dt, M = scenario.model, scenario.dt, scenario.num_agents
     n, m = model.num_states, model.num_inputs
     builder = DiagramBuilder()
     coordinator = builder.AddNamedSystem("coordinator", PlanCoordinator(
-        shared_planner(base), first, horizon_cap, algorithm.feedback))
+        shared_planner(base, algorithm.terminal), first, horizon_cap, algorithm.feedback))
     running_cost = builder.AddNamedSystem("running_cost", RunningCost(scenario))
     trigger = builder.AddNamedSystem("replan_trigger", ReplanTrigger(
         algorithm.replan, scenario.trigger, dt, nominal))

@@ -43,7 +43,7 @@ class PlanCoordinator(LeafSystem):
         planner: solves the OCP (holds only built programs, no run state).
         initial_plan: the plan at step 0 (the nominal, or its short version).
         horizon_cap: the plan horizon is min(horizon_cap, T - k).
-        feedback: design LQR gains on each new plan (False: open loop, MPC).
+        feedback: the gain design of each new plan (None: open loop, MPC).
 
     .. pydrake_system::
 
@@ -59,14 +59,14 @@ class PlanCoordinator(LeafSystem):
     """
 
     def __init__(self, planner: NominalPlanner, initial_plan: Plan, horizon_cap: int,
-                 feedback: bool):
+                 feedback: str | None):
         super().__init__()
         scenario = planner.scenario
         self._planner = planner
         self._dt = scenario.dt
         self._horizon = scenario.horizon
         self._horizon_cap = int(horizon_cap)
-        self._feedback = bool(feedback)
+        self._feedback = feedback
         n, m = scenario.model.num_states, scenario.model.num_inputs
         M = scenario.num_agents
         self._state_ports = [self.DeclareVectorInputPort(f"agent_state_{j}", n)

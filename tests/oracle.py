@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 
+from tlqr_drake.core.gains import design_gains
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
 
 
@@ -49,6 +50,14 @@ def _lqr_gains(scenario, plan: Plan) -> np.ndarray:
             P = A.T @ P @ A - A.T @ P @ B @ K + scenario.lqr_Q
             L[t, j] = K
     return L
+
+
+def _gains(scenario, algorithm, plan: Plan, previous: np.ndarray) -> np.ndarray:
+    """LQR gains by this file's own recursion; other designs (T-PFC, checked
+    against closed forms in test_tpfc.py) from the library."""
+    if algorithm.feedback == "lqr":
+        return _lqr_gains(scenario, plan)
+    return design_gains(algorithm.feedback, scenario, plan.states, plan.controls, previous)
 
 
 def _cost(scenario, X, U=None):
@@ -95,16 +104,14 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     m = scenario.model.num_inputs
     nominal = planner.nominal(feedback=False)
     nominal = dataclasses.replace(nominal, gains=_lqr_gains(scenario, nominal))
+    zero = np.zeros((M, m))
     nominal_running = [_cost(scenario, nominal.states[t], nominal.controls[t])
                        for t in range(T)]
     curve = np.concatenate([[0.0], np.cumsum(nominal_running)])
     Jbar = curve[-1] + _cost(scenario, nominal.states[T])
     cap = scenario.control_horizon if algorithm.short_horizon else T
     plan = nominal if cap >= T else planner.nominal(feedback=False, horizon=cap)
-    if not algorithm.feedback:
-        plan = dataclasses.replace(plan, gains=np.zeros_like(plan.gains))
-    elif plan is not nominal:
-        plan = dataclasses.replace(plan, gains=_lqr_gains(scenario, plan))
+    plan = dataclasses.replace(plan, gains=_gains(scenario, algorithm, plan, zero))
 
     x = np.empty((T + 1, M, scenario.model.num_states))
     u = np.empty((T, M, m))
@@ -117,8 +124,8 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
         if algorithm.replan == "every_step" or replan_now:
             try:
                 new = planner.replan(plan, t, x[t], previous, min(cap, T - t), False, J)
-                gains = _lqr_gains(scenario, new) if algorithm.feedback else new.gains
-                plan = dataclasses.replace(new, gains=gains)
+                plan = dataclasses.replace(
+                    new, gains=_gains(scenario, algorithm, new, previous))
                 replans.append(t)
                 if scenario.trigger.reference == "current":
                     reference_curve = J + np.concatenate([[0.0], np.cumsum(

@@ -135,7 +135,7 @@ def test_initial_plan_time_counts_each_plan_made_before_step_0_once(car):
     from tlqr_drake.diagrams.closed_loop import first_plan, nominal_plan
 
     nominal = nominal_plan(car)
-    short = first_plan(car, car.control_horizon, False)
+    short = first_plan(car, car.control_horizon, None)
     for name in ("tlqr", "tlqr2", "mpc"):
         assert simulate(car, name, 0.1, 0).initial_plan_time_s == nominal.solve_time_s
     assert simulate(car, "mpc-sh", 0.1, 0).initial_plan_time_s == pytest.approx(

@@ -12,7 +12,9 @@ from tlqr_drake.diagrams.simulate import simulate
 @pytest.mark.parametrize("name", list(ALGORITHMS))
 def test_diagram_matches_plain_numpy_algorithm_1(car, name):
     result = simulate(car, name, 0.3, seed=11)
-    oracle = run_algorithm_1(car, ALGORITHMS[name], 0.3, result.noise, shared_planner(car))
+    algorithm = ALGORITHMS[name]
+    oracle = run_algorithm_1(car, algorithm, 0.3, result.noise,
+                             shared_planner(car, algorithm.terminal))
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
     np.testing.assert_allclose(result.controls, oracle.controls, rtol=0, atol=1e-6)
     assert result.J == pytest.approx(oracle.J, rel=1e-6)

@@ -9,6 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+#: How a short plan ends (``Algorithm.terminal``).
+TERMINALS: tuple[str, ...] = ("goal", "cost-to-go")
+
+
 @dataclass(frozen=True)
 class Algorithm:
     """Settings of the closed loop.
@@ -20,7 +24,11 @@ class Algorithm:
         short_horizon: plan over min(H_c, T - t) instead of T - t.
         replan: ``never``, ``threshold`` (the cost-deviation trigger) or
             ``every_step``.
-        feedback: track the plan with LQR gains (False: apply it open loop).
+        feedback: the gain design that tracks the plan (``lqr``, ``tpfc``, see
+            ``gains.GAIN_DESIGNS``), or None to apply it open loop.
+        terminal: how a short plan that ends before T ends: ``goal`` (the
+            scenario's terminal cost, as the authors' MPC-SH) or ``cost-to-go``
+            (the nominal's second-order cost-to-go at its last step).
     """
 
     name: str
@@ -28,22 +36,33 @@ class Algorithm:
     team_label: str
     short_horizon: bool
     replan: str
-    feedback: bool
+    feedback: str | None
+    terminal: str = "goal"
 
     def display_name(self, num_agents: int) -> str:
         return self.team_label if num_agents > 1 else self.label
 
 
 ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
-    Algorithm("tlqr", "T-LQR", "MT-LQR", short_horizon=False, replan="never", feedback=True),
+    Algorithm("tlqr", "T-LQR", "MT-LQR", short_horizon=False, replan="never", feedback="lqr"),
     Algorithm("tlqr2", "T-LQR2", "MT-LQR2", short_horizon=False, replan="threshold",
-              feedback=True),
-    Algorithm("mpc", "MPC", "MPC", short_horizon=False, replan="every_step", feedback=False),
+              feedback="lqr"),
+    Algorithm("mpc", "MPC", "MPC", short_horizon=False, replan="every_step", feedback=None),
     Algorithm("mpc-sh", "MPC-SH", "MPC-SH", short_horizon=True, replan="every_step",
-              feedback=False),
+              feedback=None),
     # T-LQR2 on H_c-step plans: the paper's J_thresh x H_c study varies both.
     Algorithm("tlqr2-sh", "T-LQR2-SH", "MT-LQR2-SH", short_horizon=True,
-              replan="threshold", feedback=True),
+              replan="threshold", feedback="lqr"),
+    # The supplement's T-PFC gains (the scenario's own cost, dynamics curvature).
+    Algorithm("tpfc", "T-PFC", "MT-PFC", short_horizon=False, replan="never",
+              feedback="tpfc"),
+    Algorithm("tpfc2", "T-PFC2", "MT-PFC2", short_horizon=False, replan="threshold",
+              feedback="tpfc"),
+    # Short plans that end in the nominal's cost-to-go instead of the goal cost.
+    Algorithm("mpc-sh-ctg", "MPC-SH-CTG", "MPC-SH-CTG", short_horizon=True,
+              replan="every_step", feedback=None, terminal="cost-to-go"),
+    Algorithm("tlqr2-sh-ctg", "T-LQR2-SH-CTG", "MT-LQR2-SH-CTG", short_horizon=True,
+              replan="threshold", feedback="lqr", terminal="cost-to-go"),
 )}
 
 #: The paper's four algorithms, the default of examples and sweeps.

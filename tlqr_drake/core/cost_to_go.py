@@ -98,12 +98,16 @@ class CostToGo:
         value: (H + 1,) the trajectory's remaining cost from each step.
         gradient: (H + 1, N) G_t.
         hessian: (H + 1, N, N) P_t.
+        previous_control_gradient: (H + 1, U) or None: dV_t/du_{t-1}, non-zero
+            where a rate limit against the previous control binds (T-PFC's
+            cost-to-go of a constrained nominal sets it).
     """
 
     states: np.ndarray
     value: np.ndarray
     gradient: np.ndarray
     hessian: np.ndarray
+    previous_control_gradient: np.ndarray | None = None
 
     def __call__(self, t: int, x: np.ndarray) -> float:
         """The predicted cost from step t on, from joint state x (N,) or (M, n)."""
@@ -111,15 +115,27 @@ class CostToGo:
         return float(self.value[t] + self.gradient[t] @ dx
                      + 0.5 * dx @ self.hessian[t] @ dx)
 
+    def quadratic(self, t: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c in the joint state z: (Q, b, c)."""
+        xbar, G, P = self.states[t], self.gradient[t], self.hessian[t]
+        return P, G - P @ xbar, float(self.value[t] - G @ xbar + 0.5 * xbar @ P @ xbar)
+
 
 # A gain rule sees (t, Q_z, Q_zz) of the Q-function's expansion at step t and
 # returns L_t (du = -L_t dx).
 GainRule = Callable[[int, np.ndarray, np.ndarray], np.ndarray]
 
 
-def backward_pass(local: LocalModel, rule: GainRule) -> tuple[np.ndarray, CostToGo]:
+def backward_pass(local: LocalModel, rule: GainRule,
+                  optimal: bool = False) -> tuple[np.ndarray, CostToGo]:
     """The recursion of the module docstring, with L_t chosen by ``rule`` at each step.
 
+    Args:
+        optimal: the trajectory is a (constrained) optimum and the gains are
+            its optimal law's: G_t is then the costate c_x + G_{t+1} f_x (the
+            envelope theorem; the supplement's G recursion), whose control
+            part Q_u is balanced by the active constraints' multipliers
+            rather than by the gains.
     Returns:
         (gains (H, U, N), the cost-to-go under them).
     """
@@ -136,7 +152,7 @@ def backward_pass(local: LocalModel, rule: GainRule) -> tuple[np.ndarray, CostTo
                 + F.T @ P[t + 1] @ F)
         L[t] = rule(t, Q_z, Q_zz)
         Z = np.vstack([np.eye(N), -L[t]])
-        G[t] = Q_z @ Z
+        G[t] = Q_z[:N] if optimal else Q_z @ Z
         P[t] = Z.T @ Q_zz @ Z
         P[t] = 0.5 * (P[t] + P[t].T)
     value = np.cumsum(local.c[::-1])[::-1]

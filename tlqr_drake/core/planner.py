@@ -20,7 +20,8 @@ from pydrake.solvers import (IpoptSolver, MathematicalProgram, SnoptSolver,
                              SolverOptions)
 
 from tlqr_drake.core import costs
-from tlqr_drake.core.gains import plan_gains
+from tlqr_drake.core.cost_to_go import CostToGo
+from tlqr_drake.core.gains import design_gains
 from tlqr_drake.core.limits import constrain_sequence
 from tlqr_drake.core.scenario import Scenario, SolverSpec
 
@@ -98,7 +99,7 @@ def rollout(scenario: Scenario, x0: np.ndarray, controls: np.ndarray) -> np.ndar
 class _Program:
     """One OCP of a fixed horizon, built once and re-solved."""
 
-    def __init__(self, scenario: Scenario, horizon: int):
+    def __init__(self, scenario: Scenario, horizon: int, cost_to_go_terminal: bool = False):
         model = scenario.model
         M, n, m, H = scenario.num_agents, model.num_states, model.num_inputs, horizon
         prog = MathematicalProgram()
@@ -143,18 +144,33 @@ class _Program:
 
         # Quadratic goal tracking and control effort: one QuadraticCost each.
         # Drake's QuadraticCost is 0.5 z'Qz + b'z + c.
+        # With a cost-to-go terminal the last state's cost is one quadratic
+        # term, V_end(x) of the nominal, whose coefficients each solve sets.
         Wx = np.kron(np.eye(H * M), scenario.state_weight)
         Wf = np.kron(np.eye(M), scenario.terminal_weight)
+        if cost_to_go_terminal:
+            Wf = np.zeros_like(Wf)
         W = np.block([[Wx, np.zeros((Wx.shape[0], Wf.shape[0]))],
                       [np.zeros((Wf.shape[0], Wx.shape[0])), Wf]])
         goal = np.tile(scenario.goals.ravel(), H + 1)
         prog.AddQuadraticCost(2 * W, -2 * W @ goal, goal @ W @ goal, self.x.ravel(),
                               is_convex=True).evaluator().set_description("goal_tracking")
+        self.terminal = self.terminal_previous_control = None
+        if cost_to_go_terminal:
+            self.terminal = prog.AddQuadraticCost(
+                np.zeros((M * n, M * n)), np.zeros(M * n), 0.0, self.x[H].ravel())
+            self.terminal.evaluator().set_description("terminal_cost_to_go")
+            # V's first-order term in the last control, through the rate limit
+            # that ties it to the next (unplanned) control.
+            self.terminal_previous_control = prog.AddLinearCost(
+                np.zeros(M * m), 0.0, self.u[H - 1].ravel())
+            self.terminal_previous_control.evaluator().set_description(
+                "terminal_cost_to_go_previous_control")
         Wu = np.kron(np.eye(H * M), scenario.control_weight)
         prog.AddQuadraticCost(2 * Wu, np.zeros(H * M * m), 0.0, self.u.ravel(),
                               is_convex=True).evaluator().set_description("control_effort")
         if costs.has_penalties(scenario):
-            for t in range(H + 1):
+            for t in range(H + 1 if self.terminal is None else H):
                 prog.AddCost(costs.penalties(self.x[t], scenario)).evaluator(
                 ).set_description(f"penalties[t={t}]")
 
@@ -164,31 +180,49 @@ class NominalPlanner:
 
     Args:
         scenario: the validated scenario.
+        terminal: where given, plans that end before step T end in this
+            cost-to-go of the nominal at their last step (the ``cost-to-go``
+            terminal of short plans) instead of the scenario's terminal cost.
     """
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, terminal: CostToGo | None = None):
         self.scenario = scenario
-        self._programs: dict[int, _Program] = {}
+        self.terminal = terminal
+        self._programs: dict[tuple[int, bool], _Program] = {}
         self._solvers = {role: _make_solver(getattr(scenario.solvers, role))
                          for role in ("initial", "replan")}
 
-    def program(self, horizon: int) -> _Program:
-        """The (cached) program of this horizon length."""
-        if horizon not in self._programs:
+    def program(self, horizon: int, cost_to_go_terminal: bool = False) -> _Program:
+        """The (cached) program of this horizon length and kind of terminal."""
+        key = (horizon, cost_to_go_terminal)
+        if key not in self._programs:
             # numpy raises spurious "invalid value" flags on symbolic object arrays.
             with np.errstate(invalid="ignore"):
-                self._programs[horizon] = _Program(self.scenario, horizon)
-        return self._programs[horizon]
+                self._programs[key] = _Program(self.scenario, horizon, cost_to_go_terminal)
+        return self._programs[key]
+
+    def terminal_step(self, start_step: int, horizon: int) -> int | None:
+        """The step whose cost-to-go ends a plan, or None where it ends in the terminal cost."""
+        end = start_step + horizon
+        return end if self.terminal is not None and end < self.scenario.horizon else None
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, horizon: int,
               guess_states: np.ndarray, guess_controls: np.ndarray,
-              role: str) -> tuple[np.ndarray, float, str]:
+              role: str, terminal_step: int | None = None) -> tuple[np.ndarray, float, str]:
         """Solve the OCP; returns (controls (H, M, m), wall time [s], solver name).
+
+        ``terminal_step``: end in the cost-to-go at this step (see ``terminal_step()``).
 
         Raises:
             PlanningError: the solver did not report success.
         """
-        program = self.program(horizon)
+        program = self.program(horizon, terminal_step is not None)
+        if terminal_step is not None:
+            program.terminal.evaluator().UpdateCoefficients(
+                *self.terminal.quadratic(terminal_step))
+            if self.terminal.previous_control_gradient is not None:
+                program.terminal_previous_control.evaluator().UpdateCoefficients(
+                    self.terminal.previous_control_gradient[terminal_step], 0.0)
         program.initial_state.evaluator().set_bounds(x0.ravel(), x0.ravel())
         if program.first_rate_limit is not None:
             du = np.tile(self.scenario.rate_limit, self.scenario.num_agents)
@@ -216,30 +250,28 @@ class NominalPlanner:
 
     def plan(self, x0: np.ndarray, u_prev: np.ndarray, start_step: int, horizon: int,
              guess_states: np.ndarray, guess_controls: np.ndarray, role: str,
-             feedback: bool, cost_at_start: float = 0.0) -> Plan:
+             feedback: str | None, cost_at_start: float = 0.0) -> Plan:
         """Solve, re-roll the states with the dynamics, and design the gains.
 
         The wall time counts the solve, the rollout and the gains, not the
         one-off building of this horizon's program.
         """
         s = self.scenario
-        self.program(horizon)
+        terminal_step = self.terminal_step(start_step, horizon)
+        self.program(horizon, terminal_step is not None)
         start = time.perf_counter()
         controls, _, name = self.solve(x0, u_prev, horizon, guess_states, guess_controls,
-                                       role)
+                                       role, terminal_step)
         controls = constrain_sequence(controls, u_prev, s.control_lower, s.control_upper,
                                       s.rate_limit)
         states = rollout(s, x0, controls)
-        if feedback:
-            gains = plan_gains(self.scenario, states, controls)
-        else:
-            gains = np.zeros(controls.shape + (states.shape[2],))
+        gains = design_gains(feedback, s, states, controls, u_prev)
         return Plan(start_step=start_step, states=states, controls=controls, gains=gains,
                     stage_costs=costs.trajectory_stage_costs(states, controls, self.scenario),
                     cost_at_start=float(cost_at_start),
                     solve_time_s=time.perf_counter() - start, solver=name)
 
-    def nominal(self, feedback: bool = True, horizon: int | None = None) -> Plan:
+    def nominal(self, feedback: str | None = "lqr", horizon: int | None = None) -> Plan:
         """The first plan from the scenario's starts, with the ``initial`` solver.
 
         The initial guess holds every agent at its start with zero controls.
@@ -252,7 +284,7 @@ class NominalPlanner:
                          np.zeros((H, M, m)), "initial", feedback)
 
     def replan(self, previous: Plan, step: int, x: np.ndarray, u_prev: np.ndarray,
-               horizon: int, feedback: bool, cost_at_start: float) -> Plan:
+               horizon: int, feedback: str | None, cost_at_start: float) -> Plan:
         """Re-solve from state x at absolute ``step``, warm-started from ``previous``.
 
         The guess is the previous plan shifted to ``step`` (its last control
