@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from tlqr_drake.cli import animate as animate_command
+from tlqr_drake.cli import predict as predict_command
 from tlqr_drake.cli import sweep as sweep_commands
 from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
 from tlqr_drake.core.algorithms import ALGORITHMS
@@ -132,6 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep_commands.register(commands)
     animate_command.register(commands)
+    predict_command.register(commands)
     return parser
 
 

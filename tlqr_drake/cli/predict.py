@@ -1,0 +1,63 @@
+"""``tlqr-drake predict``: a tracking policy's cost statistics and covariances, no simulation."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from tlqr_drake.core.planner import PlanningError
+from tlqr_drake.core.predict import TRACKING_ALGORITHMS, predict
+from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.montecarlo.grid import parse_float_list
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``predict`` subcommand."""
+    parser = subparsers.add_parser(
+        "predict", help="predicted mean and std of J/Jbar and the state covariances of a "
+                        "tracking policy, from the linearized closed loop")
+    parser.add_argument("--scenario", default="car", help="shipped name or YAML path")
+    parser.add_argument("--algorithm", default="tlqr", choices=list(TRACKING_ALGORITHMS),
+                        help="a full-horizon tracking policy without replanning")
+    parser.add_argument("--epsilons", type=_epsilons, default=[0.01, 0.03, 0.1, 0.3],
+                        help="comma-separated noise levels (>= 0)")
+    parser.add_argument("--json", action="store_true",
+                        help="print a JSON list, one object per epsilon")
+    parser.set_defaults(func=predict_command)
+
+
+def _epsilons(text: str) -> list[float]:
+    try:
+        return parse_float_list(text, option="--epsilons", minimum=0.0)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("--epsilons: ")) from None
+
+
+def predict_command(args: argparse.Namespace) -> int:
+    try:
+        scenario = load_scenario(args.scenario)
+        predictions = predict(scenario, args.algorithm, args.epsilons, nominal_plan(scenario))
+    except PlanningError as error:
+        print(f"tlqr-drake predict: the nominal plan failed: {error}", file=sys.stderr)
+        return 1
+    except ValueError as error:
+        print(f"tlqr-drake predict: error: {error}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps([p.to_json() for p in predictions]))
+        return 0
+    label = TRACKING_ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
+    positions = list(scenario.model.position_indices)
+    print(f"{scenario.name} / {label}: predicted from the linearized closed loop "
+          f"(Jbar = {predictions[0].nominal_cost:.2f})")
+    print(f"  {'eps':>6}  {'E[J/Jbar]':>10}  {'std':>9}  final position std per agent [m]")
+    for p in predictions:
+        spread = [float(np.sqrt(np.trace(p.agent_covariances(j, positions)[-1])))
+                  for j in range(scenario.num_agents)]
+        print(f"  {p.epsilon:>6g}  {p.expected_cost_ratio:>10.5f}  {p.cost_ratio_std:>9.5f}  "
+              + ", ".join(f"{s:.3f}" for s in spread))
+    return 0
