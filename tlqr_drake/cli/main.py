@@ -13,7 +13,9 @@ from tlqr_drake.cli import sweep as sweep_commands
 from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import PlanningError
+from tlqr_drake.core.predict import predict, tracking_algorithm
 from tlqr_drake.core.scenario import list_scenarios, load_scenario
+from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.plotting.paths import save_paths_figure
 
@@ -53,6 +55,8 @@ def _simulate(args: argparse.Namespace) -> int:
         scenario = load_scenario(args.scenario, limits=limits)
         figure = figure_path(args.plot, f"{scenario.name}-{args.algorithm}-"
                                         f"eps{args.epsilon:g}-seed{args.seed}.png")
+        if args.tube:
+            tracking_algorithm(args.algorithm)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
                           threshold=args.threshold,
                           control_horizon=args.control_horizon)
@@ -63,8 +67,11 @@ def _simulate(args: argparse.Namespace) -> int:
         raise CommandError("simulate", str(error), EXIT_INPUT) from None
     metrics = result.metrics()
     label = ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
+    tubes = ([predict(scenario, args.algorithm, [args.epsilon], nominal_plan(scenario))[0]]
+             if args.tube else [])
     save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
-                      f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}")
+                      f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}",
+                      tubes=tubes)
     metrics["figure"] = str(figure)
     if args.animate is not None:
         metrics["animation"] = str(animate_command.animate_simulation(
@@ -126,6 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--animate", type=Path, default=None, metavar="FILE.html",
                      help="also write a Meshcat page of the run")
     sweep_commands.add_limit_option(sim)
+    sim.add_argument("--tube", action="store_true",
+                     help="draw the predicted 2-sigma position ellipses (tracking "
+                          "algorithms without replanning: see `predict`)")
     sim.set_defaults(func=_simulate)
 
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")

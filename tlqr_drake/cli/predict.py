@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -12,7 +13,9 @@ from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, predict
 from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.montecarlo.grid import parse_float_list
+from tlqr_drake.plotting.paths import save_tube_figure
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,6 +30,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="comma-separated noise levels (>= 0)")
     parser.add_argument("--json", action="store_true",
                         help="print a JSON list, one object per epsilon")
+    parser.add_argument("--plot", type=Path, default=None,
+                        help="also write a PNG: per epsilon, --runs simulated paths and "
+                             "the predicted 2-sigma position ellipses")
+    parser.add_argument("--runs", type=_runs, default=20,
+                        help="Monte Carlo runs drawn per epsilon with --plot (default 20)")
+    parser.add_argument("--seed", type=_runs, default=0, help="seed of the first run")
     parser.set_defaults(func=predict_command)
 
 
@@ -35,6 +44,16 @@ def _epsilons(text: str) -> list[float]:
         return parse_float_list(text, option="--epsilons", minimum=0.0)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error).removeprefix("--epsilons: ")) from None
+
+
+def _runs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
 
 
 def predict_command(args: argparse.Namespace) -> int:
@@ -47,6 +66,11 @@ def predict_command(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f"tlqr-drake predict: error: {error}", file=sys.stderr)
         return 2
+    if args.plot is not None:
+        panels = [(p, [simulate(scenario, args.algorithm, p.epsilon, args.seed + k).states
+                       for k in range(args.runs)]) for p in predictions]
+        label = TRACKING_ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
+        save_tube_figure(args.plot, scenario, label, panels, nominal_plan(scenario).states)
     if args.json:
         print(json.dumps([p.to_json() for p in predictions]))
         return 0
@@ -60,4 +84,6 @@ def predict_command(args: argparse.Namespace) -> int:
                   for j in range(scenario.num_agents)]
         print(f"  {p.epsilon:>6g}  {p.expected_cost_ratio:>10.5f}  {p.cost_ratio_std:>9.5f}  "
               + ", ".join(f"{s:.3f}" for s in spread))
+    if args.plot is not None:
+        print(f"  figure: {args.plot}")
     return 0

@@ -10,6 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 
+from tlqr_drake.core.predict import Prediction
 from tlqr_drake.core.scenario import Scenario
 
 
@@ -58,16 +59,45 @@ def draw_run(ax, scenario: Scenario, states: np.ndarray, label: str, color=None,
                     label="nominal" if j == 0 else "_nominal")
 
 
+def draw_covariance_tube(ax, scenario: Scenario, prediction: Prediction, color=None,
+                         sigmas: float = 2.0, label: str | None = None) -> None:
+    """The predicted ``sigmas``-sigma position ellipse of every agent at every step.
+
+    Centred on the predicted mean position (the nominal plus its mean shift),
+    from the predicted covariance of the planar position (the first two
+    position states).
+    """
+    index = list(scenario.model.position_indices[:2])
+    for j in range(prediction.mean_states.shape[1]):
+        covariances = prediction.agent_covariances(j, index)
+        for t, covariance in enumerate(covariances[1:], start=1):
+            values, vectors = np.linalg.eigh(covariance)
+            values = np.maximum(values, 0.0)
+            angle = np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1]))
+            ax.add_patch(Ellipse(
+                prediction.mean_states[t, j, index], 2 * sigmas * np.sqrt(values[1]),
+                2 * sigmas * np.sqrt(values[0]), angle=angle, fill=False, color=color,
+                lw=0.7, alpha=0.8,
+                label=label if (j == 0 and t == 1 and label) else "_tube"))
+
+
 def save_paths_figure(path: Path, scenario: Scenario,
                       runs: Sequence[tuple[str, np.ndarray]], nominal: np.ndarray,
-                      title: str) -> Path:
-    """One axes with several labelled runs over the nominal; writes a PNG."""
+                      title: str, tubes: Sequence[Prediction | None] = ()) -> Path:
+    """One axes with several labelled runs over the nominal; writes a PNG.
+
+    ``tubes[k]``, where given, is run k's predicted covariance, drawn as
+    2-sigma position ellipses in the run's colour.
+    """
     fig = new_figure(figsize=(5.5, 5.5))
     ax = fig.subplots()
     draw_obstacles(ax, scenario)
     for k, (label, states) in enumerate(runs):
         draw_run(ax, scenario, states, label, color=f"C{k}",
                  nominal=nominal if k == 0 else None)
+        if k < len(tubes) and tubes[k] is not None:
+            draw_covariance_tube(ax, scenario, tubes[k], color=f"C{k}",
+                                 label=f"{label}: predicted 2σ")
     draw_endpoints(ax, scenario)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -78,4 +108,39 @@ def save_paths_figure(path: Path, scenario: Scenario,
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
+    return path
+
+
+def save_tube_figure(path: Path, scenario: Scenario, label: str,
+                     panels: Sequence[tuple[Prediction, Sequence[np.ndarray]]],
+                     nominal: np.ndarray) -> Path:
+    """A panel per noise level: Monte Carlo paths and the predicted 2-sigma ellipses.
+
+    Args:
+        panels: (prediction, [states (T + 1, M, n) of each Monte Carlo run]) per eps.
+        nominal: (T + 1, M, n), drawn dashed.
+    """
+    fig = new_figure(figsize=(4.4 * len(panels), 4.6))
+    axes = fig.subplots(1, len(panels), sharex=True, sharey=True, squeeze=False)[0]
+    for ax, (prediction, runs) in zip(axes, panels):
+        draw_obstacles(ax, scenario)
+        for k, states in enumerate(runs):
+            draw_run(ax, scenario, states, "Monte Carlo runs" if k == 0 else "_run",
+                     color="C0", nominal=nominal if k == 0 else None)
+        for line in ax.lines:
+            if line.get_color() == "C0":
+                line.set_linewidth(0.6)
+                line.set_alpha(0.5)
+        draw_covariance_tube(ax, scenario, prediction, color="C3", label="predicted 2σ")
+        draw_endpoints(ax, scenario)
+        ax.set_title(f"{label}, ε = {prediction.epsilon:g}: E[J/Jbar] "
+                     f"{prediction.expected_cost_ratio:.3f} (predicted)", fontsize=9)
+        ax.set_xlabel("x [m]")
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("y [m]")
+    axes[0].legend(fontsize=8)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     return path
