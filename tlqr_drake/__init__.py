@@ -17,14 +17,20 @@ Monte Carlo sweeps. Each name is documented where it is defined:
 - ``RobotModel`` and ``register_model(model)``: bring your own robot (one
   discrete-time step function); a scenario may also name it as
   ``robot: module:attribute`` (docs/own-robot.md).
-- ``ALGORITHMS``: the algorithm registry (``tlqr``, ``tlqr2``, ``mpc``, ...).
+- ``ALGORITHMS``: the algorithm registry (``tlqr``, ``tlqr2``, ``mpc``, ``tpfc``, ...).
+- ``predict(scenario, algorithm, epsilons, nominal)``: predicted mean and std of
+  J/Jbar and the state covariances of a tracking policy, without simulation;
+  ``plan_cost_to_go(scenario, states, controls, gains)``: the second-order
+  cost-to-go of a deviation from a plan (``CostToGo``).
 - ``compare_algorithms`` / ``run_example``: every algorithm on the same noise, the
   examples' one command line.
 """
 
 from tlqr_drake.core.algorithms import ALGORITHMS, PAPER_ALGORITHMS, Algorithm, get_algorithm
+from tlqr_drake.core.cost_to_go import CostToGo, plan_cost_to_go
 from tlqr_drake.core.models import RobotModel, get_model, register_model
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
+from tlqr_drake.core.predict import Prediction, predict
 from tlqr_drake.core.scenario import Scenario, ScenarioError, list_scenarios, load_scenario, parse_scenario
 from tlqr_drake.cli.compare import compare_algorithms, run_example
 from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
@@ -34,6 +40,7 @@ from tlqr_drake.montecarlo.sweep import SweepOutcome, SweepRequest, run_sweep
 
 __all__ = [
     "ALGORITHMS", "PAPER_ALGORITHMS", "Algorithm", "get_algorithm",
+    "CostToGo", "plan_cost_to_go", "Prediction", "predict",
     "RobotModel", "get_model", "register_model",
     "NominalPlanner", "Plan", "PlanningError",
     "Scenario", "ScenarioError", "list_scenarios", "load_scenario", "parse_scenario",
