@@ -112,10 +112,16 @@ def nominal_plan(scenario: Scenario) -> Plan:
     return shared_planner(scenario).nominal(feedback="lqr")
 
 
-@lru_cache(maxsize=32)
 def first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
                terminal: str = "goal") -> Plan:
     """The plan applied at step 0: the nominal (with ``feedback``'s gains), or its H_c-step version."""
+    return _first_plan(scenario, horizon_cap, feedback, terminal)
+
+
+@lru_cache(maxsize=32)
+def _first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
+                terminal: str) -> Plan:
+    # Every argument explicit, so that one plan is one cache entry.
     if horizon_cap < scenario.horizon:
         return shared_planner(scenario, terminal).nominal(feedback=feedback,
                                                           horizon=horizon_cap)
