@@ -14,14 +14,18 @@ import shutil
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+import numpy as np
 import pandas as pd
 
 from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table, write_csv
 from tlqr_drake.analysis.claims import ReportSpec, claims_markdown, evaluate
 from tlqr_drake.analysis.markdown import to_markdown
+from tlqr_drake.analysis.regimes import measure_regimes
+from tlqr_drake.analysis.scaling import (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON, scaling_fits,
+                                         scaling_markdown)
 from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data
 from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
-from tlqr_drake.core.scenario import parse_scenario
+from tlqr_drake.core.scenario import Scenario, ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
 
 SUMMARY_CSV = "summary.csv"
@@ -35,6 +39,10 @@ _FIGURE_CAPTIONS = {
                          "median replan count).",
     "paths.png": "Paths of one run for several ε, one panel per algorithm.",
     "threshold_study.png": "J/J̄ and total planning time against J_thresh, one line per H_c.",
+    "prediction.png": "Predicted (linearized closed loop) against Monte Carlo mean and std "
+                      "of J/J̄ for the tracking algorithms.",
+    "scaling.png": "Log-log: excess cost J/J̄ − 1 and the paired gap to MPC against ε, "
+                   "with fitted power laws (slopes with 95% bootstrap intervals).",
 }
 
 
@@ -127,11 +135,34 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
                            data.num_agents)
         lines += ["## Claims, measured (from the scenario's .report.yaml)", "",
                   claims_markdown(results)]
+    lines += theory_markdown(data, labels)
     lines += ["## Figures", ""]
     for path in figures:
         relative = os.path.relpath(path, page_dir)
         lines += [f"![{path.stem}]({relative})", "", _FIGURE_CAPTIONS.get(path.name, ""), ""]
     return "\n".join(lines)
+
+
+def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
+    """The measured noise regimes and the excess cost's log-log slopes ([] without them)."""
+    lines: list[str] = []
+    regimes = measure_regimes(data.default_cells, stored_scenario(data.manifest))
+    if regimes is not None:
+        lines += ["## Noise regimes, measured", "", regimes.markdown()]
+    for cap in (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON):
+        fits = scaling_fits(data.default_frame(), labels, max_epsilon=cap)
+        if any(np.isfinite(f.slope) for f in fits):
+            lines += [f"## Excess cost against ε (log-log slopes, ε ≤ {cap:g})", "",
+                      scaling_markdown(fits)]
+    return lines
+
+
+def stored_scenario(manifest: Mapping[str, Any]) -> Scenario | None:
+    """The sweep's scenario as stored; None if its text no longer parses."""
+    try:
+        return parse_scenario(manifest["scenario_text"], manifest["scenario_name"])
+    except ScenarioError:
+        return None
 
 
 def write_report(store_path: Path | str, out_dir: Path | str,

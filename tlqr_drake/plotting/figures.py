@@ -17,9 +17,13 @@ from matplotlib.figure import Figure
 
 from tlqr_drake.analysis.aggregate import CellSummary
 from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
+from tlqr_drake.analysis.regimes import Regimes, measure_regimes
+from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
+from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
+from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.plotting.paths import draw_obstacles
 from tlqr_drake.core.scenario import ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
@@ -51,18 +55,24 @@ def _mean_band(ax, cells: Sequence[CellSummary], metric: str, label: str) -> Non
 
 
 def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1,
-                      detail_max_epsilon: float | None = None) -> Figure:
+                      detail_max_epsilon: float | None = None,
+                      regimes: Regimes | None = None) -> Figure:
     """J/Jbar against epsilon, mean and ±1 std band: full range and a low-noise detail.
 
     Args:
         summaries: the default-setting cells (one threshold and control_horizon).
         num_agents: M, for the algorithms' names.
         detail_max_epsilon: the detail panel's largest epsilon (default: the median).
+        regimes: if given, the measured low / medium / high noise regimes are
+            shaded behind the curves.
     """
     if detail_max_epsilon is None:
         detail_max_epsilon = _quantile_value([c.epsilon for c in summaries], 0.5) or 0.0
     figure, axes = _new_figure(columns=2)
     for ax, detail in zip(axes[0], (False, True)):
+        if regimes is not None:
+            largest = max(c.epsilon for c in summaries)
+            _shade_regimes(ax, regimes, min(largest, detail_max_epsilon) if detail else largest)
         for algorithm, cells in _by_algorithm(summaries).items():
             shown = [c for c in cells if not detail or c.epsilon <= detail_max_epsilon + 1e-9]
             if shown:
@@ -73,6 +83,105 @@ def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1,
         ax.grid(alpha=0.3)
         ax.legend()
     return figure
+
+
+def scaling_figure(fits: Sequence[PowerLaw]) -> Figure:
+    """Log-log: excess cost J/Jbar - 1 per algorithm (left), paired gap to MPC (right).
+
+    Points are cell means with 95% t intervals (only those above zero can be
+    drawn on a log axis; open markers did not enter the fit), lines the
+    fitted power laws, labelled with their slopes and bootstrap intervals.
+    """
+    figure, axes = _new_figure(columns=2)
+    panels = ([f for f in fits if "−" not in f.label], [f for f in fits if "−" in f.label])
+    titles = ("excess cost J/J̄ − 1", "paired gap to MPC in J/J̄")
+    for ax, panel, title in zip(axes[0], panels, titles):
+        for k, fit in enumerate(panel):
+            color = f"C{k}"
+            shown = fit.ci_low > 0
+            lower = fit.means - np.where(shown, fit.ci_low, fit.means)
+            upper = np.where(shown, fit.ci_high, fit.means) - fit.means
+            positive = fit.means > 0
+            ax.errorbar(fit.epsilons[positive], fit.means[positive],
+                        yerr=[lower[positive], upper[positive]], fmt="none", color=color,
+                        alpha=0.6)
+            ax.plot(fit.epsilons[fit.used], fit.means[fit.used], "o", color=color,
+                    label=None if np.isfinite(fit.slope) else f"{fit.label}: no fit")
+            ax.plot(fit.epsilons[positive & ~fit.used], fit.means[positive & ~fit.used], "o",
+                    mfc="none", color=color,
+                    label=None if np.isfinite(fit.slope) or fit.used.any()
+                    else f"{fit.label}: no fit (mean not > 0)")
+            if np.isfinite(fit.slope):
+                grid = np.geomspace(fit.epsilons[fit.used].min(), fit.epsilons[fit.used].max())
+                ax.plot(grid, np.exp(fit.intercept) * grid ** fit.slope, color=color,
+                        label=f"{fit.label}: slope {fit.slope:.2f} "
+                              f"[{fit.slope_low:.2f}, {fit.slope_high:.2f}]")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(EPSILON_LABEL)
+        ax.set_title(title)
+        ax.grid(alpha=0.3, which="both")
+        if panel:
+            ax.legend(fontsize="small")
+    return figure
+
+
+def prediction_figure(summaries: Sequence[CellSummary],
+                      predictions: Mapping[str, Sequence[Prediction]],
+                      num_agents: int = 1) -> Figure:
+    """Predicted against Monte Carlo J/Jbar: mean (left) and std (right) against eps.
+
+    Monte Carlo means carry 95% t intervals; a dotted line marks, per
+    algorithm, the first eps where the prediction leaves that interval.
+    """
+    figure, axes = _new_figure(columns=2)
+    cells = _by_algorithm(summaries)
+    for k, (algorithm, predicted) in enumerate(predictions.items()):
+        color, label = f"C{k}", algorithm_label(algorithm, num_agents)
+        mc = {c.epsilon: c.metrics["cost_ratio"] for c in cells.get(algorithm, [])}
+        eps = np.array([p.epsilon for p in predicted if p.epsilon in mc])
+        if eps.size == 0:
+            continue
+        means = np.array([mc[e].mean for e in eps])
+        low = np.array([mc[e].ci_low for e in eps])
+        high = np.array([mc[e].ci_high for e in eps])
+        stds = np.array([mc[e].std for e in eps])
+        by_eps = {p.epsilon: p for p in predicted}
+        mean_hat = np.array([by_eps[e].expected_cost_ratio for e in eps])
+        std_hat = np.array([by_eps[e].cost_ratio_std for e in eps])
+        axes[0, 0].errorbar(eps, means - 1, yerr=[means - low, high - means], fmt="o",
+                            color=color, label=f"{label}: Monte Carlo")
+        axes[0, 0].plot(eps, mean_hat - 1, "--", color=color, label=f"{label}: predicted")
+        axes[0, 1].plot(eps, stds, "o", color=color, label=f"{label}: Monte Carlo")
+        axes[0, 1].plot(eps, std_hat, "--", color=color, label=f"{label}: predicted")
+        outside = np.flatnonzero((mean_hat < low) | (mean_hat > high))
+        if outside.size:
+            for ax in axes[0]:
+                ax.axvline(eps[outside[0]], color=color, ls=":", lw=1)
+    axes[0, 0].set_yscale("symlog", linthresh=1e-4)
+    axes[0, 1].set_yscale("log")
+    for ax, title in zip(axes[0], ("mean of J/J̄ − 1", "standard deviation of J/J̄")):
+        ax.set_xscale("log")
+        ax.set_xlabel(EPSILON_LABEL)
+        ax.set_title(title + " (dotted: prediction leaves the 95% interval)", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize="small")
+    return figure
+
+
+def _shade_regimes(ax, regimes: Regimes, largest: float) -> None:
+    """Bands: low up to the low boundary, medium up to the medium one, high beyond."""
+    edges, start = [], 0.0
+    for name, end, color in (("low noise", regimes.low, "tab:green"),
+                             ("medium noise", regimes.medium, "tab:olive")):
+        if end is not None and end > start:
+            end = min(end, largest)
+            edges.append((name, start, end, color))
+            start = end
+    edges.append(("high noise", start, largest, "tab:red"))
+    for name, low, high, color in edges:
+        if high > low:
+            ax.axvspan(low, high, color=color, alpha=0.08, lw=0, label=f"{name} (measured)")
 
 
 def replans_figure(summaries: Sequence[CellSummary], num_agents: int = 1) -> Figure:
@@ -238,8 +347,17 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         median = _quantile_value(stored, 0.5)
         if inputs.default_cells:
             detail = settings.detail_max_epsilon
+            scenario = _stored_scenario(manifest)
             save(cost_ratio_figure(inputs.default_cells, m,
-                                   median if math.isnan(detail) else detail), "cost_ratio.png")
+                                   median if math.isnan(detail) else detail,
+                                   measure_regimes(inputs.default_cells, scenario)),
+                 "cost_ratio.png")
+            predicted = _predictions(inputs.default_cells, scenario)
+            if predicted:
+                save(prediction_figure(inputs.default_cells, predicted, m), "prediction.png")
+            fits = scaling_fits(inputs.default_frame(), _labels(inputs.algorithms, m))
+            if any(np.isfinite(f.slope) for f in fits):
+                save(scaling_figure(fits), "scaling.png")
             save(replans_figure(inputs.default_cells, m), "replans.png")
         wanted = settings.timing_epsilon
         epsilon = nearest_value([r["epsilon"] for r in default_rows],
@@ -279,6 +397,20 @@ def _median_replans_run(rows: Sequence[Mapping[str, Any]], manifest: Mapping[str
                    and same_value(r["epsilon"], epsilon) and r["status"] == "ok"
                    and default.matches(r["threshold"], r["control_horizon"])))
     return cell[len(cell) // 2][1] if cell else 0
+
+
+def _predictions(summaries: Sequence[CellSummary],
+                 scenario: Any) -> dict[str, list[Prediction]]:
+    """``predict`` at the swept eps of every tracking algorithm the sweep ran."""
+    if scenario is None:
+        return {}
+    swept = {c.algorithm: sorted({d.epsilon for d in summaries if d.algorithm == c.algorithm})
+             for c in summaries if c.algorithm in TRACKING_ALGORITHMS}
+    return {a: predict(scenario, a, eps, nominal_plan(scenario)) for a, eps in swept.items()}
+
+
+def _labels(algorithms: Sequence[str], num_agents: int) -> dict[str, str]:
+    return {a: algorithm_label(a, num_agents) for a in algorithms}
 
 
 def _stored_scenario(manifest: Mapping[str, Any]) -> Any:

@@ -1,0 +1,68 @@
+"""Regime boundaries from paired comparisons, and their bands in the cost figure."""
+
+import numpy as np
+import pytest
+
+from tlqr_drake.analysis.aggregate import CellSummary, Estimate
+from tlqr_drake.analysis.regimes import measure_regimes
+from tlqr_drake.core.predict import predict
+from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.plotting.figures import cost_ratio_figure, prediction_figure
+
+
+def _cell(algorithm, epsilon, mean, upper):
+    metric = Estimate(50, mean, 0.01, mean - 0.001, mean + 0.001)
+    paired = Estimate(50, upper - 0.001, 0.01, upper - 0.002, upper)
+    return CellSummary(algorithm, epsilon, 0.02, 7, 50, 0, 0,
+                       {"cost_ratio": metric}, {"cost_ratio": paired} if algorithm != "mpc" else {})
+
+
+def _summaries():
+    # T-LQR's paired upper bound crosses 1% after eps = 0.1; T-LQR2's crosses 2%
+    # after 0.3 (a lucky cell at 0.7 must not extend the medium regime).
+    tlqr = {0.05: 0.002, 0.1: 0.009, 0.3: 0.04, 0.5: 0.1, 0.7: 0.2}
+    tlqr2 = {0.05: 0.002, 0.1: 0.005, 0.3: 0.019, 0.5: 0.03, 0.7: 0.01}
+    cells = [_cell("tlqr", e, 1 + u, u) for e, u in tlqr.items()]
+    cells += [_cell("tlqr2", e, 1 + u, u) for e, u in tlqr2.items()]
+    cells += [_cell("mpc", e, 1.0, 0.0) for e in (0.05, 0.1, 0.3, 0.5, 0.7, 1.0)]
+    return cells
+
+
+def test_boundaries_are_the_last_epsilon_before_the_first_failure():
+    regimes = measure_regimes(_summaries())
+    # Only eps with all three algorithms count: 1.0 has MPC alone.
+    assert [r.epsilon for r in regimes.rows] == [0.05, 0.1, 0.3, 0.5, 0.7]
+    assert regimes.low == 0.1
+    assert regimes.medium == 0.3
+    assert regimes.linearization is None  # no scenario, no prediction
+    text = regimes.markdown()
+    assert "ε ≤ 0.1" in text and "ε ≤ 0.3" in text
+
+
+def test_no_regimes_without_the_three_algorithms():
+    assert measure_regimes([c for c in _summaries() if c.algorithm != "tlqr2"]) is None
+
+
+def test_cost_ratio_figure_shades_the_measured_bands():
+    summaries = _summaries()
+    figure = cost_ratio_figure(summaries, 1, regimes=measure_regimes(summaries))
+    ax = figure.axes[0]
+    spans = {p.get_label(): np.array([p.get_x(), p.get_x() + p.get_width()])
+             for p in ax.patches if "(measured)" in p.get_label()}
+    assert set(spans) == {"low noise (measured)", "medium noise (measured)",
+                          "high noise (measured)"}
+    np.testing.assert_allclose([spans["low noise (measured)"].min(),
+                                spans["low noise (measured)"].max()], [0.0, 0.1])
+    np.testing.assert_allclose([spans["medium noise (measured)"].min(),
+                                spans["medium noise (measured)"].max()], [0.1, 0.3])
+    assert spans["high noise (measured)"].max() == pytest.approx(1.0)  # the largest eps shown
+
+
+def test_prediction_figure_marks_where_the_prediction_leaves_the_interval(car):
+    predicted = predict(car, "tpfc", [0.01, 0.1], nominal_plan(car))
+    # Monte Carlo cells: the first agrees with the prediction, the second does not.
+    cells = [_cell("tpfc", 0.01, predicted[0].expected_cost_ratio, 0.0),
+             _cell("tpfc", 0.1, predicted[1].expected_cost_ratio + 0.05, 0.0)]
+    figure = prediction_figure(cells, {"tpfc": predicted})
+    marks = [line.get_xdata()[0] for line in figure.axes[0].lines if line.get_linestyle() == ":"]
+    assert marks == [0.1]

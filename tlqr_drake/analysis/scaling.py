@@ -1,0 +1,132 @@
+"""How the excess cost grows with eps: power-law slopes on log-log axes, with CIs.
+
+The supplement predicts E[J]/Jbar - 1 = O(eps^2) for any smooth tracking law,
+and conjectures that a suitably designed linear feedback (T-PFC) is within
+O(eps^4) of the optimal stochastic policy, as MPC (the deterministic optimal
+law) is. Here the slope b of log y = a + b log eps is fitted by least squares
+over the swept eps up to a cap, for y the mean excess cost J/Jbar - 1 of an
+algorithm and for the mean paired difference of J/Jbar to MPC (run k of
+every algorithm saw the same noise). Its 95% interval comes from a bootstrap
+that resamples the runs of each eps cell (run indices jointly for a paired
+difference). Only eps whose mean is significantly positive (t interval above
+zero) enter a fit: a logarithm needs a positive mean.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from tlqr_drake.analysis.aggregate import by_run, estimate, paired
+from tlqr_drake.analysis.cells import canonical_values
+from tlqr_drake.analysis.markdown import to_markdown
+from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
+
+REFERENCE = REFERENCE_ALGORITHM
+#: eps above this stay out of the fits (the expansions are about eps -> 0).
+MAX_FIT_EPSILON = 0.3
+#: The small-noise end, where the expansions' leading order should show.
+SMALL_NOISE_EPSILON = 0.05
+BOOTSTRAP_RESAMPLES = 2000
+
+
+@dataclass(frozen=True)
+class PowerLaw:
+    """y(eps) ~ exp(intercept) eps^slope over the points used, with per-eps CIs.
+
+    Attributes:
+        label: what y is (``T-LQR``, ``T-PFC - MPC``, ...).
+        epsilons, means, ci_low, ci_high: every swept eps up to the cap.
+        used: which of them entered the fit (mean significantly > 0).
+        slope, slope_low, slope_high: the fitted exponent and its 95% bootstrap interval.
+    """
+
+    label: str
+    epsilons: np.ndarray
+    means: np.ndarray
+    ci_low: np.ndarray
+    ci_high: np.ndarray
+    used: np.ndarray
+    slope: float
+    slope_low: float
+    slope_high: float
+    intercept: float
+
+
+def _fit(log_eps: np.ndarray, log_y: np.ndarray) -> tuple[float, float]:
+    slope, intercept = np.polyfit(log_eps, log_y, 1)
+    return float(slope), float(intercept)
+
+
+def fit_power_law(samples: Mapping[float, np.ndarray], label: str,
+                  max_epsilon: float = MAX_FIT_EPSILON, seed: int = 0) -> PowerLaw | None:
+    """Fit y ~ eps^b to per-eps samples of y (each an array over runs).
+
+    Returns None where fewer than two eps have a significantly positive mean.
+    """
+    epsilons = np.array(sorted(e for e in samples if 0 < e <= max_epsilon + 1e-12))
+    if epsilons.size == 0:
+        return None
+    estimates = [estimate(samples[e]) for e in epsilons]
+    means = np.array([s.mean for s in estimates])
+    low = np.array([s.ci_low for s in estimates])
+    high = np.array([s.ci_high for s in estimates])
+    used = np.nan_to_num(low, nan=-1.0) > 0
+    if used.sum() < 2:
+        return PowerLaw(label, epsilons, means, low, high, used, np.nan, np.nan, np.nan, np.nan)
+    slope, intercept = _fit(np.log(epsilons[used]), np.log(means[used]))
+    rng = np.random.default_rng(seed)
+    slopes = np.empty(BOOTSTRAP_RESAMPLES)
+    arrays = [np.asarray(samples[e], dtype=float) for e in epsilons[used]]
+    for k in range(BOOTSTRAP_RESAMPLES):
+        resampled = np.array([a[rng.integers(0, a.size, a.size)].mean() for a in arrays])
+        slopes[k] = _fit(np.log(epsilons[used]), np.log(np.maximum(resampled, 1e-300)))[0]
+    slope_low, slope_high = np.percentile(slopes, [2.5, 97.5])
+    return PowerLaw(label, epsilons, means, low, high, used, slope, float(slope_low),
+                    float(slope_high), intercept)
+
+
+def scaling_fits(frame: pd.DataFrame, labels: Mapping[str, str],
+                 algorithms: Sequence[str] = ("tlqr", "tpfc", "mpc"),
+                 max_epsilon: float = MAX_FIT_EPSILON) -> list[PowerLaw]:
+    """Excess cost of each algorithm and paired gap to MPC of the others, as power laws.
+
+    Args:
+        frame: the runs of one (J_thresh, H_c) setting (as ``SweepData.default_frame``).
+        labels: algorithm -> display name.
+    """
+    frame = frame.assign(epsilon=canonical_values(frame["epsilon"]))
+    present = [a for a in algorithms if a in set(frame["algorithm"])]
+    cells = {(a, e): by_run(cell, "cost_ratio")
+             for (a, e), cell in frame.groupby(["algorithm", "epsilon"])}
+    epsilons = sorted({e for (_, e) in cells})
+    fits = []
+    for a in present:
+        fit = fit_power_law({e: cells[(a, e)].to_numpy() - 1.0 for e in epsilons
+                             if (a, e) in cells}, labels.get(a, a), max_epsilon)
+        if fit is not None:
+            fits.append(fit)
+    if REFERENCE in present:
+        for a in present:
+            if a == REFERENCE:
+                continue
+            gaps = {e: paired(cells[(a, e)], cells[(REFERENCE, e)]).to_numpy()
+                    for e in epsilons if (a, e) in cells and (REFERENCE, e) in cells}
+            fit = fit_power_law(gaps, f"{labels.get(a, a)} − {labels.get(REFERENCE, REFERENCE)}",
+                                max_epsilon)
+            if fit is not None:
+                fits.append(fit)
+    return fits
+
+
+def scaling_markdown(fits: Sequence[PowerLaw]) -> str:
+    """One row per fit: its slope with the 95% interval and the eps it used."""
+    rows = [{"quantity": f.label,
+             "slope (95% bootstrap CI)": ("-" if np.isnan(f.slope) else
+                                          f"{f.slope:.2f} [{f.slope_low:.2f}, {f.slope_high:.2f}]"),
+             "ε fitted": ", ".join(f"{e:g}" for e in f.epsilons[f.used]) or "-",
+             "mean at each ε": ", ".join(f"{m:.2e}" for m in f.means)} for f in fits]
+    return to_markdown(pd.DataFrame(rows))
