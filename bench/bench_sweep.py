@@ -8,15 +8,19 @@ paper's car sweep (4 algorithms x 11 epsilons x 100 runs).
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from distributed import LocalCluster
+
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS
 from tlqr_drake.montecarlo.executors import make_executor
-from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.core.scenario import load_scenario, with_solvers
 from tlqr_drake.montecarlo.sweep import RESULTS_FILE, SweepRequest, run_sweep
 
 ALGORITHMS = PAPER_ALGORITHMS
@@ -33,17 +37,20 @@ def time_sweep(scenario, request: SweepRequest, store: Path, **executor_options)
     return elapsed
 
 
-def throughput(scenario, request: SweepRequest, repeats: int) -> dict[str, float]:
+def throughput(scenario, request: SweepRequest, repeats: int,
+               dask: bool = True) -> dict[str, float]:
     """Median runs/s for each backend, interleaved so drift hits all alike."""
-    from distributed import LocalCluster
-
     runs = len(request.grid(scenario))
-    times: dict[str, list[float]] = {"1 worker": [], "2 workers": [], "Dask 2 workers": []}
+    times: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
+    if dask:
+        times["Dask 2 workers"] = []
     with tempfile.TemporaryDirectory() as folder:
         for repeat in range(repeats):
             for name, options in (("1 worker", {"workers": 1}), ("2 workers", {"workers": 2})):
                 store = Path(folder) / f"{name}-{repeat}.sqlite"
                 times[name].append(time_sweep(scenario, request, store, **options))
+            if not dask:
+                continue
             with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                               host="127.0.0.1", dashboard_address=None) as cluster:
                 store = Path(folder) / f"dask-{repeat}.sqlite"
@@ -62,25 +69,40 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--full", type=Path, default=None,
                         help="also run the full 4 x 11 x 100 sweep into this folder")
+    parser.add_argument("--replan-solver", default=None,
+                        help="override the scenario's replan solver (snopt, sqp, rti, ...)")
+    parser.add_argument("--no-dask", action="store_true", help="skip the Dask cluster")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     if args.full is not None and (args.full / RESULTS_FILE).exists():
         parser.error(f"--full {args.full}: folder already holds results; give a fresh one")
-    scenario = load_scenario(args.scenario)
+    scenario = with_solvers(load_scenario(args.scenario), replan=args.replan_solver)
     request = SweepRequest(algorithms=ALGORITHMS, runs=args.runs,
                            epsilons=[float(e) for e in args.epsilons.split(",")])
-    rates = throughput(scenario, request, args.repeats)
+    load = os.getloadavg()[0]
+    rates = throughput(scenario, request, args.repeats, dask=not args.no_dask)
+    out = {"scenario": scenario.name, "replan_solver": scenario.solvers.replan.solver,
+           "sub_sweep_runs": len(request.grid(scenario)), "repeats": args.repeats,
+           "runs_per_s": rates, "speedup_2_vs_1": rates["2 workers"] / rates["1 worker"]}
+    if args.full is not None:
+        full = SweepRequest(algorithms=ALGORITHMS, runs=100,
+                            epsilons=[i / 10 for i in range(11)])
+        out["full_sweep_s"] = time_sweep(scenario, full, args.full / RESULTS_FILE, workers=2)
+    out["load_1min"] = [load, os.getloadavg()[0]]
+    if args.json:
+        print(json.dumps(out))
+        return 0
     print(f"sub-sweep: {len(request.grid(scenario))} runs "
           f"({', '.join(ALGORITHMS)} x eps {args.epsilons} x {args.runs}), "
           f"median of {args.repeats}")
     for name, rate in rates.items():
         print(f"  {name:15s} {rate:6.2f} runs/s")
-    print(f"  speed-up 2 vs 1 worker: {rates['2 workers'] / rates['1 worker']:.2f}x; "
-          f"Dask vs pool: {rates['Dask 2 workers'] / rates['2 workers']:.2f}x")
-    if args.full is not None:
-        full = SweepRequest(algorithms=ALGORITHMS, runs=100,
-                            epsilons=[i / 10 for i in range(11)])
-        elapsed = time_sweep(scenario, full, args.full / RESULTS_FILE, workers=2)
-        print(f"full sweep (4 x 11 x 100 = 4400 runs), 2 workers: {elapsed:.0f} s")
+    print(f"  speed-up 2 vs 1 worker: {out['speedup_2_vs_1']:.2f}x"
+          + (f"; Dask vs pool: {rates['Dask 2 workers'] / rates['2 workers']:.2f}x"
+             if "Dask 2 workers" in rates else ""))
+    if "full_sweep_s" in out:
+        print(f"full sweep (4 x 11 x 100 = 4400 runs), 2 workers: {out['full_sweep_s']:.0f} s")
+    print(f"load {out['load_1min'][0]:.2f} -> {out['load_1min'][1]:.2f}")
     return 0
 
 

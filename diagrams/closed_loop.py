@@ -14,13 +14,14 @@ from functools import lru_cache
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import (Gain, LogVectorOutput, RandomSource,
+from pydrake.systems.primitives import (LogVectorOutput, RandomSource,
                                         VectorLogSink, ZeroOrderHold)
 
 from tlqr_drake.core.algorithms import TERMINALS, Algorithm, get_algorithm
 from tlqr_drake.core.gains import design_gains, tpfc_cost_to_go
-from tlqr_drake.core.planner import NominalPlanner, Plan
+from tlqr_drake.core.planner import NominalPlanner, Plan, PlannerCache
 from tlqr_drake.core.scenario import Scenario, ScenarioError
+from tlqr_drake.systems.noise_scale import NoiseScale
 from tlqr_drake.systems.plan_coordinator import PlanCoordinator
 from tlqr_drake.systems.replan_trigger import ReplanTrigger
 from tlqr_drake.systems.robot import Robot
@@ -55,11 +56,24 @@ class ClosedLoop:
     noise_holds: list[ZeroOrderHold]
     running_cost: RunningCost
     cost_log: VectorLogSink
+    noise_scales: list[NoiseScale] = dataclasses.field(default_factory=list)
 
-    def new_context(self) -> Context:
-        """A context whose noise sources are seeded from ``seed`` (common random numbers)."""
+    def new_context(self, epsilon: float | None = None, seed: int | None = None) -> Context:
+        """A fresh context: eps set, noise sources seeded (common random numbers).
+
+        Args:
+            epsilon: the noise level of this run (default: the one built with).
+            seed: its noise seed (default: the one built with). One Diagram
+                thus runs any (eps, seed) with the numbers of a fresh build.
+        """
+        epsilon = self.epsilon if epsilon is None else epsilon
+        seed = self.seed if seed is None else seed
+        check_run_arguments(epsilon, seed)
         context = self.diagram.CreateDefaultContext()
-        self.diagram.SetRandomContext(context, RandomGenerator(self.seed))
+        self.diagram.SetRandomContext(context, RandomGenerator(int(seed)))
+        # After SetRandomContext, which also resets parameters to defaults.
+        for scale in self.noise_scales:
+            scale.set_epsilon(scale.GetMyMutableContextFromRoot(context), epsilon)
         return context
 
 
@@ -85,9 +99,13 @@ def with_overrides(scenario: Scenario, threshold: float | None = None,
     return scenario.replace(**changes) if changes else scenario
 
 
-@lru_cache(maxsize=8)
+#: This process's planners, one per (thread, scenario, terminal): a solve
+#: changes its program's bounds, so two threads never share one.
+PLANNERS = PlannerCache()
+
+
 def shared_planner(scenario: Scenario, terminal: str = "goal") -> NominalPlanner:
-    """The planner of ``scenario`` in this process, built once (its programs are reused).
+    """This thread's planner of ``scenario``, built once (its programs are reused).
 
     ``terminal``: ``goal`` (plans end in the scenario's terminal cost) or
     ``cost-to-go`` (plans that end before T end in the nominal's cost-to-go).
@@ -95,11 +113,15 @@ def shared_planner(scenario: Scenario, terminal: str = "goal") -> NominalPlanner
     if terminal not in TERMINALS:
         raise ValueError(f"terminal: {terminal!r} not in {TERMINALS}")
     if terminal == "goal":
-        return NominalPlanner(scenario)
-    nominal = nominal_plan(scenario)
-    M, m = scenario.num_agents, scenario.model.num_inputs
-    return NominalPlanner(scenario, terminal=tpfc_cost_to_go(
-        scenario, nominal.states, nominal.controls, np.zeros((M, m))))
+        return PLANNERS.get(scenario)
+
+    def make() -> NominalPlanner:
+        nominal = nominal_plan(scenario)
+        M, m = scenario.num_agents, scenario.model.num_inputs
+        return NominalPlanner(scenario, terminal=tpfc_cost_to_go(
+            scenario, nominal.states, nominal.controls, np.zeros((M, m))))
+
+    return PLANNERS.get(scenario, key=terminal, make=make)
 
 
 @lru_cache(maxsize=8)
@@ -174,6 +196,7 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
     trigger = builder.AddNamedSystem("replan_trigger", ReplanTrigger(
         algorithm.replan, scenario.trigger, dt, nominal))
     robots, controllers, state_logs, control_logs, noise_logs, holds = [], [], [], [], [], []
+    noise_scales = []
     for j in range(M):
         robot = builder.AddNamedSystem(f"robot_{j}", Robot(
             model, scenario.parameters, dt, scenario.starts[j]))
@@ -183,9 +206,10 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
         noise = builder.AddNamedSystem(
             f"noise_{j}", RandomSource(RandomDistribution.kGaussian, m, dt))
         scale = builder.AddNamedSystem(
-            f"noise_gain_{j}", Gain(epsilon * scenario.noise_scale))
-        builder.Connect(noise.get_output_port(0), scale.get_input_port())
-        builder.Connect(scale.get_output_port(), robot.get_actuator_noise_input_port())
+            f"noise_gain_{j}", NoiseScale(scenario.noise_scale, epsilon))
+        noise_scales.append(scale)
+        builder.Connect(noise.get_output_port(0), scale.get_standard_noise_input_port())
+        builder.Connect(scale.get_actuator_noise_output_port(), robot.get_actuator_noise_input_port())
         builder.Connect(controller.get_control_output_port(), robot.get_control_input_port())
         builder.Connect(robot.get_state_output_port(), controller.get_state_input_port())
         builder.Connect(coordinator.get_agent_plan_output_port(j),
@@ -200,7 +224,7 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
                         running_cost.get_agent_control_input_port(j))
         # The hold samples the noise the robot uses at step k, for the logger.
         hold = builder.AddNamedSystem(f"noise_record_{j}", ZeroOrderHold(dt, m))
-        builder.Connect(scale.get_output_port(), hold.get_input_port())
+        builder.Connect(scale.get_actuator_noise_output_port(), hold.get_input_port())
         state_logs.append(LogVectorOutput(robot.get_state_output_port(), builder, dt))
         control_logs.append(LogVectorOutput(
             controller.get_previous_control_output_port(), builder, dt))
@@ -223,4 +247,4 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
         first.solve_time_s if horizon_cap < scenario.horizon else 0.0)
     return ClosedLoop(diagram, scenario, algorithm, float(epsilon), int(seed), nominal,
                       initial_time, coordinator, robots, controllers, state_logs, control_logs,
-                      noise_logs, holds, running_cost, cost_log)
+                      noise_logs, holds, running_cost, cost_log, noise_scales)

@@ -120,11 +120,21 @@ class SimulationResult:
         return out
 
 
-def run_closed_loop(loop: ClosedLoop) -> SimulationResult:
-    """Simulate a built closed loop over the scenario's horizon."""
+def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
+                    seed: int | None = None) -> SimulationResult:
+    """Simulate a built closed loop over the scenario's horizon.
+
+    Args:
+        loop: the built Diagram and its handles.
+        epsilon, seed: this run's noise level and seed (default: the ones the
+            loop was built with); a fresh context carries them, so reusing one
+            loop for many runs gives the numbers of one build per run.
+    """
     scenario = loop.scenario
     T, dt = scenario.horizon, scenario.dt
-    context = loop.new_context()
+    epsilon = loop.epsilon if epsilon is None else float(epsilon)
+    seed = loop.seed if seed is None else int(seed)
+    context = loop.new_context(epsilon, seed)
     simulator = Simulator(loop.diagram, context)
     start = time.perf_counter()
     # Events fire at k dt for k = 0 .. T-1; stop half a step later.
@@ -150,8 +160,8 @@ def run_closed_loop(loop: ClosedLoop) -> SimulationResult:
     coordinator_context = loop.coordinator.GetMyContextFromRoot(context)
     events = loop.coordinator.coordinator_state(coordinator_context).events
     return SimulationResult(
-        scenario_name=scenario.name, algorithm=loop.algorithm.name, epsilon=loop.epsilon,
-        seed=loop.seed, states=states, controls=controls, noise=noise,
+        scenario_name=scenario.name, algorithm=loop.algorithm.name, epsilon=epsilon,
+        seed=seed, states=states, controls=controls, noise=noise,
         stage_costs=stage_costs, nominal_states=loop.nominal.states,
         nominal_controls=loop.nominal.controls,
         nominal_stage_costs=loop.nominal.stage_costs, plan_events=events,

@@ -48,8 +48,8 @@ def test_each_controller_reads_only_its_robot_and_its_plan_slice(wiring, j):
 def test_each_robot_is_driven_by_its_own_controller_and_noise(wiring, j):
     _, edges = wiring
     assert edges[(f"robot_{j}", "control")] == {(f"controller_{j}", "control")}
-    assert edges[(f"robot_{j}", "actuator_noise")] == {(f"noise_gain_{j}", "y0")}
-    assert edges[(f"noise_gain_{j}", "u0")] == {(f"noise_{j}", "output")}
+    assert edges[(f"robot_{j}", "actuator_noise")] == {(f"noise_gain_{j}", "actuator_noise")}
+    assert edges[(f"noise_gain_{j}", "standard_noise")] == {(f"noise_{j}", "output")}
 
 
 @pytest.mark.parametrize("j", range(3))

@@ -14,7 +14,7 @@ from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folde
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import predict, tracking_algorithm
-from tlqr_drake.core.scenario import list_scenarios, load_scenario
+from tlqr_drake.core.scenario import list_scenarios, load_scenario, with_solvers
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.plotting.paths import save_paths_figure
@@ -52,7 +52,8 @@ def _simulate(args: argparse.Namespace) -> int:
         if args.animate is not None:
             animate_command.probe_writable(args.animate, "--animate")
         limits = sweep_commands.limits_of(args)
-        scenario = load_scenario(args.scenario, limits=limits)
+        scenario = with_solvers(load_scenario(args.scenario, limits=limits),
+                                args.initial_solver, args.replan_solver)
         figure = figure_path(args.plot, f"{scenario.name}-{args.algorithm}-"
                                         f"eps{args.epsilon:g}-seed{args.seed}.png")
         if args.tube:
@@ -126,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--control-horizon", "--horizon", dest="control_horizon", type=int,
                      default=None, help="override H_c, the plan length of MPC-SH "
                                         "(--horizon is the old name)")
+    sweep_commands.add_solver_arguments(sim)
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", default=None,
                      help="the path figure: a .png/.pdf/.svg file, or an existing folder "

@@ -23,7 +23,7 @@ from tlqr_drake.cli.errors import (
     EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
     check_writable_folder, run_command)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
-from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
@@ -35,6 +35,16 @@ from tlqr_drake.montecarlo.sweep import (
 from tlqr_drake.plotting.figures import write_figures
 
 DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
+
+
+def add_solver_arguments(parser: argparse.ArgumentParser) -> None:
+    """--initial-solver and --replan-solver, overriding the scenario's ``solvers:``."""
+    parser.add_argument("--initial-solver", choices=SOLVERS, default=None,
+                        help="solver of the first nominal plan (default: the scenario's)")
+    parser.add_argument("--replan-solver", choices=SOLVERS, default=None,
+                        help="solver of every replan: snopt|ipopt (nonlinear), sqp "
+                             "(QP iterations to convergence) or rti (one QP from the "
+                             "shifted plan); default: the scenario's")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -67,6 +77,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sweep.add_argument("--seed", type=_option_type(_seed, "--seed"), default=0,
                        help="base seed in [0, 2^63 - 1]; a run's seed derives from "
                             "(seed, epsilon, run); one seed a results folder")
+    add_solver_arguments(sweep)
     sweep.add_argument("--thresholds", default=None,
                        help="J_thresh values for a study, e.g. 0,0.02,0.05")
     sweep.add_argument("--control-horizons", "--horizons", dest="control_horizons",
@@ -242,6 +253,10 @@ def sweep_command(args: argparse.Namespace) -> int:
         scenario = load_scenario(args.scenario, limits=limits)
     except (ValueError, OSError) as error:
         raise _fail("sweep", f"--scenario {args.scenario}: {error}") from None
+    try:
+        scenario = with_solvers(scenario, args.initial_solver, args.replan_solver)
+    except ValueError as error:
+        raise _fail("sweep", str(error)) from None
     problem = check_writable_folder(args.out)
     if problem:
         raise _fail("sweep", f"--out {args.out}: {problem}")

@@ -10,8 +10,10 @@ them, never rebuilding one per step.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 from pydrake.math import eq
@@ -24,6 +26,7 @@ from tlqr_drake.core.cost_to_go import CostToGo
 from tlqr_drake.core.gains import design_gains
 from tlqr_drake.core.limits import constrain_sequence
 from tlqr_drake.core.scenario import Scenario, SolverSpec
+from tlqr_drake.core.sqp import QpProgram, SqpFailure, SqpSolver, sqp_settings
 
 
 class PlanningError(RuntimeError):
@@ -44,6 +47,9 @@ class AgentPlan:
     states: np.ndarray  # (H + 1, n)
     controls: np.ndarray  # (H, m)
     gains: np.ndarray  # (H, m, n)
+
+    def __deepcopy__(self, memo) -> "AgentPlan":
+        return self  # immutable: Drake's copies of abstract values need not copy it
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,12 @@ class Plan:
     cost_at_start: float
     solve_time_s: float
     solver: str
+
+    def __deepcopy__(self, memo) -> "Plan":
+        # Immutable once made. Drake copies abstract values (the coordinator's
+        # state, its plan output) at every step; copying the arrays was a fifth
+        # of a fast MPC run.
+        return self
 
     @property
     def horizon(self) -> int:
@@ -189,6 +201,7 @@ class NominalPlanner:
         self.scenario = scenario
         self.terminal = terminal
         self._programs: dict[tuple[int, bool], _Program] = {}
+        self._qp_programs: dict[tuple[int, bool], QpProgram] = {}
         self._solvers = {role: _make_solver(getattr(scenario.solvers, role))
                          for role in ("initial", "replan")}
 
@@ -205,6 +218,14 @@ class NominalPlanner:
         """The step whose cost-to-go ends a plan, or None where it ends in the terminal cost."""
         end = start_step + horizon
         return end if self.terminal is not None and end < self.scenario.horizon else None
+
+    def qp_program(self, horizon: int, cost_to_go_terminal: bool = False) -> QpProgram:
+        """The (cached) QP of this horizon and terminal, built from its nonlinear program."""
+        key = (horizon, cost_to_go_terminal)
+        if key not in self._qp_programs:
+            self._qp_programs[key] = QpProgram(
+                self.scenario, self.program(horizon, cost_to_go_terminal))
+        return self._qp_programs[key]
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, horizon: int,
               guess_states: np.ndarray, guess_controls: np.ndarray,
@@ -228,25 +249,8 @@ class NominalPlanner:
             du = np.tile(self.scenario.rate_limit, self.scenario.num_agents)
             program.first_rate_limit.evaluator().set_bounds(
                 u_prev.ravel() - du, u_prev.ravel() + du)
-        guess = np.zeros(program.prog.num_vars())
-        program.prog.SetDecisionVariableValueInVector(program.x.ravel(), guess_states.ravel(),
-                                                      guess)
-        program.prog.SetDecisionVariableValueInVector(program.u.ravel(),
-                                                      guess_controls.ravel(), guess)
-        solver, options, name = self._solvers[role]
-        start = time.perf_counter()
-        result = solver.Solve(program.prog, guess, options)
-        elapsed = time.perf_counter() - start
-        if not result.is_success():
-            status = str(result.get_solution_result())
-            violated = list(result.GetInfeasibleConstraintNames(program.prog, 1e-6))
-            error = PlanningError(
-                f"{name} failed on a {horizon}-step plan: {status}"
-                + (f"; violated: {', '.join(violated[:5])}" if violated else ""),
-                status, violated)
-            error.wall_time_s = elapsed
-            raise error
-        return result.GetSolution(program.u.ravel()).reshape(guess_controls.shape), elapsed, name
+        return self._solvers[role].solve(self, program, horizon, x0, u_prev, guess_states,
+                                         guess_controls)
 
     def plan(self, x0: np.ndarray, u_prev: np.ndarray, start_step: int, horizon: int,
              guess_states: np.ndarray, guess_controls: np.ndarray, role: str,
@@ -299,15 +303,104 @@ class NominalPlanner:
                          feedback, cost_at_start)
 
 
+class PlannerCache:
+    """Planners per (thread, scenario), each built once and reused.
+
+    A solve sets bounds on its program and Drake's solver objects are not
+    promised to be thread-safe, so every thread of a process (a Dask worker
+    with several threads) gets planners of its own; within a thread the
+    programs are built once and re-solved.
+    """
+
+    def __init__(self):
+        self._local = threading.local()
+
+    def get(self, scenario: Scenario, key: Any = None,
+            make: Callable[[], NominalPlanner] | None = None) -> NominalPlanner:
+        """This thread's planner of ``scenario`` (by identity) and ``key``.
+
+        Args:
+            key: tells planners of one scenario apart (e.g. their terminal).
+            make: builds the planner when this thread has none (default:
+                ``NominalPlanner(scenario)``).
+        """
+        planners = self._local.__dict__.setdefault("planners", {})
+        if (scenario, key) not in planners:
+            planners[(scenario, key)] = make() if make else NominalPlanner(scenario)
+        return planners[(scenario, key)]
+
+
 def _is_affine(expression) -> bool:
     return expression.is_polynomial() and Polynomial(expression).TotalDegree() <= 1
 
 
+class _NlpSolver:
+    """Ipopt or SNOPT on the nonlinear program itself."""
+
+    def __init__(self, spec: SolverSpec, solver_class):
+        self.solver = solver_class()
+        if not self.solver.available():
+            raise RuntimeError(f"solver {spec.solver!r} is not available in this Drake build")
+        self.options = SolverOptions()
+        for key, value in spec.options.items():
+            self.options.SetOption(self.solver.solver_id(), key, value)
+        self.name = spec.solver
+
+    def solve(self, planner: NominalPlanner, program: _Program, horizon: int, x0: np.ndarray,
+              u_prev: np.ndarray, guess_states: np.ndarray,
+              guess_controls: np.ndarray) -> tuple[np.ndarray, float, str]:
+        guess = np.zeros(program.prog.num_vars())
+        program.prog.SetDecisionVariableValueInVector(program.x.ravel(), guess_states.ravel(),
+                                                      guess)
+        program.prog.SetDecisionVariableValueInVector(program.u.ravel(),
+                                                      guess_controls.ravel(), guess)
+        solver, options, name = self.solver, self.options, self.name
+        start = time.perf_counter()
+        result = solver.Solve(program.prog, guess, options)
+        elapsed = time.perf_counter() - start
+        if not result.is_success():
+            status = str(result.get_solution_result())
+            violated = list(result.GetInfeasibleConstraintNames(program.prog, 1e-6))
+            error = PlanningError(
+                f"{name} failed on a {horizon}-step plan: {status}"
+                + (f"; violated: {', '.join(violated[:5])}" if violated else ""),
+                status, violated)
+            error.wall_time_s = elapsed
+            raise error
+        return result.GetSolution(program.u.ravel()).reshape(guess_controls.shape), elapsed, name
+
+
+class _QpSolver:
+    """SQP (or its one-iteration RTI) on the QP built from the nonlinear program."""
+
+    def __init__(self, spec: SolverSpec, max_iterations: int | None):
+        self.sqp = SqpSolver(sqp_settings(spec.solver, spec.options, max_iterations))
+        self.name = spec.solver
+
+    def solve(self, planner: NominalPlanner, program: _Program, horizon: int, x0: np.ndarray,
+              u_prev: np.ndarray, guess_states: np.ndarray,
+              guess_controls: np.ndarray) -> tuple[np.ndarray, float, str]:
+        qp = planner.qp_program(horizon, program.terminal is not None)
+        start = time.perf_counter()
+        try:
+            controls, _ = self.sqp.solve(qp, x0, u_prev, guess_controls)
+        except SqpFailure as failure:
+            error = PlanningError(f"{self.name} failed on a {horizon}-step plan: {failure}",
+                                  failure.status, [])
+            error.wall_time_s = time.perf_counter() - start
+            raise error from None
+        return controls, time.perf_counter() - start, self.name
+
+
+#: Solver families by the name a scenario's ``solvers:`` gives (``rti``: one
+#: SQP iteration from the warm start; ``sqp``: iterate to the tolerance).
+SOLVER_FAMILIES = {
+    "ipopt": lambda spec: _NlpSolver(spec, IpoptSolver),
+    "snopt": lambda spec: _NlpSolver(spec, SnoptSolver),
+    "sqp": lambda spec: _QpSolver(spec, None),
+    "rti": lambda spec: _QpSolver(spec, 1),
+}
+
+
 def _make_solver(spec: SolverSpec):
-    solver = {"ipopt": IpoptSolver, "snopt": SnoptSolver}[spec.solver]()
-    if not solver.available():
-        raise RuntimeError(f"solver {spec.solver!r} is not available in this Drake build")
-    options = SolverOptions()
-    for key, value in spec.options.items():
-        options.SetOption(solver.solver_id(), key, value)
-    return solver, options, spec.solver
+    return SOLVER_FAMILIES[spec.solver](spec)

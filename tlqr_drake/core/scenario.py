@@ -119,7 +119,10 @@ def _default_initial_solver() -> SolverSpec:
 
 
 def _default_replan_solver() -> SolverSpec:
-    return SolverSpec("snopt", {})
+    # Two SQP iterations from the shifted plan: the fastest replan setting whose
+    # MPC J/Jbar stays within 0.5% of SNOPT's on the same noise (car, 100 runs
+    # at eps 0.1-1; one iteration, rti, misses it at eps >= 0.7). docs/performance.md.
+    return SolverSpec("sqp", {"max_iterations": 2})
 
 
 @dataclass
@@ -254,7 +257,9 @@ class Scenario:
         return np.maximum(np.abs(self.control_lower), np.abs(self.control_upper))
 
 
-SOLVERS = ("ipopt", "snopt")
+SOLVERS = ("ipopt", "snopt", "sqp", "rti")
+#: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
+QP_SOLVERS = ("clarabel", "osqp")
 CRITERIA = ("two_sided", "one_sided")
 REFERENCES = ("initial", "current")
 
@@ -448,13 +453,7 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
     if trigger.reference not in REFERENCES:
         raise ScenarioError(f"trigger.reference: {trigger.reference!r} not in {REFERENCES}")
     for role in ("initial", "replan"):
-        solver = getattr(spec.solvers, role).solver
-        if solver not in SOLVERS:
-            raise ScenarioError(f"solvers.{role}.solver: {solver!r} not in {SOLVERS}")
-        options = getattr(spec.solvers, role).options
-        problem = solver_option_problem(solver, tuple(sorted(options.items())))
-        if problem:
-            raise ScenarioError(f"solvers.{role}.options: {problem}")
+        check_solver(f"solvers.{role}", getattr(spec.solvers, role))
 
     return dict(
         description=spec.description, model=model, parameters=parameters,
@@ -466,6 +465,66 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
         trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
+
+
+def with_solvers(scenario: Scenario, initial: str | None = None,
+                 replan: str | None = None) -> Scenario:
+    """The scenario with its initial and/or replan solver replaced, as new text.
+
+    The override is written into the scenario's YAML (so workers, which
+    rebuild scenarios from text, and the manifest's hash see it). A solver
+    other than the current one gets its default options (Ipopt's tuned
+    SPRAL settings, none for the others).
+
+    Raises:
+        ScenarioError: an unknown solver name.
+    """
+    spec = yaml_load_typed(schema=ScenarioSpec, data=scenario.text, retain_map_defaults=False)
+    for role, name in (("initial", initial), ("replan", replan)):
+        if name is None or getattr(spec.solvers, role).solver == name:
+            continue
+        replacement = _default_initial_solver() if name == "ipopt" else SolverSpec(name, {})
+        check_solver(f"--{role}-solver", replacement)
+        setattr(spec.solvers, role, replacement)
+    if initial is None and replan is None:
+        return scenario
+    return parse_scenario(yaml_dump_typed(spec), name=scenario.name)
+
+
+def check_solver(where: str, spec: SolverSpec) -> None:
+    """A known solver whose options it takes: Ipopt's and SNOPT's probed by one
+    solve; ``sqp``/``rti``'s own options checked for type and range.
+
+    Raises:
+        ScenarioError: naming ``where`` (e.g. ``solvers.replan``) and the option.
+    """
+    if spec.solver not in SOLVERS:
+        raise ScenarioError(f"{where}.solver: {spec.solver!r} not in {SOLVERS}")
+    if spec.solver not in ("sqp", "rti"):
+        problem = solver_option_problem(spec.solver, tuple(sorted(spec.options.items())))
+        if problem:
+            raise ScenarioError(f"{where}.options: {problem}")
+        return
+    options = spec.options
+    if "max_iterations" in options:
+        value = options["max_iterations"]
+        if spec.solver == "rti":
+            raise ScenarioError(f"{where}.options.max_iterations: rti takes exactly one "
+                                "iteration; use solver sqp for more")
+        if not (isinstance(value, int) and value >= 1):
+            raise ScenarioError(
+                f"{where}.options.max_iterations: must be an integer >= 1, got {value!r}")
+    for key in ("tolerance",):
+        if key in options and not (isinstance(options[key], (int, float))
+                                   and options[key] > 0):
+            raise ScenarioError(f"{where}.options.{key}: must be > 0, got {options[key]!r}")
+    if "backtracks" in options and not (isinstance(options["backtracks"], int)
+                                        and options["backtracks"] >= 0):
+        raise ScenarioError(f"{where}.options.backtracks: must be an integer >= 0, "
+                            f"got {options['backtracks']!r}")
+    if options.get("qp_solver", QP_SOLVERS[0]) not in QP_SOLVERS:
+        raise ScenarioError(f"{where}.options.qp_solver: {options['qp_solver']!r} not in "
+                            f"{QP_SOLVERS}")
 
 
 def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:

@@ -2,9 +2,11 @@
 
 Only plain data crosses process (and machine) boundaries: the scenario's YAML
 text and hash, and a RunSpec of primitives. Each worker rebuilds the scenario
-from the text (cached per process) and lets ``simulate`` build a fresh Drake
-diagram, so no Drake object is ever pickled and a remote Dask worker needs
-nothing but the installed package.
+from the text (cached per process) and builds each closed-loop Diagram once
+per (scenario, algorithm, overrides) and thread; a run sets eps and the noise
+seed in a fresh context of it, which gives the numbers of a fresh build. No
+Drake object is ever pickled and a remote Dask worker needs nothing but the
+installed package.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
+import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -21,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from tlqr_drake.core.scenario import parse_scenario
-from tlqr_drake.diagrams.simulate import simulate
+from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop, check_run_arguments
+from tlqr_drake.diagrams.simulate import run_closed_loop
 from tlqr_drake.montecarlo.grid import RunSpec
 from tlqr_drake.montecarlo.store import RunRecord
 
@@ -94,9 +98,35 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
                      noise_sha256=noise_sha256)
 
 
+class ClosedLoopCache:
+    """Built closed loops per (thread, scenario, algorithm, overrides).
+
+    eps and the seed are not part of the key: they are set per run in a fresh
+    context. Each thread builds its own (the planner inside a Diagram is not
+    shared across threads).
+    """
+
+    def __init__(self):
+        self._local = threading.local()
+
+    def get(self, scenario: Any, algorithm: str, epsilon: float, seed: int,
+            **overrides: Any) -> ClosedLoop:
+        loops = self._local.__dict__.setdefault("loops", {})
+        key = (scenario, algorithm, tuple(sorted(overrides.items())))
+        if key not in loops:
+            loops[key] = build_closed_loop(scenario, algorithm, epsilon, seed, **overrides)
+        return loops[key]
+
+
+#: This process's built closed loops.
+LOOPS = ClosedLoopCache()
+
+
 def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
-    """One closed-loop run (a seam the executor tests replace)."""
-    return simulate(scenario, algorithm, epsilon, seed, **overrides)
+    """One closed-loop run on this thread's cached Diagram (a seam tests replace)."""
+    check_run_arguments(epsilon, seed)
+    loop = LOOPS.get(scenario, algorithm, epsilon, seed, **overrides)
+    return run_closed_loop(loop, epsilon, seed)
 
 
 def noise_digest(noise: np.ndarray) -> str:

@@ -1,0 +1,74 @@
+"""One Diagram per (scenario, algorithm) per worker thread: the numbers of a fresh build."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from tlqr_drake.core.scenario import with_solvers
+from tlqr_drake.diagrams.closed_loop import shared_planner
+from tlqr_drake.diagrams.simulate import simulate
+from tlqr_drake.montecarlo import worker
+from tlqr_drake.montecarlo.executors import make_executor
+from tlqr_drake.montecarlo.store import ResultsStore
+from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
+
+NO_OVERRIDES = {"threshold": None, "control_horizon": None}
+
+
+@pytest.mark.parametrize("algorithm", ["tlqr2", "mpc-sh"])
+def test_a_reused_diagram_gives_the_numbers_of_a_fresh_build(car, algorithm):
+    runs = [(0.2, 4), (0.9, 17), (0.0, 4), (0.5, 99)]  # eps and seed change between runs
+    reused = [worker._simulate(car, algorithm, e, s, **NO_OVERRIDES) for e, s in runs]
+    assert worker.LOOPS.get(car, algorithm, 0.3, 1, **NO_OVERRIDES) is worker.LOOPS.get(
+        car, algorithm, 0.7, 2, **NO_OVERRIDES)
+    for (epsilon, seed), result in zip(runs, reused):
+        fresh = simulate(car, algorithm, epsilon, seed)
+        assert (result.epsilon, result.seed) == (epsilon, seed)
+        np.testing.assert_array_equal(result.states, fresh.states)
+        np.testing.assert_array_equal(result.noise, fresh.noise)
+        assert result.J == fresh.J and result.replan_steps == fresh.replan_steps
+    # eps really is applied per run: the noise scales with it.
+    assert np.abs(reused[1].noise).max() > 3 * np.abs(reused[0].noise).max()
+    assert np.abs(reused[2].noise).max() == 0.0
+
+
+def test_threads_get_planners_of_their_own(car):
+    found = {}
+
+    def record(name):
+        found[name] = shared_planner(car)
+
+    threads = [threading.Thread(target=record, args=(k,)) for k in range(2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert found[0] is not found[1]
+    assert shared_planner(car) is shared_planner(car)
+    assert shared_planner(car) not in (found[0], found[1])
+
+
+def _stored(path):
+    with ResultsStore(path, readonly=True) as store:
+        return {(r["algorithm"], r["epsilon"], r["run"]): (r["J"], r["replans"],
+                                                           r["noise_sha256"])
+                for r in store.runs()}
+
+
+def test_dask_with_two_threads_per_worker_stores_the_pool_numbers(car, tmp_path):
+    from distributed import LocalCluster
+
+    scenario = with_solvers(car, replan="rti")
+    request = SweepRequest(algorithms=["tlqr2", "mpc"], epsilons=[0.8], runs=3,
+                           base_seed=2)
+    with make_executor(workers=1) as (executor, _):
+        run_sweep(scenario, request, tmp_path / "pool.sqlite", executor, progress=False)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        with make_executor(scheduler=cluster.scheduler_address) as (executor, _):
+            outcome = run_sweep(scenario, request, tmp_path / "dask.sqlite", executor,
+                                progress=False)
+    assert outcome.statuses == {"ok": 6}
+    pool, dask = _stored(tmp_path / "pool.sqlite"), _stored(tmp_path / "dask.sqlite")
+    assert len(pool) == 6 and pool == dask

@@ -1,0 +1,112 @@
+"""Derivatives of a robot's step and of the cost penalties, batched over a horizon.
+
+A robot contributes only its step function, written with numpy operations that
+act element-wise. Handing it "batched scalars" (an object array whose entries
+are 1-D arrays, one value per sample) evaluates it once for a whole horizon and
+every derivative direction at the same time. Derivatives come from the complex
+step f'(z) = Im f(z + i h) / h, exact to rounding for the analytic functions the
+models use (no subtractive cancellation, unlike finite differences), and checked
+against Drake's AutoDiffXd by the tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tlqr_drake.core import costs
+from tlqr_drake.core.scenario import Scenario
+
+#: The complex step h: tiny, since nothing is subtracted.
+COMPLEX_STEP = 1e-20
+#: Relative real step of the central difference over complex-step gradients
+#: that gives the penalties' Hessians (error ~ step^2).
+HESSIAN_STEP = 1e-5
+
+
+def batched_scalars(values: np.ndarray) -> np.ndarray:
+    """An object array over the trailing axes of ``values`` (N, *shape).
+
+    Entry ``[i, ...]`` is the 1-D array ``values[:, i, ...]``: code written for
+    one sample (``x[0] * np.cos(x[2])``) then computes all N samples at once.
+    """
+    out = np.empty(values.shape[1:], dtype=object)
+    if values.ndim == 2:
+        out[:] = list(values.T)
+    else:
+        for index in np.ndindex(*values.shape[1:]):
+            out[index] = values[(slice(None),) + index]
+    return out
+
+
+def _stack(outputs, size: int) -> np.ndarray:
+    """(N, k) from a step's k outputs, each an (N,) array or a constant."""
+    array = np.asarray(outputs)
+    if array.dtype != object and array.ndim == 2 and array.shape[1] == size:
+        return array.T
+    return np.stack([np.broadcast_to(np.asarray(o), (size,)) for o in outputs], axis=1)
+
+
+def batched_step(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    """x_next for N samples at once: states (N, n), controls (N, m) -> (N, n)."""
+    out = scenario.model.step(batched_scalars(states), batched_scalars(controls),
+                              scenario.parameters, scenario.dt)
+    return _stack(out, len(states))
+
+
+def step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """f, A = df/dx and B = df/du at N points in one call of the step function.
+
+    Args:
+        states: (N, n), controls: (N, m).
+    Returns:
+        f (N, n), A (N, n, n), B (N, n, m).
+    """
+    N, n = states.shape
+    k = n + controls.shape[1]
+    z = np.concatenate([states, controls], axis=1)
+    probes = (z[:, None, :] + 1j * COMPLEX_STEP * np.eye(k)[None]).reshape(N * k, k)
+    out = batched_step(scenario, probes[:, :n], probes[:, n:]).reshape(N, k, n)
+    jacobian = out.imag.transpose(0, 2, 1) / COMPLEX_STEP
+    return out.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:]
+
+
+def penalty_values(scenario: Scenario, team_states: np.ndarray) -> np.ndarray:
+    """costs.penalties at N team configurations (N, M, n) -> (N,)."""
+    value = costs.penalties(batched_scalars(team_states), scenario)
+    return np.broadcast_to(np.asarray(value), (len(team_states),))
+
+
+def _penalty_gradients(scenario: Scenario, flat: np.ndarray, shape: tuple) -> np.ndarray:
+    N, k = flat.shape
+    probes = (flat[:, None, :] + 1j * COMPLEX_STEP * np.eye(k)[None]).reshape((N * k,) + shape)
+    return penalty_values(scenario, probes).imag.reshape(N, k) / COMPLEX_STEP
+
+
+def penalty_derivatives(scenario: Scenario, team_states: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Value, gradient and Hessian of the penalties at N team configurations.
+
+    Args:
+        team_states: (N, M, n).
+    Returns:
+        value (N,), gradient (N, M n), Hessian (N, M n, M n) (symmetrized).
+    """
+    N, shape = len(team_states), team_states.shape[1:]
+    k = int(np.prod(shape))
+    flat = team_states.reshape(N, k)
+    value = penalty_values(scenario, team_states)
+    gradient = _penalty_gradients(scenario, flat, shape)
+    h = HESSIAN_STEP * np.maximum(1.0, np.abs(flat))  # (N, k)
+    shifts = np.eye(k)[None] * h[:, :, None]  # (N, k, k): row j moves coordinate j
+    plus = _penalty_gradients(scenario, (flat[:, None, :] + shifts).reshape(N * k, k), shape)
+    minus = _penalty_gradients(scenario, (flat[:, None, :] - shifts).reshape(N * k, k), shape)
+    hessian = (plus - minus).reshape(N, k, k) / (2 * h[:, :, None])
+    return value, gradient, 0.5 * (hessian + hessian.transpose(0, 2, 1))
+
+
+def convexified(hessians: np.ndarray) -> np.ndarray:
+    """Each symmetric (k, k) block with its negative eigenvalues set to zero."""
+    values, vectors = np.linalg.eigh(hessians)
+    return np.einsum("nij,nj,nkj->nik", vectors, np.maximum(values, 0.0), vectors)
+

@@ -1,0 +1,329 @@
+"""SQP and real-time-iteration (RTI) solves of the planner's OCP, through a QP.
+
+The QP of one horizon is built once from the nonlinear program (NLP) of the same
+horizon and updated in place. It shares the NLP's quadratic and linear cost
+evaluators and its bound and linear constraints (so bounds set on the NLP for a
+solve, and any quadratic cost term added to the NLP, are seen here too); the
+dynamics become one sparse linear equality, refreshed from a batched
+linearization of the step function; the non-convex penalties become
+convexified second-order models, one per stage.
+
+Iterates stay dynamically feasible: each QP gives a control step, and a
+backtracking search over the rolled-out trajectory's cost (the NLP's own
+objective) picks its length. ``sqp`` iterates to a tolerance; ``rti`` takes one
+step from the warm start (the shifted previous plan), the real-time iteration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sparse
+from pydrake.solvers import (ClarabelSolver, LinearCost, MathematicalProgram, OsqpSolver,
+                             QuadraticCost, SolverOptions)
+
+from tlqr_drake.core.jacobians import (batched_step, convexified, penalty_derivatives,
+                                       penalty_values, step_jacobians)
+from tlqr_drake.core.limits import constrain_sequence
+from tlqr_drake.core.scenario import Scenario
+
+#: Drake QP solvers by option value ``qp_solver`` (scenario.QP_SOLVERS).
+QP_SOLVER_CLASSES = {"clarabel": ClarabelSolver, "osqp": OsqpSolver}
+#: Description prefix of the NLP's penalty costs (see planner._Program).
+PENALTY_PREFIX = "penalties"
+DYNAMICS_PREFIX = "dynamics"
+
+
+class SqpFailure(RuntimeError):
+    """A QP failed or no step length lowered the cost; carries a status."""
+
+    def __init__(self, message: str, status: str):
+        super().__init__(message)
+        self.status = status
+
+
+@dataclass(frozen=True)
+class SqpSettings:
+    """How the QP family iterates.
+
+    Attributes:
+        max_iterations: QPs per solve (1 is the real-time iteration).
+        tolerance: stop when no control moves more than this (in its units)
+            or the cost falls by less than ``tolerance`` relative.
+        backtracks: step halvings tried before a step is rejected.
+        qp_solver: ``clarabel`` or ``osqp``.
+        qp_options: passed to the QP solver's SolverOptions as given.
+    """
+
+    max_iterations: int
+    tolerance: float = 1e-8
+    backtracks: int = 8
+    qp_solver: str = "clarabel"
+    qp_options: tuple[tuple[str, float | int | str], ...] = ()
+
+
+class QpProgram:
+    """The QP of one horizon, built once from that horizon's NLP program.
+
+    Args:
+        scenario: the validated scenario.
+        nlp: the planner's program of this horizon (``x``, ``u``, ``prog``).
+    """
+
+    def __init__(self, scenario: Scenario, nlp):
+        self.scenario = scenario
+        self.nlp = nlp
+        H, M, n = nlp.x.shape[0] - 1, nlp.x.shape[1], nlp.x.shape[2]
+        m = nlp.u.shape[2]
+        prog = MathematicalProgram()
+        self.x = prog.NewContinuousVariables((H + 1) * M * n, "x").reshape(H + 1, M, n)
+        self.u = prog.NewContinuousVariables(H * M * m, "u").reshape(H, M, m)
+        self.prog = prog
+        self.variables = np.concatenate([self.x.ravel(), self.u.ravel()])
+        nlp_order = nlp.prog.FindDecisionVariableIndices(
+            np.concatenate([nlp.x.ravel(), nlp.u.ravel()]))
+        if list(nlp_order) != list(range(len(self.variables))):
+            raise ValueError("the NLP's decision variables must be its x then its u")
+
+        def mine(binding):
+            return self.variables[nlp.prog.FindDecisionVariableIndices(binding.variables())]
+
+        # Quadratic and linear costs: the NLP's own evaluators, shared.
+        self.costs = []
+        self.penalty_steps: list[int] = []  # the steps whose states the NLP penalizes
+        for binding in nlp.prog.GetAllCosts():
+            evaluator = binding.evaluator()
+            name = evaluator.get_description()
+            if isinstance(evaluator, (QuadraticCost, LinearCost)):
+                self.costs.append(prog.AddCost(evaluator, mine(binding)))
+            elif name.startswith(PENALTY_PREFIX):
+                self.penalty_steps.append(_step_of(name))
+            else:
+                raise ValueError(f"solvers: cost {name!r} is neither quadratic nor a "
+                                 "penalty; the QP solvers cannot model it")
+        # Bounds and linear constraints, shared; the dynamics are replaced.
+        for binding in (list(nlp.prog.bounding_box_constraints())
+                        + list(nlp.prog.linear_constraints())
+                        + list(nlp.prog.linear_equality_constraints())):
+            evaluator = binding.evaluator()
+            if not evaluator.get_description().startswith(DYNAMICS_PREFIX):
+                prog.AddConstraint(evaluator, mine(binding))
+        for binding in nlp.prog.generic_constraints():
+            name = binding.evaluator().get_description()
+            if not name.startswith(DYNAMICS_PREFIX):
+                raise ValueError(f"solvers: constraint {name!r} is not linear; "
+                                 "the QP solvers cannot model it")
+        self._dynamics_pattern(H, M, n, m)
+        self.dynamics = prog.AddLinearEqualityConstraint(
+            self._matrix(np.zeros((H, M, n, n)), np.zeros((H, M, n, m))),
+            np.zeros(H * M * n), self.variables)
+        self.dynamics.evaluator().set_description("dynamics_linearized")
+        self.penalty_steps.sort()
+        self.penalty_models = []
+        if self.penalty_steps:
+            k = M * n
+            for t in self.penalty_steps:
+                binding = prog.AddQuadraticCost(np.zeros((k, k)), np.zeros(k), 0.0,
+                                                self.x[t].ravel(), is_convex=True)
+                binding.evaluator().set_description(f"penalty_model[t={t}]")
+                self.penalty_models.append(binding)
+
+        def terms(bindings):
+            return [(b.evaluator(), np.array(prog.FindDecisionVariableIndices(b.variables())))
+                    for b in bindings]
+
+        self._shared_terms = terms(self.costs)
+        self._all_terms = terms(self.costs + self.penalty_models)
+
+    def _dynamics_pattern(self, H: int, M: int, n: int, m: int) -> None:
+        """The fixed sparsity of rows x[t+1] - A_t x[t] - B_t u[t] (t, agent, i)."""
+        t = np.arange(H)[:, None, None, None]
+        j = np.arange(M)[None, :, None, None]
+        i = np.arange(n)[None, None, :, None]
+        row = (t * M + j) * n + i
+        num_x = (H + 1) * M * n
+        rows = np.concatenate([
+            row.ravel(), np.broadcast_to(row, (H, M, n, n)).ravel(),
+            np.broadcast_to(row, (H, M, n, m)).ravel()])
+        cols = np.concatenate([
+            (((t + 1) * M + j) * n + i).ravel(),
+            np.broadcast_to((t * M + j) * n + np.arange(n), (H, M, n, n)).ravel(),
+            np.broadcast_to(num_x + (t * M + j) * m + np.arange(m), (H, M, n, m)).ravel()])
+        self._shape = (H * M * n, len(self.variables))
+        slots = sparse.coo_matrix((np.arange(1.0, len(rows) + 1), (rows, cols)),
+                                  shape=self._shape).tocsc()
+        self._slot_order = slots.data.astype(int) - 1
+        self._indices, self._indptr = slots.indices, slots.indptr
+        self._ones = np.ones(H * M * n)
+
+    def _matrix(self, A: np.ndarray, B: np.ndarray) -> sparse.csc_matrix:
+        values = np.concatenate([self._ones, -A.ravel(), -B.ravel()])
+        return sparse.csc_matrix((values[self._slot_order], self._indices, self._indptr),
+                                 shape=self._shape)
+
+    def linearize_at(self, states: np.ndarray, controls: np.ndarray) -> None:
+        """Refresh the dynamics rows and the penalty models about (states, controls).
+
+        Args:
+            states: (H + 1, M, n), controls: (H, M, m).
+        """
+        H, M, n = states.shape[0] - 1, states.shape[1], states.shape[2]
+        m = controls.shape[2]
+        f, A, B = step_jacobians(self.scenario, states[:-1].reshape(-1, n),
+                                 controls.reshape(-1, m))
+        A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
+        offset = (f.reshape(H, M, n) - np.einsum("tjik,tjk->tji", A, states[:-1])
+                  - np.einsum("tjik,tjk->tji", B, controls))
+        self.dynamics.evaluator().UpdateCoefficients(self._matrix(A, B), offset.ravel())
+        if self.penalty_models:
+            penalized = states[self.penalty_steps]
+            _, gradient, hessian = penalty_derivatives(self.scenario, penalized)
+            hessian = convexified(hessian)
+            flat = penalized.reshape(len(penalized), -1)
+            linear = gradient - np.einsum("tij,tj->ti", hessian, flat)
+            for k, binding in enumerate(self.penalty_models):
+                binding.evaluator().UpdateCoefficients(hessian[k], linear[k], 0.0,
+                                                       is_convex=True)
+
+    def _sum(self, terms, z: np.ndarray) -> float:
+        # One Eval per term: EvalBindings' list conversion is not thread-safe
+        # in pybind11 (two threads' calls can fail with a TypeError).
+        return float(sum(evaluator.Eval(z[index])[0] for evaluator, index in terms))
+
+    def model_value(self, z: np.ndarray) -> float:
+        """The QP's objective at z (the penalty models without their constants)."""
+        return self._sum(self._all_terms, z)
+
+    def objective(self, states: np.ndarray, controls: np.ndarray) -> float:
+        """The NLP's objective at a trajectory: shared cost terms plus penalties."""
+        z = np.concatenate([states.ravel(), controls.ravel()])
+        total = self._sum(self._shared_terms, z)
+        if self.penalty_steps:
+            total += float(np.sum(penalty_values(self.scenario, states[self.penalty_steps])))
+        return total
+
+
+def _step_of(description: str) -> int:
+    """The step k of a stage cost named like ``penalties[t=k]``."""
+    try:
+        return int(description.split("t=", 1)[1].split("]", 1)[0])
+    except (IndexError, ValueError):
+        raise ValueError(f"solvers: cost {description!r} does not name its step "
+                         "(penalties[t=k])") from None
+
+
+def rollout_batched(scenario: Scenario, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    """Noise-free team states (H + 1, M, n), all agents in one step call per step."""
+    states = np.empty((len(controls) + 1,) + x0.shape)
+    states[0] = x0
+    model, p, dt = scenario.model, scenario.parameters, scenario.dt
+    for t, u in enumerate(controls):
+        if len(x0) == 1:  # one agent: the plain call is cheaper than batching
+            states[t + 1, 0] = model.step(states[t, 0], u[0], p, dt)
+        else:
+            states[t + 1] = batched_step(scenario, states[t], u)
+    return states
+
+
+class SqpSolver:
+    """Solves a QpProgram by SQP iterations (one of them: RTI).
+
+    Args:
+        settings: iterations, tolerance and QP solver.
+    """
+
+    def __init__(self, settings: SqpSettings):
+        if settings.qp_solver not in QP_SOLVER_CLASSES:
+            raise ValueError(f"solvers: qp_solver {settings.qp_solver!r} not in "
+                             f"{sorted(QP_SOLVER_CLASSES)}")
+        self.settings = settings
+        self.solver = QP_SOLVER_CLASSES[settings.qp_solver]()
+        self.options = SolverOptions()
+        for key, value in settings.qp_options:
+            self.options.SetOption(self.solver.solver_id(), key, value)
+
+    def solve(self, qp: QpProgram, x0: np.ndarray, u_prev: np.ndarray,
+              guess_controls: np.ndarray) -> tuple[np.ndarray, int]:
+        """Controls (H, M, m) and the number of QPs solved.
+
+        The NLP's bounds (x_0, the first rate limit) must already be set for
+        this solve: the QP shares them.
+
+        Raises:
+            SqpFailure: a QP failed, or no step length lowered the cost.
+        """
+        s, settings = qp.scenario, self.settings
+        controls = constrain_sequence(guess_controls, u_prev, s.control_lower,
+                                      s.control_upper, s.rate_limit)
+        states = rollout_batched(s, x0, controls)
+        cost = qp.objective(states, controls)
+        for iteration in range(1, settings.max_iterations + 1):
+            qp.linearize_at(states, controls)
+            guess = np.concatenate([states.ravel(), controls.ravel()])
+            result = self.solver.Solve(qp.prog, guess, self.options)
+            if not result.is_success():
+                status = str(result.get_solution_result())
+                raise SqpFailure(f"QP {iteration} failed: {status}", status)
+            step = result.GetSolution(qp.u.ravel()).reshape(controls.shape) - controls
+            # The warm start is feasible for the QP and its model is exact
+            # there, so this is the decrease the QP predicts.
+            predicted = qp.model_value(guess) - result.get_optimal_cost()
+            if predicted <= settings.tolerance * abs(cost):
+                break  # stationary to the tolerance: nothing left to gain
+            alpha = 1.0
+            for _ in range(settings.backtracks + 1):
+                # A convex combination of two feasible plans: feasible (to the
+                # QP's tolerance; the planner projects the final plan).
+                trial = controls + alpha * step
+                trial_states = rollout_batched(s, x0, trial)
+                trial_cost = qp.objective(trial_states, trial)
+                if trial_cost <= cost + 1e-12 * abs(cost):
+                    break
+                alpha *= 0.5
+            else:
+                if iteration == 1:
+                    raise SqpFailure(
+                        f"step rejected: the QP predicted a decrease of {predicted:.3g} "
+                        f"but no step length in {settings.backtracks + 1} halvings "
+                        "lowered the cost", "StepRejected")
+                break
+            moved = alpha * float(np.abs(step).max())
+            decrease = cost - trial_cost
+            controls, states, cost = trial, trial_states, trial_cost
+            if moved <= settings.tolerance or decrease <= settings.tolerance * abs(cost):
+                break
+        return controls, iteration
+
+
+#: Option keys the QP family reads itself; any other key goes to the QP solver.
+SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver")
+#: Clarabel's tolerances under ``sqp`` unless the scenario sets them.
+SQP_CLARABEL_TOLERANCES = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+#: ``sqp``'s iteration limit unless the scenario gives one.
+DEFAULT_MAX_ITERATIONS = 100
+
+
+def sqp_settings(name: str, options: dict, max_iterations: int | None) -> SqpSettings:
+    """Settings from a scenario's solver options (already validated by the scenario).
+
+    Args:
+        name: ``sqp`` or ``rti`` (for messages).
+        options: the ``solvers.<role>.options`` mapping.
+        max_iterations: fixed by the family (1 for ``rti``), or None to read
+            the ``max_iterations`` option.
+    """
+    own = {k: v for k, v in options.items() if k in SQP_OPTION_KEYS}
+    qp_options = {k: v for k, v in options.items() if k not in SQP_OPTION_KEYS}
+    qp_solver = str(own.get("qp_solver", SqpSettings.qp_solver))
+    if max_iterations is None and qp_solver == "clarabel":
+        # Iterating to the optimum needs QPs tighter than Clarabel's 1e-8:
+        # the quadrotor otherwise stalls near 1e-6 of the optimal cost.
+        qp_options = {**SQP_CLARABEL_TOLERANCES, **qp_options}
+    if max_iterations is not None and "max_iterations" in own:
+        raise ValueError(f"solvers: {name} takes exactly one iteration; drop max_iterations")
+    return SqpSettings(
+        max_iterations=int(own.get("max_iterations", max_iterations or DEFAULT_MAX_ITERATIONS)),
+        tolerance=float(own.get("tolerance", SqpSettings.tolerance)),
+        backtracks=int(own.get("backtracks", SqpSettings.backtracks)),
+        qp_solver=qp_solver, qp_options=tuple(qp_options.items()))
