@@ -1,6 +1,6 @@
 """The QP solver family: sqp reaches the NLP optimum, rti replans, failures are kept."""
 
-import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -8,23 +8,26 @@ import pytest
 from oracle import run_algorithm_1
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import NominalPlanner, PlanningError
-from tlqr_drake.core.scenario import ScenarioError, SolverSpec, list_scenarios, load_scenario
+from tlqr_drake.cli import main
+from tlqr_drake.core.scenario import (ScenarioError, SolverSpec, check_solver, list_scenarios,
+                                      load_scenario, parse_scenario, with_solvers)
 from tlqr_drake.diagrams.closed_loop import shared_planner
 from tlqr_drake.diagrams.simulate import simulate
 
 
-def with_solvers(scenario, initial=None, replan=None):
-    solvers = scenario.solvers
-    return dataclasses.replace(scenario, solvers=dataclasses.replace(
-        solvers, initial=initial or solvers.initial, replan=replan or solvers.replan))
+def solved_by(scenario, initial=None, replan=None):
+    """The scenario with these SolverSpecs for its roles (a text variant)."""
+    return scenario.replace(solvers={
+        role: {"solver": spec.solver, "options": dict(spec.options)}
+        for role, spec in (("initial", initial), ("replan", replan)) if spec is not None})
 
 
 @pytest.mark.parametrize("name", list_scenarios())
 def test_sqp_reaches_the_snopt_nominal_cost(name):
     scenario = load_scenario(name)
-    snopt = NominalPlanner(with_solvers(scenario, SolverSpec("snopt", {}))).nominal(
+    snopt = NominalPlanner(solved_by(scenario, SolverSpec("snopt", {}))).nominal(
         feedback=False)
-    sqp = NominalPlanner(with_solvers(scenario, SolverSpec("sqp", {}))).nominal(
+    sqp = NominalPlanner(solved_by(scenario, SolverSpec("sqp", {}))).nominal(
         feedback=False)
     assert sqp.solver == "sqp"
     assert sqp.cost == pytest.approx(snopt.cost, rel=1e-6)
@@ -33,7 +36,7 @@ def test_sqp_reaches_the_snopt_nominal_cost(name):
 def test_sqp_sees_a_quadratic_cost_added_to_the_nonlinear_program(car):
     # A term any later feature adds to the NLP (e.g. a terminal cost) reaches
     # every solver, since the QP shares the NLP's cost evaluators.
-    planners = {name: NominalPlanner(with_solvers(car, SolverSpec(name, {})))
+    planners = {name: NominalPlanner(solved_by(car, SolverSpec(name, {})))
                 for name in ("snopt", "sqp")}
     target = car.goals[0] + np.array([-1.0, 0.5, 0.0, 0.0])
     for planner in planners.values():
@@ -42,7 +45,7 @@ def test_sqp_sees_a_quadratic_cost_added_to_the_nonlinear_program(car):
         program.prog.AddQuadraticErrorCost(W, target, program.x[-1, 0])
     plans = {name: p.nominal(feedback=False) for name, p in planners.items()}
     assert plans["sqp"].cost == pytest.approx(plans["snopt"].cost, rel=1e-6)
-    plain = NominalPlanner(with_solvers(car, SolverSpec("sqp", {}))).nominal(feedback=False)
+    plain = NominalPlanner(solved_by(car, SolverSpec("sqp", {}))).nominal(feedback=False)
     # The extra term moved the end point towards its target.
     end = plans["sqp"].states[-1, 0, :2]
     assert np.linalg.norm(end - target[:2]) < np.linalg.norm(
@@ -50,14 +53,14 @@ def test_sqp_sees_a_quadratic_cost_added_to_the_nonlinear_program(car):
 
 
 def test_rti_mpc_without_noise_reproduces_the_nominal(car):
-    result = simulate(with_solvers(car, replan=SolverSpec("rti", {})), "mpc", 0.0, seed=1)
+    result = simulate(solved_by(car, replan=SolverSpec("rti", {})), "mpc", 0.0, seed=1)
     assert result.J / result.Jbar == pytest.approx(1.0, abs=1e-6)
     assert len(result.replan_steps) == car.horizon and not result.solver_failures
 
 
 @pytest.mark.parametrize("name", ["mpc", "tlqr2", "mpc-sh"])
 def test_rti_diagram_matches_plain_numpy_algorithm_1(car, name):
-    scenario = with_solvers(car, replan=SolverSpec("rti", {}))
+    scenario = solved_by(car, replan=SolverSpec("rti", {}))
     result = simulate(scenario, name, 0.3, seed=11)
     oracle = run_algorithm_1(scenario, ALGORITHMS[name], 0.3, result.noise,
                              shared_planner(scenario))
@@ -70,15 +73,15 @@ def test_rti_diagram_matches_plain_numpy_algorithm_1(car, name):
 
 
 def test_rti_stays_close_to_snopt_mpc_under_noise(car):
-    snopt = simulate(with_solvers(car, replan=SolverSpec("snopt", {})), "mpc", 0.4, seed=2)
-    rti = simulate(with_solvers(car, replan=SolverSpec("rti", {})), "mpc", 0.4, seed=2)
+    snopt = simulate(solved_by(car, replan=SolverSpec("snopt", {})), "mpc", 0.4, seed=2)
+    rti = simulate(solved_by(car, replan=SolverSpec("rti", {})), "mpc", 0.4, seed=2)
     np.testing.assert_array_equal(rti.noise, snopt.noise)
     assert rti.J / rti.Jbar == pytest.approx(snopt.J / snopt.Jbar, rel=0.01)
     assert {e.step for e in rti.plan_events} == set(range(car.horizon))
 
 
 def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
-    scenario = with_solvers(car, replan=SolverSpec("rti", {"max_iter": 1}))
+    scenario = solved_by(car, replan=SolverSpec("rti", {"max_iter": 1}))
     planner = NominalPlanner(scenario)
     nominal = planner.nominal(feedback=False)
     x = nominal.states[5] + np.array([[0.0, 0.2, 0.0, 0.0]])
@@ -99,23 +102,19 @@ def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
     ({"tolerance": -1.0}, "solvers.replan.options.tolerance: must be > 0"),
 ])
 def test_bad_qp_family_options_name_the_field(options, message):
-    from tlqr_drake.core.scenario import check_solver
-
     with pytest.raises(ScenarioError, match=message.replace("(", r"\(")):
         check_solver("solvers.replan", SolverSpec("rti", options))
 
 
 def test_sqp_iteration_limit_is_read_from_the_options(car):
-    planner = NominalPlanner(with_solvers(car, SolverSpec("sqp", {"max_iterations": 2})))
+    planner = NominalPlanner(solved_by(car, SolverSpec("sqp", {"max_iterations": 2})))
     two = planner.nominal(feedback=False)
-    full = NominalPlanner(with_solvers(car, SolverSpec("sqp", {}))).nominal(feedback=False)
+    full = NominalPlanner(solved_by(car, SolverSpec("sqp", {}))).nominal(feedback=False)
     # Two iterations from standing still are far from the optimum.
     assert two.cost > 2 * full.cost
 
 
 def test_solver_overrides_are_written_into_the_scenario_text(car):
-    from tlqr_drake.core.scenario import parse_scenario, with_solvers
-
     variant = with_solvers(car, initial="snopt", replan="rti")
     assert (variant.solvers.initial.solver, variant.solvers.replan.solver) == ("snopt", "rti")
     assert variant.solvers.initial.options == {}  # not Ipopt's SPRAL options
@@ -130,11 +129,6 @@ def test_solver_overrides_are_written_into_the_scenario_text(car):
 
 
 def test_the_command_line_replan_solver_reaches_the_run(car, tmp_path, capsys):
-    import json
-
-    from tlqr_drake.cli import main
-    from tlqr_drake.core.scenario import with_solvers
-
     assert main(["simulate", "--algorithm", "tlqr2", "--epsilon", "0.4", "--seed", "3",
                  "--replan-solver", "rti", "--json", "--plot", str(tmp_path / "a.png")]) == 0
     out = json.loads(capsys.readouterr().out)
