@@ -19,7 +19,7 @@ NO_OVERRIDES = {"threshold": None, "control_horizon": None}
 @pytest.mark.parametrize("algorithm", ["tlqr2", "mpc-sh"])
 def test_a_reused_diagram_gives_the_numbers_of_a_fresh_build(car, algorithm):
     runs = [(0.2, 4), (0.9, 17), (0.0, 4), (0.5, 99)]  # eps and seed change between runs
-    reused = [worker._simulate(car, algorithm, e, s, **NO_OVERRIDES) for e, s in runs]
+    reused = [worker.simulate(car, algorithm, e, s, **NO_OVERRIDES) for e, s in runs]
     assert worker.LOOPS.get(car, algorithm, 0.3, 1, **NO_OVERRIDES) is worker.LOOPS.get(
         car, algorithm, 0.7, 2, **NO_OVERRIDES)
     for (epsilon, seed), result in zip(runs, reused):

@@ -122,11 +122,16 @@ class ClosedLoopCache:
 LOOPS = ClosedLoopCache()
 
 
-def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
-    """One closed-loop run on this thread's cached Diagram (a seam tests replace)."""
+def simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
+    """One closed-loop run on this thread's cached Diagram (the numbers of a fresh build)."""
     check_run_arguments(epsilon, seed)
     loop = LOOPS.get(scenario, algorithm, epsilon, seed, **overrides)
     return run_closed_loop(loop, epsilon, seed)
+
+
+def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
+    """The run the worker makes, through the module's ``simulate`` (a seam tests replace)."""
+    return simulate(scenario, algorithm, epsilon, seed, **overrides)
 
 
 def noise_digest(noise: np.ndarray) -> str:
