@@ -4,6 +4,7 @@ import threading
 
 import numpy as np
 import pytest
+from pydrake.systems.primitives import Gain
 
 from tlqr_drake.core.scenario import with_solvers
 from tlqr_drake.diagrams.closed_loop import shared_planner
@@ -12,6 +13,7 @@ from tlqr_drake.montecarlo import worker
 from tlqr_drake.montecarlo.executors import make_executor
 from tlqr_drake.montecarlo.store import ResultsStore
 from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
+from tlqr_drake.systems.noise_scale import NoiseScale
 
 NO_OVERRIDES = {"threshold": None, "control_horizon": None}
 
@@ -72,3 +74,20 @@ def test_dask_with_two_threads_per_worker_stores_the_pool_numbers(car, tmp_path)
     assert outcome.statuses == {"ok": 6}
     pool, dask = _stored(tmp_path / "pool.sqlite"), _stored(tmp_path / "dask.sqlite")
     assert len(pool) == 6 and pool == dask
+
+
+def test_the_noise_gain_parameter_gives_drakes_gain_bit_for_bit(car):
+    rng = np.random.default_rng(0)
+    scale = NoiseScale(car.noise_scale, 0.3)
+    context = scale.CreateDefaultContext()
+    for epsilon in (0.05, 0.1, 0.7, 1.0):
+        gain = Gain(epsilon * car.noise_scale)
+        gain_context = gain.CreateDefaultContext()
+        scale.set_epsilon(context, epsilon)
+        for _ in range(50):
+            nu = rng.standard_normal(len(car.noise_scale))
+            gain.get_input_port().FixValue(gain_context, nu)
+            scale.get_standard_noise_input_port().FixValue(context, nu)
+            np.testing.assert_array_equal(
+                scale.get_actuator_noise_output_port().Eval(context),
+                gain.get_output_port().Eval(gain_context))
