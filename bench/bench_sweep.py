@@ -49,13 +49,12 @@ def throughput(scenario, request: SweepRequest, repeats: int,
             for name, options in (("1 worker", {"workers": 1}), ("2 workers", {"workers": 2})):
                 store = Path(folder) / f"{name}-{repeat}.sqlite"
                 times[name].append(time_sweep(scenario, request, store, **options))
-            if not dask:
-                continue
-            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                              host="127.0.0.1", dashboard_address=None) as cluster:
-                store = Path(folder) / f"dask-{repeat}.sqlite"
-                times["Dask 2 workers"].append(time_sweep(
-                    scenario, request, store, scheduler=cluster.scheduler_address))
+            if dask:
+                with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+                    store = Path(folder) / f"dask-{repeat}.sqlite"
+                    times["Dask 2 workers"].append(time_sweep(
+                        scenario, request, store, scheduler=cluster.scheduler_address))
             print(f"  repeat {repeat + 1}: " + ", ".join(
                 f"{n} {t[-1]:.1f} s" for n, t in times.items()), file=sys.stderr)
     return {name: runs / statistics.median(values) for name, values in times.items()}
