@@ -134,7 +134,11 @@ class QpProgram:
                     for b in bindings]
 
         self._shared_terms = terms(self.costs)
-        self._all_terms = terms(self.costs + self.penalty_models)
+        self._penalty_terms = terms(self.penalty_models)
+        # A shared quadratic cost may be made non-convex by a later update (the
+        # cost-to-go terminal): the QP then holds a convexified model in its place.
+        self._swaps = {index: None for index, b in enumerate(self.costs)
+                       if isinstance(b.evaluator(), QuadraticCost)}
 
     def _dynamics_pattern(self, H: int, M: int, n: int, m: int) -> None:
         """The fixed sparsity of rows x[t+1] - A_t x[t] - B_t u[t] (t, agent, i)."""
@@ -176,6 +180,7 @@ class QpProgram:
         offset = (f.reshape(H, M, n) - np.einsum("tjik,tjk->tji", A, states[:-1])
                   - np.einsum("tjik,tjk->tji", B, controls))
         self.dynamics.evaluator().UpdateCoefficients(self._matrix(A, B), offset.ravel())
+        self._convexify_shared(np.concatenate([states.ravel(), controls.ravel()]))
         if self.penalty_models:
             penalized = states[self.penalty_steps]
             _, gradient, hessian = penalty_derivatives(self.scenario, penalized)
@@ -186,6 +191,33 @@ class QpProgram:
                 binding.evaluator().UpdateCoefficients(hessian[k], linear[k], 0.0,
                                                        is_convex=True)
 
+    def _convexify_shared(self, z: np.ndarray) -> None:
+        """Swap each shared quadratic cost that is not convex now for its model at z."""
+        for index, model in self._swaps.items():
+            shared = self.costs[index]
+            evaluator, where = self._shared_terms[index]
+            if evaluator.is_convex():
+                if model is not None:
+                    self.prog.RemoveCost(model)
+                    self.costs[index] = self.prog.AddCost(evaluator, shared.variables())
+                    self._swaps[index] = None
+                continue
+            Q, b, c = evaluator.Q(), evaluator.b(), evaluator.c()
+            values, vectors = np.linalg.eigh(0.5 * (Q + Q.T))
+            convex = (vectors * np.maximum(values, 0.0)) @ vectors.T
+            at = z[where]
+            linear = b + (Q - convex) @ at
+            constant = c - 0.5 * at @ (Q - convex) @ at
+            if model is None:
+                self.prog.RemoveCost(shared)
+                model = self.prog.AddQuadraticCost(convex, linear, constant,
+                                                   shared.variables(), is_convex=True)
+                model.evaluator().set_description(
+                    evaluator.get_description() + " (convexified)")
+                self._swaps[index] = model
+            else:
+                model.evaluator().UpdateCoefficients(convex, linear, constant, is_convex=True)
+
     def _sum(self, terms, z: np.ndarray) -> float:
         # One Eval per term: EvalBindings' list conversion is not thread-safe
         # in pybind11 (two threads' calls can fail with a TypeError).
@@ -193,7 +225,10 @@ class QpProgram:
 
     def model_value(self, z: np.ndarray) -> float:
         """The QP's objective at z (the penalty models without their constants)."""
-        return self._sum(self._all_terms, z)
+        terms = [(model.evaluator(), self._shared_terms[i][1]) if model is not None
+                 else self._shared_terms[i] for i, model in self._swaps.items()]
+        others = [t for i, t in enumerate(self._shared_terms) if i not in self._swaps]
+        return self._sum(terms + others + self._penalty_terms, z)
 
     def objective(self, states: np.ndarray, controls: np.ndarray) -> float:
         """The NLP's objective at a trajectory: shared cost terms plus penalties."""
