@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tlqr_drake.core.algorithms import ALGORITHMS
-from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.core.scenario import SolverSpec, load_scenario
 from tlqr_drake.diagrams.closed_loop import shared_planner
 from tlqr_drake.diagrams.simulate import simulate
 
@@ -20,14 +20,22 @@ def test_registry_has_cost_to_go_variants_of_the_short_horizon_algorithms():
 
 @pytest.mark.parametrize("name", ["car", "car_trailers"])
 @pytest.mark.parametrize("control_horizon", [3, 7])
-def test_without_noise_mpc_sh_ctg_reproduces_the_full_nominal(name, control_horizon):
-    scenario = load_scenario(name)
+@pytest.mark.parametrize("replan_solver", ["snopt", "sqp"])
+def test_without_noise_mpc_sh_ctg_reproduces_the_full_nominal(name, control_horizon,
+                                                              replan_solver):
+    # Replans solved to convergence: the claim is about the short problems'
+    # optimum, not about a solver stopped after a fixed number of iterations.
+    scenario = load_scenario(name).replace(
+        solvers={"replan": SolverSpec(replan_solver, {})})
     goal = simulate(scenario, "mpc-sh", 0.0, 0, control_horizon=control_horizon)
     ctg = simulate(scenario, "mpc-sh-ctg", 0.0, 0, control_horizon=control_horizon)
     # The goal terminal makes short plans greedy; the cost-to-go one does not.
     assert goal.J / goal.Jbar > 1.03
     assert ctg.J / ctg.Jbar == pytest.approx(1.0, abs=1e-7)
-    np.testing.assert_allclose(ctg.states, ctg.nominal_states, atol=1e-4)  # SNOPT tolerance
+    # SNOPT's tolerance; SQP stops on a 1e-8 relative cost decrease, which on
+    # this flat optimum leaves the states up to a few 1e-4 away.
+    atol = {"snopt": 1e-4, "sqp": 1e-3}[replan_solver]
+    np.testing.assert_allclose(ctg.states, ctg.nominal_states, atol=atol)
     assert ctg.solver_failures == []
 
 

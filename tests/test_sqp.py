@@ -134,4 +134,4 @@ def test_the_command_line_replan_solver_reaches_the_run(car, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     expected = simulate(with_solvers(car, replan="rti"), "tlqr2", 0.4, 3)
     assert out["J"] == expected.J and out["replans"] == len(expected.replan_steps) > 0
-    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (SNOPT) replans
+    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (sqp, 2 iterations) replans

@@ -119,12 +119,10 @@ def _default_initial_solver() -> SolverSpec:
 
 
 def _default_replan_solver() -> SolverSpec:
-    # SNOPT stays the default. Two SQP iterations (solver sqp, max_iterations 2)
-    # met the quality bar on the car (MPC J/Jbar within 0.5% of SNOPT's at every
-    # eps, docs/performance.md) at a quarter of the step time, but with the
-    # cost-to-go terminal of short plans, whose quadratic can be non-convex, they
-    # reproduce the noise-free nominal only to 5e-7 (its tests ask 1e-7).
-    return SolverSpec("snopt", {})
+    # Two SQP iterations from the shifted plan: the fastest replan setting whose
+    # MPC J/Jbar stays within 0.5% of SNOPT's on the same noise (car, 100 runs
+    # at eps 0.1-1; one iteration, rti, misses it at eps >= 0.7). docs/performance.md.
+    return SolverSpec("sqp", {"max_iterations": 2})
 
 
 @dataclass
