@@ -22,6 +22,7 @@ from tlqr_drake.core.gains import design_gains, tpfc_cost_to_go
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlannerCache
 from tlqr_drake.core.scenario import Scenario, ScenarioError
 from tlqr_drake.systems.noise_scale import NoiseScale
+from tlqr_drake.core.triggers import check_trigger, make_trigger
 from tlqr_drake.systems.plan_coordinator import PlanCoordinator
 from tlqr_drake.systems.replan_trigger import ReplanTrigger
 from tlqr_drake.systems.robot import Robot
@@ -56,6 +57,7 @@ class ClosedLoop:
     noise_holds: list[ZeroOrderHold]
     running_cost: RunningCost
     cost_log: VectorLogSink
+    trigger: ReplanTrigger
     noise_scales: list[NoiseScale] = dataclasses.field(default_factory=list)
 
     def new_context(self, epsilon: float | None = None, seed: int | None = None) -> Context:
@@ -78,18 +80,22 @@ class ClosedLoop:
 
 
 def with_overrides(scenario: Scenario, threshold: float | None = None,
-                   control_horizon: int | None = None) -> Scenario:
-    """The scenario with J_thresh and/or H_c replaced, after checking them.
+                   control_horizon: int | None = None, trigger: str | None = None,
+                   trigger_scope: str | None = None) -> Scenario:
+    """The scenario with its trigger (rule, threshold, scope) and/or H_c replaced.
 
+    The trigger is checked by the registry (rule name, the threshold's range
+    for the rule, a scope the rule has): one ScenarioError naming the field.
     A changed value makes a variant through ``Scenario.replace`` (its text
     and hash follow); an unchanged one keeps the scenario itself.
     """
-    changes: dict = {}
-    if threshold is not None:
-        if not (threshold >= 0):
-            raise ScenarioError(f"threshold: J_thresh must be >= 0, got {threshold}")
-        if float(threshold) != scenario.trigger.threshold:
-            changes["trigger"] = {"threshold": float(threshold)}
+    current = scenario.trigger
+    wanted = {"rule": trigger, "threshold": None if threshold is None else float(threshold),
+              "scope": trigger_scope}
+    trigger_changes = {k: v for k, v in wanted.items()
+                       if v is not None and v != getattr(current, k)}
+    check_trigger(dataclasses.replace(current, **trigger_changes), scenario.num_agents)
+    changes: dict = {"trigger": trigger_changes} if trigger_changes else {}
     if control_horizon is not None:
         if int(control_horizon) != control_horizon or control_horizon < 1:
             raise ScenarioError(
@@ -162,7 +168,8 @@ def check_run_arguments(epsilon: float, seed: int) -> None:
 
 def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: float,
                       seed: int, *, threshold: float | None = None,
-                      control_horizon: int | None = None) -> ClosedLoop:
+                      control_horizon: int | None = None, trigger: str | None = None,
+                      trigger_scope: str | None = None) -> ClosedLoop:
     """Build the closed-loop Diagram of ``algorithm`` on ``scenario``.
 
     Args:
@@ -170,18 +177,20 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
         algorithm: a registry name (``tlqr``, ``tlqr2``, ``mpc``, ``mpc-sh``) or entry.
         epsilon: noise level; w = eps * u_max * N(0, I) on the actuators.
         seed: seeds the noise sources; equal seeds give equal noise for every algorithm.
-        threshold: overrides the scenario's J_thresh.
+        threshold: overrides the scenario's trigger threshold (J_thresh).
         control_horizon: overrides the scenario's H_c (MPC-SH's plan horizon).
+        trigger: overrides the trigger rule (``tlqr-drake triggers`` lists them).
+        trigger_scope: overrides the trigger's scope, ``team`` or ``agent``.
 
     Raises:
-        ValueError: bad algorithm, epsilon, seed, threshold or H_c (before
-            anything is solved).
+        ValueError: bad algorithm, epsilon, seed, trigger, threshold or H_c
+            (before anything is solved).
     """
     if not isinstance(algorithm, Algorithm):
         algorithm = get_algorithm(algorithm)
     check_run_arguments(epsilon, seed)
     base = scenario
-    scenario = with_overrides(scenario, threshold, control_horizon)
+    scenario = with_overrides(scenario, threshold, control_horizon, trigger, trigger_scope)
     horizon_cap = scenario.control_horizon if algorithm.short_horizon else scenario.horizon
     # Overrides change only the trigger and H_c: plans are cached per base scenario.
     nominal = nominal_plan(base)
@@ -194,7 +203,8 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
         shared_planner(base, algorithm.terminal), first, horizon_cap, algorithm.feedback))
     running_cost = builder.AddNamedSystem("running_cost", RunningCost(scenario))
     trigger = builder.AddNamedSystem("replan_trigger", ReplanTrigger(
-        algorithm.replan, scenario.trigger, dt, nominal))
+        algorithm.replan, make_trigger(scenario.trigger, scenario, epsilon, nominal), dt,
+        nominal))
     robots, controllers, state_logs, control_logs, noise_logs, holds = [], [], [], [], [], []
     noise_scales = []
     for j in range(M):
@@ -222,6 +232,9 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
                         running_cost.get_agent_state_input_port(j))
         builder.Connect(controller.get_control_output_port(),
                         running_cost.get_agent_control_input_port(j))
+        builder.Connect(robot.get_state_output_port(), trigger.get_agent_state_input_port(j))
+        builder.Connect(controller.get_control_output_port(),
+                        trigger.get_agent_control_input_port(j))
         # The hold samples the noise the robot uses at step k, for the logger.
         hold = builder.AddNamedSystem(f"noise_record_{j}", ZeroOrderHold(dt, m))
         builder.Connect(scale.get_actuator_noise_output_port(), hold.get_input_port())
@@ -247,4 +260,4 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
         first.solve_time_s if horizon_cap < scenario.horizon else 0.0)
     return ClosedLoop(diagram, scenario, algorithm, float(epsilon), int(seed), nominal,
                       initial_time, coordinator, robots, controllers, state_logs, control_logs,
-                      noise_logs, holds, running_cost, cost_log, noise_scales)
+                      noise_logs, holds, running_cost, cost_log, trigger, noise_scales)

@@ -11,6 +11,7 @@ from pydrake.systems.analysis import Simulator
 from tlqr_drake.core import costs, metrics
 from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
 from tlqr_drake.core.scenario import Scenario
+from tlqr_drake.core.triggers import message_count
 from tlqr_drake.systems.plan_coordinator import PlanEvent
 
 
@@ -49,6 +50,11 @@ class SimulationResult:
     goals: np.ndarray = field(repr=False, default=None)
     position_indices: tuple[int, ...] = (0, 1)
     interagent_radius: float = 0.0
+    trigger: str = ""
+    trigger_scope: str = "team"
+    #: messages a step the trigger needs (agents' reports at team scope; 0
+    #: when the algorithm never tests it)
+    trigger_reports_per_step: int = 0
 
     @property
     def J(self) -> float:
@@ -71,6 +77,17 @@ class SimulationResult:
     def attempt_steps(self) -> list[int]:
         """Steps of every replanning attempt: each is a solve and a communication round."""
         return [e.step for e in self.plan_events]
+
+    @property
+    def communication_rounds(self) -> int:
+        """Replanning attempts: each gathers the states and broadcasts a plan."""
+        return len(self.plan_events)
+
+    @property
+    def messages(self) -> int:
+        """M plan broadcasts a round plus the trigger's per-step reports (steps 1..T-1)."""
+        return message_count(self.num_agents, self.communication_rounds,
+                             self.trigger_reports_per_step, len(self.controls) - 1)
 
     @property
     def solver_failures(self) -> list[PlanEvent]:
@@ -96,6 +113,8 @@ class SimulationResult:
             "algorithm": self.algorithm,
             "epsilon": self.epsilon,
             "seed": self.seed,
+            "trigger": self.trigger,
+            "trigger_scope": self.trigger_scope,
             "J": self.J,
             "Jbar": self.Jbar,
             "cost_ratio": metrics.cost_ratio(self.J, self.Jbar),
@@ -116,7 +135,8 @@ class SimulationResult:
                 self.states, self.position_indices)
             out["close_steps"] = metrics.close_steps(
                 self.states, self.position_indices, self.interagent_radius)
-            out["communication_rounds"] = len(self.plan_events)
+            out["communication_rounds"] = self.communication_rounds
+            out["messages"] = self.messages
         return out
 
 
@@ -167,13 +187,18 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
         nominal_stage_costs=loop.nominal.stage_costs, plan_events=events,
         initial_plan_time_s=loop.initial_plan_time_s, wall_time_s=wall, goals=scenario.goals,
         position_indices=scenario.model.position_indices,
-        interagent_radius=scenario.interagent_radius)
+        interagent_radius=scenario.interagent_radius,
+        trigger=scenario.trigger.rule, trigger_scope=scenario.trigger.scope,
+        trigger_reports_per_step=(loop.trigger.trigger.reports_per_step()
+                                  if loop.algorithm.replan == "threshold" else 0))
 
 
 def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int, *,
-             threshold: float | None = None,
-             control_horizon: int | None = None) -> SimulationResult:
+             threshold: float | None = None, control_horizon: int | None = None,
+             trigger: str | None = None,
+             trigger_scope: str | None = None) -> SimulationResult:
     """Build and run one closed loop (see ``build_closed_loop`` for the arguments)."""
     return run_closed_loop(build_closed_loop(scenario, algorithm, epsilon, seed,
                                              threshold=threshold,
-                                             control_horizon=control_horizon))
+                                             control_horizon=control_horizon,
+                                             trigger=trigger, trigger_scope=trigger_scope))

@@ -4,33 +4,30 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from tlqr_drake.core.planner import Plan
-from tlqr_drake.core.scenario import TriggerSpec
+from tlqr_drake.core.triggers import Trigger
 
 REPLAN_POLICIES = ("never", "threshold", "every_step")
-
-
-def cost_deviation(accumulated: float, reference: float, criterion: str) -> float:
-    """(J - Jbar) / Jbar, absolute for ``two_sided``; 0 while nothing is incurred."""
-    if reference <= 0.0:
-        return 0.0 if accumulated <= 0.0 else np.inf
-    deviation = (accumulated - reference) / reference
-    return abs(deviation) if criterion == "two_sided" else deviation
 
 
 class ReplanTrigger(LeafSystem):
     """Outputs 1 when the coordinator should replan at this step.
 
-    At step k >= 1 it compares J_{0:k-1} (the ``accumulated_cost`` input) with
-    the reference cumulative cost over the same steps: the initial nominal
-    plan's curve (``reference: initial``, never reset), or the current plan's
-    curve offset by the cost already incurred when it was made
-    (``reference: current``). ``policy`` is ``never`` (T-LQR), ``threshold``
-    (T-LQR2) or ``every_step`` (MPC, MPC-SH: also at step 0). Under
-    ``threshold`` it also fires when the current plan has run out (a short
-    H_c-step plan, T-LQR2-SH), since there is nothing left to track.
+    ``policy`` is ``never`` (T-LQR), ``threshold`` (T-LQR2: the rule of
+    ``trigger``, a registry entry of ``tlqr_drake.core.triggers``) or
+    ``every_step`` (MPC, MPC-SH: also at step 0). At step k >= 1 the rule sees
+    J_{0:k-1} (``accumulated_cost``), the robots' x_k and the current plan; it
+    fires no sooner than ``dwell`` steps after the current plan's start. Under
+    ``threshold`` the trigger also fires when the current plan has run out (a
+    short H_c-step plan, T-LQR2-SH), since there is nothing left to track.
+
+    The rule's memory (reference curves, per-agent cost shares) is this
+    system's discrete state, advanced at each step's discrete update, which
+    sees the plan the coordinator adopted at that step; what the rule derives
+    from a plan once (a covariance, the cost-to-go's expansion) is a cache
+    entry that depends on the plan input only.
 
     .. pydrake_system::
 
@@ -38,28 +35,45 @@ class ReplanTrigger(LeafSystem):
         input_ports:
         - accumulated_cost
         - plan
+        - agent_state_0
+        - agent_control_0
         output_ports:
         - replan_requested
-        - cost_deviation
+        - statistic
     """
 
-    def __init__(self, policy: str, trigger: TriggerSpec, time_step: float,
-                 nominal: Plan):
+    def __init__(self, policy: str, trigger: Trigger, time_step: float, nominal: Plan):
         super().__init__()
         if policy not in REPLAN_POLICIES:
             raise ValueError(f"policy: {policy!r} not in {REPLAN_POLICIES}")
         self._policy = policy
-        self._threshold = float(trigger.threshold)
-        self._criterion = trigger.criterion
-        self._use_current = trigger.reference == "current"
+        self._trigger = trigger
+        self._dwell = int(trigger.spec.dwell)
         self._dt = float(time_step)
-        self._nominal_curve = np.concatenate([[0.0], np.cumsum(nominal.stage_costs[:-1])])
+        scenario = trigger.scenario
+        n, m = scenario.model.num_states, scenario.model.num_inputs
         self._cost_port = self.DeclareVectorInputPort("accumulated_cost", 1)
         self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(nominal))
+        self._state_ports = [self.DeclareVectorInputPort(f"agent_state_{j}", n)
+                             for j in range(scenario.num_agents)]
+        self._control_ports = [self.DeclareVectorInputPort(f"agent_control_{j}", m)
+                               for j in range(scenario.num_agents)]
+        self._plan_data = self.DeclareCacheEntry(
+            "the rule's plan data", ValueProducer(
+                allocate=lambda: AbstractValue.Make(object()), calc=self._calc_plan_data),
+            {self.input_port_ticket(self._plan_port.get_index())})
+        self._memory = None
+        if policy == "threshold" and trigger.memory_size:
+            self._memory = self.DeclareDiscreteState(trigger.initial_memory())
+            self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._advance)
         self._request_port = self.DeclareVectorOutputPort(
             "replan_requested", 1, self._calc_request)
-        self._deviation_port = self.DeclareVectorOutputPort(
-            "cost_deviation", 1, self._calc_deviation)
+        self._statistic_port = self.DeclareVectorOutputPort(
+            "statistic", 1, self._calc_statistic)
+
+    @property
+    def trigger(self) -> Trigger:
+        return self._trigger
 
     def get_accumulated_cost_input_port(self):
         return self._cost_port
@@ -67,27 +81,55 @@ class ReplanTrigger(LeafSystem):
     def get_plan_input_port(self):
         return self._plan_port
 
+    def get_agent_state_input_port(self, j: int):
+        return self._state_ports[j]
+
+    def get_agent_control_input_port(self, j: int):
+        return self._control_ports[j]
+
     def get_replan_requested_output_port(self):
         return self._request_port
 
-    def get_cost_deviation_output_port(self):
-        return self._deviation_port
+    def get_statistic_output_port(self):
+        """The rule's largest statistic minus its limit (> 0: the rule fires)."""
+        return self._statistic_port
 
-    def _deviation(self, context) -> float:
-        step = int(round(context.get_time() / self._dt))
+    def _step(self, context) -> int:
+        return int(round(context.get_time() / self._dt))
+
+    def _memory_of(self, context) -> np.ndarray:
+        if self._memory is None:
+            return np.zeros(0)
+        return context.get_discrete_state(self._memory).value()
+
+    def _states(self, context) -> np.ndarray:
+        return np.array([port.Eval(context) for port in self._state_ports])
+
+    def _calc_plan_data(self, context, value):
+        value.set_value(self._trigger.plan_data(self._plan_port.Eval(context)))
+
+    def _advance(self, context, discrete_state):
+        controls = np.array([port.Eval(context) for port in self._control_ports])
+        memory = self._trigger.advance(
+            self._memory_of(context).copy(), self._step(context),
+            self._plan_port.Eval(context), self._states(context), controls,
+            float(self._cost_port.Eval(context)[0]))
+        discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
+
+    def _margin(self, context) -> float:
+        """max(statistic - limit) over the rule's units; 0 at step 0."""
+        step = self._step(context)
         if step == 0:
-            return 0.0
-        if self._use_current:
-            plan: Plan = self._plan_port.Eval(context)
-            done = min(step - plan.start_step, plan.horizon)
-            reference = plan.cost_at_start + float(plan.stage_costs[:done].sum())
-        else:
-            reference = self._nominal_curve[min(step, len(self._nominal_curve) - 1)]
-        return cost_deviation(float(self._cost_port.Eval(context)[0]), reference,
-                              self._criterion)
+            return -np.inf
+        plan: Plan = self._plan_port.Eval(context)
+        statistic, limit = self._trigger.exceeds(
+            self._memory_of(context), step, plan,
+            self._plan_data.Eval(context), self._states(context),
+            float(self._cost_port.Eval(context)[0]))
+        return float(np.max(statistic - limit))
 
-    def _calc_deviation(self, context, output):
-        output.SetAtIndex(0, self._deviation(context))
+    def _calc_statistic(self, context, output):
+        output.SetAtIndex(0, self._margin(context))
 
     def _calc_request(self, context, output):
         if self._policy == "every_step":
@@ -96,7 +138,7 @@ class ReplanTrigger(LeafSystem):
             fire = False
         else:
             plan: Plan = self._plan_port.Eval(context)
-            step = int(round(context.get_time() / self._dt))
-            fire = (step - plan.start_step >= plan.horizon
-                    or self._deviation(context) > self._threshold)
+            since = self._step(context) - plan.start_step
+            fire = since >= plan.horizon or (
+                since >= self._dwell and self._margin(context) > 0)
         output.SetAtIndex(0, 1.0 if fire else 0.0)

@@ -3,7 +3,10 @@
 A straight loop over t that shares only the robot's dynamics function and the
 planner's solves with the code under test. Its feedback gains (autodiff
 Jacobians and its own Riccati recursion), the Constrain() step, the cost and
-the trigger are written here again, independently of tlqr_drake.
+every trigger rule are written here again, independently of tlqr_drake: the
+cost-to-go rule by finite differences of noise-free rollouts of the tracking
+law (not the G_t, P_t recursion), the Mahalanobis rule with its own
+covariance propagation and pseudo-inverse.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
+from scipy.stats import chi2
 
 from tlqr_drake.core.gains import design_gains
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
@@ -88,14 +92,145 @@ def _clip(u, previous, scenario):
     return np.minimum(np.maximum(u, lo), hi)
 
 
+def _shares(scenario, X, U):
+    """Each agent's own running cost plus half of each pair penalty it is in."""
+    idx = list(scenario.model.position_indices)
+    out = np.zeros(len(X))
+    for j in range(len(X)):
+        e = X[j] - scenario.goals[j]
+        out[j] += e @ scenario.state_weight @ e + U[j] @ scenario.control_weight @ U[j]
+        for ob in scenario.obstacles:
+            d = X[j, idx] - ob.center
+            out[j] += scenario.obstacle_scale * np.exp(-(d @ ob.matrix @ d - 1))
+        for i in range(len(X)):
+            if i != j:
+                d = X[j, idx] - X[i, idx]
+                out[j] += 0.5 * scenario.interagent_scale * np.exp(
+                    -(d @ d - scenario.interagent_radius ** 2))
+    return out
+
+
+def _relative(actual, reference, two_sided):
+    if reference <= 0:
+        return 0.0 if actual <= 0 else np.inf
+    value = (actual - reference) / reference
+    return abs(value) if two_sided else value
+
+
+def _tracking_rollout_cost(scenario, plan, i, X):
+    """Cost from plan index i to the end of the plan, tracking it from X without
+    noise and without bounds (what the cost-to-go expands)."""
+    x = X.copy()
+    total = 0.0
+    for t in range(i, plan.horizon):
+        u = np.array([plan.controls[t, j] - plan.gains[t, j] @ (x[j] - plan.states[t, j])
+                      for j in range(len(x))])
+        total += _cost(scenario, x, u)
+        x = np.array([scenario.model.step(x[j], u[j], scenario.parameters, scenario.dt)
+                      for j in range(len(x))])
+    return total + _cost(scenario, x)
+
+
+class OracleTrigger:
+    """Every rule of the trigger registry, written again as one loop's bookkeeping."""
+
+    def __init__(self, scenario, epsilon, nominal):
+        spec = scenario.trigger
+        self.s, self.rule, self.thr = scenario, spec.rule, spec.threshold
+        self.two_sided = spec.criterion == "two_sided"
+        self.agent = spec.scope == "agent"
+        self.dwell = spec.dwell
+        self.eps = epsilon
+        self.nominal = nominal
+        M = scenario.num_agents
+        self.ref = np.zeros(M if self.agent else 1)
+        self.actual = np.zeros(M)
+        self.sigma_plan, self.sigma = None, None
+
+    def _planned(self, plan, t):
+        i = min(t - plan.start_step, plan.horizon - 1)
+        X, U = plan.states[i], plan.controls[i]
+        return _shares(self.s, X, U) if self.agent else np.array([_cost(self.s, X, U)])
+
+    def after_step(self, t, plan, X, U, J_before):
+        """Bookkeeping of step t (plan in force at t, x_t, u_t, J_{0:t-1})."""
+        actual = self.actual if self.agent else np.array([J_before])
+        if self.rule == "initial":
+            self.ref = self.ref + self._planned(self.nominal, t)
+        elif self.rule == "spliced":
+            self.ref = self.ref + self._planned(plan, t)
+        elif self.rule == "current":
+            if plan.start_step == t:
+                self.ref = actual.copy()
+            self.ref = self.ref + self._planned(plan, t)
+        self.actual = self.actual + _shares(self.s, X, U)
+
+    def _covariances(self, plan, i):
+        """Sigma_i per agent along the plan, from zero at its start."""
+        if self.sigma_plan is not plan:
+            s = self.s
+            N = self.eps ** 2 * np.diag(np.maximum(np.abs(s.control_lower),
+                                                   np.abs(s.control_upper)) ** 2)
+            sig = [np.zeros((len(plan.states[0]),) + (s.model.num_states,) * 2)]
+            for t in range(plan.horizon):
+                nxt = []
+                for j in range(len(plan.states[0])):
+                    A, B = _jacobians(s.model.step, plan.states[t, j], plan.controls[t, j],
+                                      s.parameters, s.dt)
+                    F = A - B @ plan.gains[t, j]
+                    nxt.append(F @ sig[-1][j] @ F.T + B @ N @ B.T)
+                sig.append(np.array(nxt))
+            self.sigma_plan, self.sigma = plan, sig
+        return self.sigma[i]
+
+    def fires(self, k, plan, X, J):
+        """Whether the rule fires at step k on J_{0:k-1}, x_k."""
+        if k - plan.start_step < self.dwell:
+            return False
+        i = min(k - plan.start_step, plan.horizon)
+        idx = list(self.s.model.position_indices)
+        if self.rule in ("initial", "spliced", "current"):
+            actual = self.actual if self.agent else [J]
+            return any(_relative(a, r, self.two_sided) > self.thr
+                       for a, r in zip(actual, self.ref))
+        if self.rule == "state":
+            d = [np.linalg.norm(X[j, idx] - plan.states[i][j, idx]) for j in range(len(X))]
+            return max(d) > self.thr if self.agent else np.linalg.norm(d) > self.thr
+        if self.rule == "mahalanobis":
+            stats = []
+            for S, e in zip(self._covariances(plan, i), X - plan.states[i]):
+                top = np.linalg.eigvalsh(S).max()
+                if top <= 0:
+                    stats.append((0.0, 0))
+                    continue
+                rank = np.linalg.matrix_rank(S, tol=1e-9 * top, hermitian=True)
+                d2 = e @ np.linalg.pinv(S, rcond=1e-9, hermitian=True) @ e
+                stats.append((d2, rank))
+            if not self.agent:
+                stats = [(sum(a for a, _ in stats), sum(b for _, b in stats))]
+            return any(k_ > 0 and d2 > chi2.ppf(self.thr, k_) for d2, k_ in stats)
+        if self.rule == "cost-to-go":
+            # phi(h) = V(xbar + h dev): V0 + phi'(0) + phi''(0) / 2 by central differences.
+            dev = X - plan.states[i]
+            h = 1e-3
+            phi = [_tracking_rollout_cost(self.s, plan, i, plan.states[i] + a * dev)
+                   for a in (-h, 0.0, h)]
+            value = phi[1] + (phi[2] - phi[0]) / (2 * h) + 0.5 * (
+                phi[2] - 2 * phi[1] + phi[0]) / h ** 2
+            return _relative(J + value, plan.cost_at_start + plan.cost,
+                             self.two_sided) > self.thr
+        raise AssertionError(f"the oracle has no rule {self.rule!r}")
+
+
 def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
                     planner: NominalPlanner | None = None) -> OracleRun:
     """Algorithm 1 with the registry entry's knobs, fed a given noise sequence.
 
     Args:
-        scenario: the (already overridden) scenario.
+        scenario: the (already overridden) scenario; its trigger spec is read.
         algorithm: an ``Algorithm`` registry entry (only its knobs are read).
-        epsilon: unused except for the record; ``noise`` is already scaled.
+        epsilon: the noise level (the Mahalanobis rule's covariance); ``noise``
+            is already scaled.
         noise: (T, M, m) actuator noise as the robots received it.
         planner: shared planner (a new one if None).
     """
@@ -107,8 +242,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     zero = np.zeros((M, m))
     nominal_running = [_cost(scenario, nominal.states[t], nominal.controls[t])
                        for t in range(T)]
-    curve = np.concatenate([[0.0], np.cumsum(nominal_running)])
-    Jbar = curve[-1] + _cost(scenario, nominal.states[T])
+    Jbar = sum(nominal_running) + _cost(scenario, nominal.states[T])
     cap = scenario.control_horizon if algorithm.short_horizon else T
     plan = nominal if cap >= T else planner.nominal(feedback=False, horizon=cap)
     plan = dataclasses.replace(plan, gains=_gains(scenario, algorithm, plan, zero))
@@ -117,9 +251,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     u = np.empty((T, M, m))
     x[0] = scenario.starts
     J, previous, replans, replan_now = 0.0, np.zeros((M, m)), [], False
-    # The trigger's reference: J_bar_{0:t} of the initial nominal, or of the
-    # current plan (cost when it was made + its own running costs).
-    reference_curve, reference_start = curve, 0
+    trigger = OracleTrigger(scenario, epsilon, nominal)
     for t in range(T):
         if algorithm.replan == "every_step" or replan_now:
             try:
@@ -127,11 +259,6 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
                 plan = dataclasses.replace(
                     new, gains=_gains(scenario, algorithm, new, previous))
                 replans.append(t)
-                if scenario.trigger.reference == "current":
-                    reference_curve = J + np.concatenate([[0.0], np.cumsum(
-                        [_cost(scenario, plan.states[k], plan.controls[k])
-                         for k in range(plan.horizon)])])
-                    reference_start = t
             except PlanningError:
                 pass
         k = min(t - plan.start_step, plan.horizon - 1)
@@ -141,13 +268,10 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
             x[t + 1, j] = scenario.model.step(x[t, j], u[t, j] + noise[t, j],
                                               scenario.parameters, scenario.dt)
         previous = u[t].copy()
+        trigger.after_step(t, plan, x[t], u[t], J)
         J += _cost(scenario, x[t], u[t])
-        if algorithm.replan == "threshold":
-            reference = reference_curve[t + 1 - reference_start]
-            deviation = (J - reference) / reference
-            if scenario.trigger.criterion == "two_sided":
-                deviation = abs(deviation)
+        if algorithm.replan == "threshold" and t + 1 < T:
             exhausted = t + 1 - plan.start_step >= plan.horizon
-            replan_now = exhausted or deviation > scenario.trigger.threshold
+            replan_now = exhausted or trigger.fires(t + 1, plan, x[t + 1], J)
     J += _cost(scenario, x[T])
     return OracleRun(x, u, J, Jbar, replans)

@@ -74,3 +74,28 @@ def trajectory_stage_costs(states: np.ndarray, controls: np.ndarray,
     """
     running = [stage_cost(states[t], controls[t], scenario) for t in range(len(controls))]
     return np.array(running + [terminal_cost(states[-1], scenario)], dtype=float)
+
+
+def agent_stage_costs(X: np.ndarray, U: np.ndarray, scenario: Scenario) -> np.ndarray:
+    """Each agent's share of c(x_t, u_t): its own terms plus half of each pair it is in.
+
+    The shares sum to ``stage_cost(X, U, scenario)``; an agent-scope trigger
+    compares an agent's accumulated share with its share of the plan.
+
+    Returns:
+        (M,) floats.
+    """
+    E = X - scenario.goals
+    shares = (np.einsum("ji,ik,jk->j", E, scenario.state_weight, E)
+              + np.einsum("ji,ik,jk->j", U, scenario.control_weight, U))
+    positions = X[:, list(scenario.model.position_indices)]
+    if scenario.obstacles and scenario.obstacle_scale > 0:
+        shares = shares + np.array([obstacle_penalty(p, scenario) for p in positions])
+    if scenario.interagent_scale > 0:
+        shares = np.array(shares, dtype=float)
+        for i in range(len(positions)):
+            for j in range(i + 1, len(positions)):
+                half = 0.5 * interagent_penalty(positions[i], positions[j], scenario)
+                shares[i] += half
+                shares[j] += half
+    return np.asarray(shares, dtype=float)

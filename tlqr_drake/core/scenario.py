@@ -86,21 +86,33 @@ class InteragentSpec:
 
 @dataclass
 class TriggerSpec:
-    """When T-LQR2 replans: the relative deviation of the accumulated cost.
+    """When T-LQR2 replans: a rule from the trigger registry plus its threshold.
+
+    ``tlqr-drake triggers`` lists the rules (``tlqr_drake.core.triggers``
+    knows their names and checks the rule-specific ranges).
 
     Attributes:
-        threshold: J_thresh, e.g. 0.02 for 2%.
+        rule: ``initial``, ``spliced`` or ``current`` (relative deviation of
+            the accumulated cost from the initial nominal's, the spliced
+            plan's or the current plan's curve), ``cost-to-go`` (predicted
+            total cost), ``mahalanobis`` (state deviation against the
+            predicted closed-loop covariance) or ``state`` (position
+            deviation).
+        threshold: the rule's threshold: a relative cost deviation (0.02 is
+            2%), a chi-square level in (0, 1) or a distance [m].
         criterion: ``two_sided`` |J - Jbar| / Jbar (the reference code) or
-            ``one_sided`` (J - Jbar) / Jbar (Algorithm 1 as printed).
-        reference: ``initial`` compares with the first nominal plan's
-            cumulative cost curve (never reset, as the reference code);
-            ``current`` with the current plan's curve, offset by the cost
-            already incurred when it was made.
+            ``one_sided`` (J - Jbar) / Jbar (Algorithm 1 as printed); cost rules.
+        dwell: at least this many steps between replans (0: none).
+        scope: ``team`` (one test on the team's cost or state, which needs
+            every agent's report each step) or ``agent`` (each agent tests its
+            own share; the team replans when any fires).
     """
 
+    rule: str = "spliced"
     threshold: float = 0.02
     criterion: str = "two_sided"
-    reference: str = "initial"
+    dwell: int = 0
+    scope: str = "team"
 
 
 @dataclass
@@ -261,7 +273,7 @@ SOLVERS = ("ipopt", "snopt", "sqp", "rti")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
 QP_SOLVERS = ("clarabel", "osqp")
 CRITERIA = ("two_sided", "one_sided")
-REFERENCES = ("initial", "current")
+TRIGGER_SCOPES = ("team", "agent")
 
 
 def list_scenarios() -> list[str]:
@@ -446,12 +458,16 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
             f"{spec.interagent.scale} and {spec.interagent.radius}")
 
     trigger = spec.trigger
+    # Rule names and rule-specific threshold ranges are checked by the trigger
+    # registry when a loop is built (tlqr_drake.core.triggers.check_trigger).
     if not trigger.threshold >= 0:   # +inf is allowed: a trigger that never fires
         raise ScenarioError(f"trigger.threshold: must be >= 0, got {trigger.threshold}")
     if trigger.criterion not in CRITERIA:
         raise ScenarioError(f"trigger.criterion: {trigger.criterion!r} not in {CRITERIA}")
-    if trigger.reference not in REFERENCES:
-        raise ScenarioError(f"trigger.reference: {trigger.reference!r} not in {REFERENCES}")
+    if trigger.scope not in TRIGGER_SCOPES:
+        raise ScenarioError(f"trigger.scope: {trigger.scope!r} not in {TRIGGER_SCOPES}")
+    if trigger.dwell < 0:
+        raise ScenarioError(f"trigger.dwell: must be an integer >= 0 steps, got {trigger.dwell}")
     for role in ("initial", "replan"):
         check_solver(f"solvers.{role}", getattr(spec.solvers, role))
 

@@ -22,7 +22,13 @@ lqr:
   R: [1000, 10000]                               # 100 * diag(10, 100)
   Qf: [15000, 15000, 3000, 3000]                 # 100 * diag(150, 150, 30, 30)
 trigger:
+  # Follows the authors' reference code, car_like/MT_LQR_2.py: after each replan the
+  # reference curve is recomputed over the spliced plan (the earlier plans
+  # before the replan step, the new plan from it on). `tlqr-drake triggers`
+  # lists the other rules; --trigger / --threshold override them per run.
+  rule: spliced
   threshold: 0.02           # J_thresh = 2% (figure captions)
-  criterion: two_sided
-  reference: initial
+  criterion: two_sided      # the reference code's test
+  dwell: 0                  # no minimum number of steps between replans
+  scope: team
 control_horizon: 7            # H_c for MPC-SH (figure captions)

@@ -33,7 +33,13 @@ obstacles:
     - center: [1.5, 4.0]    # semi-axes 0.8 m (x) by 1.5 m (y): closes the west gap
       matrix: [[1.5625, 0.0], [0.0, 0.4444444444444444]]
 trigger:
+  # Follows the authors' reference code, car_like/MT_LQR_2.py (its OBSTACLES case): after each replan the
+  # reference curve is recomputed over the spliced plan (the earlier plans
+  # before the replan step, the new plan from it on). `tlqr-drake triggers`
+  # lists the other rules; --trigger / --threshold override them per run.
+  rule: spliced
   threshold: 0.02           # J_thresh = 2% (figure captions)
-  criterion: two_sided
-  reference: initial
+  criterion: two_sided      # the reference code's test
+  dwell: 0                  # no minimum number of steps between replans
+  scope: team
 control_horizon: 7            # H_c for MPC-SH (figure captions)

@@ -23,7 +23,12 @@ lqr:                                                     # reference code
   R: [1, 1]
   Qf: [50, 50, 1, 1, 1, 1]
 trigger:
+  # Follows the authors' reference code, carlike_w_trailers/TLQR_replan_sims.py:
+  # the initial nominal's cost curve, never recomputed. `tlqr-drake triggers`
+  # lists the other rules; --trigger / --threshold override them per run.
+  rule: initial
   threshold: 0.02           # J_thresh = 2%, as for the car (figure captions)
   criterion: two_sided      # the reference code's test
-  reference: initial
+  dwell: 0                  # no minimum number of steps between replans
+  scope: team
 control_horizon: 7            # H_c for MPC-SH, as for the car (figure captions)

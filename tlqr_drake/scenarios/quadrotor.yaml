@@ -31,6 +31,11 @@ lqr:                                                       # reference code
   R: [1, 1, 1, 1]
   Qf: [100, 100, 100, 100, 100, 100, 100, 100, 100, 100, 100, 100]   # 100 I
 trigger:
+  # Follows the authors' reference code, quad/TLQR2_sims.py: after each replan the
+  # reference curve is recomputed over the spliced plan (the earlier plans
+  # before the replan step, the new plan from it on). `tlqr-drake triggers`
+  # lists the other rules; --trigger / --threshold override them per run.
+  rule: spliced
   # 5%, not the car's 2%: the reference code used 5% for this robot (the
   # paper gives none). We keep the reference code's value because the
   # quadrotor's cost deviates faster under noise (torque noise integrates
@@ -38,7 +43,8 @@ trigger:
   # from low noise on and it would no longer differ from MPC.
   threshold: 0.05
   criterion: two_sided      # the reference code's test
-  reference: initial
+  dwell: 0                  # no minimum number of steps between replans
+  scope: team
 control_horizon: 7            # H_c for MPC-SH, as for the car (figure captions)
 solvers:
   # Ipopt (limited-memory Hessian, the only one Drake's interface allows) gets

@@ -1,0 +1,68 @@
+"""Every trigger rule in the Diagram against the oracle's own implementation."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from oracle import run_algorithm_1
+from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.diagrams.closed_loop import shared_planner, with_overrides
+from tlqr_drake.diagrams.simulate import simulate
+
+#: (rule, threshold, scope): thresholds at which these seeds replan a few times.
+CAR_CASES = [
+    ("initial", 0.02, "team"), ("spliced", 0.02, "team"), ("current", 0.02, "team"),
+    ("cost-to-go", 0.02, "team"), ("mahalanobis", 0.99, "team"), ("state", 0.3, "team"),
+    ("spliced", 0.05, "agent"), ("mahalanobis", 0.999, "agent"), ("state", 0.2, "agent"),
+]
+TEAM_CASES = [
+    ("initial", 0.05, "team"), ("spliced", 0.05, "team"), ("current", 0.02, "team"),
+    ("cost-to-go", 0.05, "team"), ("mahalanobis", 0.999, "team"), ("state", 0.5, "team"),
+    ("spliced", 0.05, "agent"), ("current", 0.02, "agent"), ("initial", 0.05, "agent"),
+    ("mahalanobis", 0.999, "agent"), ("state", 0.3, "agent"),
+]
+
+
+@pytest.fixture(scope="module")
+def team():
+    return load_scenario("three_cars")
+
+
+def _agree(scenario, rule, threshold, scope, epsilon, seed, dwell=0):
+    variant = with_overrides(scenario, threshold=threshold, trigger=rule, trigger_scope=scope)
+    variant = dataclasses.replace(variant, trigger=dataclasses.replace(variant.trigger,
+                                                                      dwell=dwell))
+    result = simulate(variant, "tlqr2", epsilon, seed)
+    oracle = run_algorithm_1(variant, ALGORITHMS["tlqr2"], epsilon, result.noise,
+                             shared_planner(scenario))
+    assert result.replan_steps == oracle.replan_steps
+    np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
+    assert result.J == pytest.approx(oracle.J, rel=1e-6)
+    return result
+
+
+@pytest.mark.parametrize("rule, threshold, scope", CAR_CASES)
+def test_car_rules_agree_with_the_oracle(car, rule, threshold, scope):
+    result = _agree(car, rule, threshold, scope, 0.4, seed=3)
+    # Each case replans, and not at every step: the rule is doing the choosing.
+    assert 0 < len(result.replan_steps) < car.horizon - 2
+    assert result.metrics()["trigger"] == rule
+
+
+@pytest.mark.parametrize("rule, threshold, scope", TEAM_CASES)
+def test_team_rules_agree_with_the_oracle(team, rule, threshold, scope):
+    result = _agree(team, rule, threshold, scope, 0.4, seed=5)
+    assert 0 < len(result.replan_steps) < team.horizon - 2
+    metrics = result.metrics()
+    per_step = 3 * (team.horizon - 1) if scope == "team" else 0
+    assert metrics["messages"] == 3 * len(result.plan_events) + per_step
+    assert metrics["trigger_scope"] == scope
+
+
+def test_dwell_agrees_with_the_oracle_and_spaces_replans(car):
+    free = _agree(car, "spliced", 0.02, "team", 0.4, seed=3)
+    spaced = _agree(car, "spliced", 0.02, "team", 0.4, seed=3, dwell=4)
+    assert np.diff(spaced.replan_steps).min() >= 4 and spaced.replan_steps[0] >= 4
+    assert np.diff(free.replan_steps).min() < 4
