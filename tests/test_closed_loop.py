@@ -58,7 +58,7 @@ def _deviations(result, nominal_stage_costs):
 
 
 def test_zero_threshold_replans_wherever_the_cost_deviates(car):
-    result = simulate(car, "tlqr2", 0.3, seed=4, threshold=0.0)
+    result = simulate(car, "tlqr2", 0.3, seed=4, threshold=0.0, trigger="initial")
     deviation = _deviations(result, result.nominal_stage_costs)
     # The trigger at step k looks at J_{0:k-1}, the deviation after step k-1.
     expected = [k for k in range(1, car.horizon) if deviation[k - 1] > 0]

@@ -24,20 +24,20 @@ def test_diagram_matches_plain_numpy_algorithm_1(car, name):
     assert np.abs(result.states - result.nominal_states).max() > 0.05
 
 
-@pytest.mark.parametrize("criterion, reference", [("one_sided", "initial"),
-                                                  ("two_sided", "current")])
-def test_trigger_options_match_the_oracle(car, criterion, reference):
-    variant = car.replace(trigger={"criterion": criterion, "reference": reference})
+@pytest.mark.parametrize("criterion, rule", [("one_sided", "initial"),
+                                             ("two_sided", "current")])
+def test_trigger_options_match_the_oracle(car, criterion, rule):
+    variant = car.replace(trigger={"criterion": criterion, "rule": rule})
     result = simulate(variant, "tlqr2", 0.4, seed=3)
     oracle = run_algorithm_1(variant, ALGORITHMS["tlqr2"], 0.4, result.noise,
                              shared_planner(variant))
     assert result.replan_steps == oracle.replan_steps
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
-    default = simulate(car, "tlqr2", 0.4, seed=3)
+    initial = simulate(car, "tlqr2", 0.4, seed=3, trigger="initial")
     # Same first trigger (the current plan is the nominal until then, and this
     # run's cost rises above the nominal); a reset curve then replans less.
-    assert result.replan_steps[0] == default.replan_steps[0]
-    if reference == "current":
-        assert len(result.replan_steps) < len(default.replan_steps)
+    assert result.replan_steps[0] == initial.replan_steps[0]
+    if rule == "current":
+        assert len(result.replan_steps) < len(initial.replan_steps)
     else:
-        assert result.replan_steps == default.replan_steps
+        assert result.replan_steps == initial.replan_steps

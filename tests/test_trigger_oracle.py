@@ -17,11 +17,19 @@ CAR_CASES = [
     ("cost-to-go", 0.02, "team"), ("mahalanobis", 0.99, "team"), ("state", 0.3, "team"),
     ("spliced", 0.05, "agent"), ("mahalanobis", 0.999, "agent"), ("state", 0.2, "agent"),
 ]
+SLOW = pytest.mark.slow
+# Three agents: the fast suite keeps one case of each kind of rule bookkeeping
+# (a reference curve at both scopes, a covariance per agent); -m slow runs all.
 TEAM_CASES = [
-    ("initial", 0.05, "team"), ("spliced", 0.05, "team"), ("current", 0.02, "team"),
-    ("cost-to-go", 0.05, "team"), ("mahalanobis", 0.999, "team"), ("state", 0.5, "team"),
-    ("spliced", 0.05, "agent"), ("current", 0.02, "agent"), ("initial", 0.05, "agent"),
-    ("mahalanobis", 0.999, "agent"), ("state", 0.3, "agent"),
+    ("spliced", 0.05, "team"), ("spliced", 0.05, "agent"), ("mahalanobis", 0.999, "agent"),
+    pytest.param("initial", 0.05, "team", marks=SLOW),
+    pytest.param("current", 0.02, "team", marks=SLOW),
+    pytest.param("cost-to-go", 0.05, "team", marks=SLOW),
+    pytest.param("mahalanobis", 0.999, "team", marks=SLOW),
+    pytest.param("state", 0.5, "team", marks=SLOW),
+    pytest.param("current", 0.02, "agent", marks=SLOW),
+    pytest.param("initial", 0.05, "agent", marks=SLOW),
+    pytest.param("state", 0.3, "agent", marks=SLOW),
 ]
 
 
