@@ -58,7 +58,8 @@ def test_a_second_insert_of_the_same_run_is_ignored_and_the_first_kept(tmp_path)
         rows = store.runs()
         assert [r["J"] for r in rows] == [2.0, 2.0]
         assert store.finished_keys("h" * 64) == {
-            ("tlqr2", 400_000, 0, 20_000, 7), ("tlqr2", 400_000, 1, 20_000, 7)}
+            ("tlqr2", 400_000, 0, 20_000, 7, "spliced", "team"),
+            ("tlqr2", 400_000, 1, 20_000, 7, "spliced", "team")}
         with sqlite3.connect(tmp_path / "r.sqlite") as db:
             assert db.execute("SELECT COUNT(*) FROM series").fetchone()[0] == 2
 

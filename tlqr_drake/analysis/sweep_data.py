@@ -89,10 +89,24 @@ def records(frame: pd.DataFrame) -> list[dict[str, Any]]:
     return plain.to_dict("records")
 
 
+def default_trigger_runs(frame: pd.DataFrame, manifest: Mapping[str, Any]) -> pd.DataFrame:
+    """Runs made with the scenario's own trigger rule and scope.
+
+    A trigger study stores other rules' runs beside them; the summary table and
+    the per-epsilon figures show the scenario's rule, the frontier shows all.
+    """
+    grid = manifest["grid"]
+    if "default_trigger" not in grid or "trigger" not in frame:
+        return frame
+    mask = (frame["trigger"] == grid["default_trigger"]) & (
+        frame["trigger_scope"] == grid["default_trigger_scope"])
+    return frame[mask].reset_index(drop=True)
+
+
 def load_sweep_data(store: ResultsStore) -> SweepData:
-    """Runs and summaries of the latest sweep's scenario."""
+    """Runs and summaries of the latest sweep's scenario (its own trigger rule)."""
     manifest = store.latest_manifest()
-    frame = read_runs(store.path, manifest["scenario_hash"])
+    frame = default_trigger_runs(read_runs(store.path, manifest["scenario_hash"]), manifest)
     algorithms = list(manifest["grid"]["algorithms"])
     order = algorithms + sorted(set(frame["algorithm"]) - set(algorithms))
     summaries = summarize(frame, algorithm_order=order)

@@ -70,9 +70,10 @@ def run_seed(base_seed: int, epsilon: float, run: int) -> int:
 class RunSpec:
     """One cell of the grid: everything a worker needs besides the scenario.
 
-    ``threshold`` and ``control_horizon`` are the effective values (the scenario's
-    J_thresh and H_c unless a ``--thresholds`` / ``--control-horizons`` study overrides
-    them), so a default sweep and a study that includes the defaults share runs.
+    ``threshold``, ``control_horizon``, ``trigger`` and ``trigger_scope`` are the
+    effective values (the scenario's unless a ``--thresholds`` /
+    ``--control-horizons`` / ``--triggers`` study overrides them), so a default
+    sweep and a study that includes the defaults share runs.
     """
 
     algorithm: str
@@ -81,12 +82,15 @@ class RunSpec:
     seed: int
     threshold: float
     control_horizon: int
+    trigger: str = "spliced"
+    trigger_scope: str = "team"
 
     @property
-    def key(self) -> tuple[str, int, int, int, int]:
+    def key(self) -> tuple[str, int, int, int, int, str, str]:
         """Identity inside one scenario (the store adds the scenario hash)."""
         return (self.algorithm, value_key(self.epsilon), self.run,
-                value_key(self.threshold), int(self.control_horizon))
+                value_key(self.threshold), int(self.control_horizon), self.trigger,
+                self.trigger_scope)
 
 
 def build_grid(
@@ -102,6 +106,9 @@ def build_grid(
     uses_threshold: Callable[[str], bool] = lambda algorithm: True,
     uses_control_horizon: Callable[[str], bool] = lambda algorithm: True,
     max_runs: int | None = None,
+    triggers: Sequence[str] = ("spliced",),
+    default_trigger: str | None = None,
+    trigger_scope: str = "team",
 ) -> list[RunSpec]:
     """Every run of a sweep, in a fixed order (epsilon, run, then the rest).
 
@@ -124,6 +131,11 @@ def build_grid(
         uses_threshold: whether an algorithm's result depends on J_thresh.
         uses_control_horizon: whether an algorithm's result depends on H_c.
         max_runs: refuse (before building anything) a grid with more runs.
+        triggers: trigger rules (registry names); an axis like ``thresholds``,
+            which the algorithms that use a threshold also use.
+        default_trigger: the rule of algorithms that ignore it (default: the
+            first of ``triggers``).
+        trigger_scope: ``team`` or ``agent``, for every run of this grid.
 
     Raises:
         LimitExceeded: the grid has more than ``max_runs`` runs.
@@ -138,9 +150,12 @@ def build_grid(
     blind_threshold = [canonical(threshold_values[0] if default_threshold is None
                                  else default_threshold)]
     blind_control_horizon = [int(control_horizon_values[0] if default_control_horizon is None else default_control_horizon)]
+    trigger_values = _unique(triggers)
+    blind_trigger = [trigger_values[0] if default_trigger is None else default_trigger]
     settings = [
-        (algorithm, threshold, control_horizon)
+        (algorithm, threshold, control_horizon, trigger)
         for algorithm in _unique(algorithms)
+        for trigger in (trigger_values if uses_threshold(algorithm) else blind_trigger)
         for threshold in (threshold_values if uses_threshold(algorithm) else blind_threshold)
         for control_horizon in (control_horizon_values if uses_control_horizon(algorithm) else blind_control_horizon)
     ]
@@ -156,8 +171,9 @@ def build_grid(
     for epsilon in epsilon_values:
         for run in range(runs):
             seed = run_seed(base_seed, epsilon, run)
-            specs.extend(RunSpec(algorithm, epsilon, run, seed, threshold, control_horizon)
-                         for algorithm, threshold, control_horizon in settings)
+            specs.extend(RunSpec(algorithm, epsilon, run, seed, threshold, control_horizon,
+                                 trigger, trigger_scope)
+                         for algorithm, threshold, control_horizon, trigger in settings)
     return specs
 
 

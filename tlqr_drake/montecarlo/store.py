@@ -4,7 +4,7 @@ Why SQLite: one file a user can copy, query and version, with atomic commits.
 The parent process is the only writer and commits each run (its row and its
 series together) in one transaction as it finishes, so a sweep killed at any
 instant leaves only whole runs behind; the unique key (scenario hash,
-algorithm, epsilon, run, threshold, control_horizon) lets a rerun skip them and makes a
+algorithm, epsilon, run, threshold, control_horizon, trigger, scope) lets a rerun skip them and makes a
 second insert of the same run a no-op, never a duplicate.
 """
 
@@ -25,16 +25,17 @@ from urllib.parse import quote
 from tlqr_drake.montecarlo.grid import RunSpec, value_key
 
 FORMAT_NAME = "tlqr-drake-results"
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 STATUSES = ("ok", "failed", "diverged")
 
 #: Scalar metric columns of the runs table, in export order.
 METRIC_COLUMNS = (
     "J", "Jbar", "cost_ratio", "replans", "planning_time_s", "wall_time_s",
     "final_goal_error", "solver_failures",
-    "min_interagent_distance", "close_steps", "communication_rounds",
+    "min_interagent_distance", "close_steps", "communication_rounds", "messages",
 )
-_INTEGER_METRICS = ("replans", "solver_failures", "close_steps", "communication_rounds")
+_INTEGER_METRICS = ("replans", "solver_failures", "close_steps", "communication_rounds",
+                    "messages")
 #: Per-step series kept in the side table (JSON arrays).
 SERIES_COLUMNS = ("planning_time_per_step", "replan_steps", "path", "nominal_path",
                   "states", "nominal_states")
@@ -70,6 +71,8 @@ CREATE TABLE runs (
     threshold REAL NOT NULL,
     threshold_key INTEGER NOT NULL,
     control_horizon INTEGER NOT NULL,
+    trigger TEXT NOT NULL,
+    trigger_scope TEXT NOT NULL,
     seed INTEGER NOT NULL,
     status TEXT NOT NULL CHECK (status IN {STATUSES!r}),
     {", ".join(f"{c} {'INTEGER' if c in _INTEGER_METRICS else 'REAL'}" for c in METRIC_COLUMNS)},
@@ -77,7 +80,8 @@ CREATE TABLE runs (
     metrics TEXT,
     error TEXT,
     finished_at TEXT NOT NULL,
-    UNIQUE (scenario_hash, algorithm, epsilon_key, run, threshold_key, control_horizon)
+    UNIQUE (scenario_hash, algorithm, epsilon_key, run, threshold_key, control_horizon,
+            trigger, trigger_scope)
 );
 CREATE TABLE series (
     run_id INTEGER PRIMARY KEY REFERENCES runs(id),
@@ -298,13 +302,15 @@ class ResultsStore:
         with self._db:
             cursor = self._db.execute(
                 "INSERT INTO runs (sweep_id, scenario_hash, algorithm, epsilon, "
-                "epsilon_key, run, threshold, threshold_key, control_horizon, seed, status, "
+                "epsilon_key, run, threshold, threshold_key, control_horizon, trigger, "
+                "trigger_scope, seed, status, "
                 f"{', '.join(METRIC_COLUMNS)}, noise_sha256, metrics, error, finished_at) "
-                f"VALUES ({', '.join('?' * (15 + len(METRIC_COLUMNS)))}) "
+                f"VALUES ({', '.join('?' * (17 + len(METRIC_COLUMNS)))}) "
                 "ON CONFLICT DO NOTHING",
                 (sweep_id, scenario_hash, spec.algorithm, spec.epsilon,
                  value_key(spec.epsilon), spec.run, spec.threshold,
-                 value_key(spec.threshold), spec.control_horizon, spec.seed, record.status,
+                 value_key(spec.threshold), spec.control_horizon, spec.trigger,
+                 spec.trigger_scope, spec.seed, record.status,
                  *values, record.noise_sha256, _dumps(_jsonable(record.metrics)),
                  record.error, _now()))
             if cursor.rowcount != 1:
@@ -329,11 +335,11 @@ class ResultsStore:
 
     # -- reading ---------------------------------------------------------------
 
-    def finished_keys(self, scenario_hash: str) -> set[tuple[str, int, int, int, int]]:
+    def finished_keys(self, scenario_hash: str) -> set[tuple[str, int, int, int, int, str, str]]:
         """Keys (as RunSpec.key) of every stored run of a scenario."""
         rows = self._db.execute(
-            "SELECT algorithm, epsilon_key, run, threshold_key, control_horizon FROM runs "
-            "WHERE scenario_hash = ?", (scenario_hash,))
+            "SELECT algorithm, epsilon_key, run, threshold_key, control_horizon, trigger, "
+            "trigger_scope FROM runs WHERE scenario_hash = ?", (scenario_hash,))
         return {tuple(row) for row in rows}
 
     def latest_manifest(self) -> dict[str, Any]:

@@ -33,6 +33,7 @@ from tlqr_drake import diagrams, systems
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.montecarlo.executors import future_error
+from tlqr_drake.core.triggers import check_trigger
 from tlqr_drake.montecarlo.grid import RunSpec, build_grid, canonical
 from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord, store_lock
 from tlqr_drake.montecarlo.worker import ScenarioSource, run_task
@@ -60,6 +61,9 @@ class SweepRequest:
         thresholds: J_thresh values (relative) for a threshold study.
         control_horizons: H_c values (steps) for an H_c study.
         max_runs: refuse a grid with more runs (``--limit runs=N``).
+        triggers: trigger rules (registry names) for a trigger study; None: the
+            scenario's.
+        trigger_scope: ``team`` or ``agent`` for every run; None: the scenario's.
     """
 
     algorithms: Sequence[str]
@@ -69,6 +73,17 @@ class SweepRequest:
     thresholds: Sequence[float] | None = None
     control_horizons: Sequence[int] | None = None
     max_runs: int | None = SizeLimits().runs
+    triggers: Sequence[str] | None = None
+    trigger_scope: str | None = None
+
+    def check(self, scenario: Any) -> None:
+        """One ScenarioError naming the field unless every trigger setting is valid."""
+        for rule in self.triggers or [scenario.trigger.rule]:
+            for threshold in self.thresholds or [scenario.trigger.threshold]:
+                check_trigger(dataclasses.replace(
+                    scenario.trigger, rule=rule, threshold=float(threshold),
+                    scope=self.trigger_scope or scenario.trigger.scope),
+                    scenario.num_agents)
 
     def grid(self, scenario: Any) -> list[RunSpec]:
         """Every run of the sweep, with the scenario's defaults filled in.
@@ -84,7 +99,10 @@ class SweepRequest:
             default_threshold=scenario.trigger.threshold,
             default_control_horizon=scenario.control_horizon,
             uses_threshold=_uses_threshold, uses_control_horizon=_uses_control_horizon,
-            max_runs=self.max_runs)
+            max_runs=self.max_runs,
+            triggers=self.triggers or [scenario.trigger.rule],
+            default_trigger=scenario.trigger.rule,
+            trigger_scope=self.trigger_scope or scenario.trigger.scope)
 
 
 def _uses_threshold(algorithm: str) -> bool:
@@ -127,6 +145,10 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
         "horizon": int(scenario.horizon),
         "thresholds": list(request.thresholds or [scenario.trigger.threshold]),
         "control_horizons": list(request.control_horizons or [scenario.control_horizon]),
+        "triggers": list(request.triggers or [scenario.trigger.rule]),
+        "trigger_scope": request.trigger_scope or scenario.trigger.scope,
+        "default_trigger": scenario.trigger.rule,
+        "default_trigger_scope": scenario.trigger.scope,
         "seed_rule": "SeedSequence([base_seed, round(epsilon*1e6), run]) -> uint32",
     }
     return Manifest(
@@ -201,6 +223,7 @@ def run_sweep(
         ExecutorLost: the executor failed for good (finished runs are stored).
         StoreBusy, StoreConflict: see ``store_lock``, ``check_compatible``.
     """
+    request.check(scenario)
     grid = request.grid(scenario)
     source = ScenarioSource.from_scenario(scenario)
     start = time.perf_counter()

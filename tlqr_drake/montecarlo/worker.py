@@ -78,7 +78,8 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
     try:
         scenario = rebuild_scenario(source)
         result = _simulate(scenario, spec.algorithm, spec.epsilon, spec.seed,
-                          threshold=spec.threshold, control_horizon=spec.control_horizon)
+                          threshold=spec.threshold, control_horizon=spec.control_horizon,
+                          trigger=spec.trigger, trigger_scope=spec.trigger_scope)
         metrics = dict(result.metrics())
         series = {name: metrics.pop(name, None) for name in SERIES_METRICS}
         series["path"] = _positions(result.states)
