@@ -52,6 +52,7 @@ class SimulationResult:
     interagent_radius: float = 0.0
     trigger: str = ""
     trigger_scope: str = "team"
+    trigger_threshold: float = float("nan")
     #: messages a step the trigger needs (agents' reports at team scope; 0
     #: when the algorithm never tests it)
     trigger_reports_per_step: int = 0
@@ -115,6 +116,7 @@ class SimulationResult:
             "seed": self.seed,
             "trigger": self.trigger,
             "trigger_scope": self.trigger_scope,
+            "trigger_threshold": self.trigger_threshold,
             "J": self.J,
             "Jbar": self.Jbar,
             "cost_ratio": metrics.cost_ratio(self.J, self.Jbar),
@@ -189,6 +191,7 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
         position_indices=scenario.model.position_indices,
         interagent_radius=scenario.interagent_radius,
         trigger=scenario.trigger.rule, trigger_scope=scenario.trigger.scope,
+        trigger_threshold=float(scenario.trigger.threshold),
         trigger_reports_per_step=(loop.trigger.trigger.reports_per_step()
                                   if loop.algorithm.replan == "threshold" else 0))
 

@@ -16,6 +16,7 @@ from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import predict, tracking_algorithm
 from tlqr_drake.core.scenario import list_scenarios, load_scenario, with_solvers
 from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.core.triggers import TRIGGERS
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.plotting.paths import save_paths_figure
 
@@ -60,7 +61,8 @@ def _simulate(args: argparse.Namespace) -> int:
             tracking_algorithm(args.algorithm)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
                           threshold=args.threshold,
-                          control_horizon=args.control_horizon)
+                          control_horizon=args.control_horizon, trigger=args.trigger,
+                          trigger_scope=args.trigger_scope)
     except PlanningError as error:
         print(f"tlqr-drake simulate: the nominal plan failed: {error}", file=sys.stderr)
         return 1
@@ -89,7 +91,10 @@ def _simulate(args: argparse.Namespace) -> int:
                               f"{metrics['initial_plan_time_s'] * 1e3:.1f} ms before it"),
             ("final goal error", f"{metrics['final_goal_error']:.3f} m"),
             ("solver failures", str(metrics["solver_failures"]))]
-    for key in ("min_interagent_distance", "close_steps", "communication_rounds"):
+    rows.insert(3, ("trigger", f"{metrics['trigger']}, threshold "
+                               f"{metrics['trigger_threshold']:g}, {metrics['trigger_scope']} "
+                               f"scope"))
+    for key in ("min_interagent_distance", "close_steps", "communication_rounds", "messages"):
         if key in metrics:
             rows.append((key.replace("_", " "), f"{metrics[key]:.3g}"))
     rows.append(("figure", str(figure)))
@@ -109,6 +114,14 @@ def _scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _triggers(args: argparse.Namespace) -> int:
+    for name, rule in TRIGGERS.items():
+        scopes = "team, agent" if rule.agent_form else "team"
+        print(f"{name:<12} {rule.summary}\n{'':<12} threshold: {rule.threshold_help}; "
+              f"scope: {scopes}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tlqr-drake",
@@ -122,8 +135,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="tlqr, tlqr2, mpc, mpc-sh (MT-LQR etc. on a team)")
     sim.add_argument("--epsilon", type=float, default=0.4, help="noise level (>= 0)")
     sim.add_argument("--seed", type=int, default=0, help="noise seed in [0, 2^32 - 1]")
+    sim.add_argument("--trigger", default=None, metavar="NAME",
+                     help="trigger rule (see `tlqr-drake triggers`; default: the scenario's)")
     sim.add_argument("--threshold", type=float, default=None,
-                     help="override J_thresh (relative cost deviation, e.g. 0.02)")
+                     help="the trigger's threshold (J_thresh for the cost rules, e.g. 0.02)")
+    sim.add_argument("--trigger-scope", default=None, choices=("team", "agent"),
+                     help="team: one test on the team (M reports a step); agent: each "
+                          "agent tests its own share, the team replans when any fires")
     sim.add_argument("--control-horizon", "--horizon", dest="control_horizon", type=int,
                      default=None, help="override H_c, the plan length of MPC-SH "
                                         "(--horizon is the old name)")
@@ -142,6 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     listing = commands.add_parser("scenarios", help="list the shipped scenarios")
     listing.set_defaults(func=_scenarios)
+
+    rules = commands.add_parser("triggers", help="list the replan trigger rules")
+    rules.set_defaults(func=_triggers)
 
     sweep_commands.register(commands)
     animate_command.register(commands)

@@ -25,6 +25,7 @@ from tlqr_drake.cli.errors import (
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
 from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
 from tlqr_drake.core.size_limits import SizeLimits
+from tlqr_drake.core.triggers import get_trigger_rule
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
 from tlqr_drake.montecarlo.grid import MAX_SEED, parse_float_list, parse_int_list
@@ -80,6 +81,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_solver_arguments(sweep)
     sweep.add_argument("--thresholds", default=None,
                        help="J_thresh values for a study, e.g. 0,0.02,0.05")
+    sweep.add_argument("--triggers", type=_option_type(_triggers, "--triggers"), default=None,
+                       help="trigger rules for a study, e.g. initial,spliced,current "
+                            "(`tlqr-drake triggers`; default: the scenario's)")
+    sweep.add_argument("--trigger-scope", choices=("team", "agent"), default=None,
+                       help="scope of every trigger of this sweep (default: the scenario's)")
     sweep.add_argument("--control-horizons", "--horizons", dest="control_horizons",
                        default=None, help="H_c values for a study, e.g. 3,7,35 "
                                           "(--horizons is the old name)")
@@ -200,6 +206,15 @@ def _seed(text: str, option: str) -> int:
     return value
 
 
+def _triggers(text: str, option: str) -> list[str]:
+    names = [name.strip() for name in text.split(",")]
+    for name in names:
+        get_trigger_rule(name)
+    if len(set(names)) != len(names):
+        raise ValueError(f"repeated trigger in {text!r}")
+    return names
+
+
 def _positive_int(text: str, option: str) -> int:
     return _int_at_least(text, option, 1)
 
@@ -264,7 +279,12 @@ def sweep_command(args: argparse.Namespace) -> int:
     request = SweepRequest(algorithms=args.algorithms, epsilons=args.epsilons,
                            runs=args.runs, base_seed=args.seed,
                            thresholds=args.thresholds,
-                           control_horizons=args.control_horizons, max_runs=limits.runs)
+                           control_horizons=args.control_horizons, max_runs=limits.runs,
+                           triggers=args.triggers, trigger_scope=args.trigger_scope)
+    try:
+        request.check(scenario)
+    except ValueError as error:
+        raise _fail("sweep", f"--triggers/--thresholds/--trigger-scope: {error}") from None
     try:
         check_store(store_path)
         check_resumable(scenario, request, store_path)
