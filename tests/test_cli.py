@@ -5,6 +5,7 @@ import json
 import pytest
 
 from tlqr_drake.cli import main
+from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.diagrams.simulate import simulate
 
 
@@ -58,3 +59,37 @@ def test_unknown_algorithm_is_an_argparse_error(capsys):
 def test_scenarios_lists_the_car(capsys):
     assert main(["scenarios"]) == 0
     assert capsys.readouterr().out.startswith("car ")
+
+
+def test_simulate_takes_a_trigger_and_reports_it_with_messages(tmp_path, capsys):
+    team = load_scenario("three_cars")
+    assert main(["simulate", "--scenario", "three_cars", "--epsilon", "0.4", "--seed", "5",
+                 "--trigger", "spliced", "--threshold", "0.05", "--trigger-scope", "agent",
+                 "--json", "--plot", str(tmp_path / "t.png")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    expected = simulate(team, "tlqr2", 0.4, 5, trigger="spliced", threshold=0.05,
+                        trigger_scope="agent")
+    assert (out["trigger"], out["trigger_scope"], out["trigger_threshold"]) == (
+        "spliced", "agent", 0.05)
+    assert out["replan_steps"] == expected.replan_steps
+    # Agent scope: plan broadcasts only, M = 3 a round.
+    assert out["messages"] == 3 * out["communication_rounds"] > 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--trigger", "often"], "trigger.rule: unknown 'often'"),
+    (["--trigger", "mahalanobis", "--threshold", "1"], "chi-square level in (0, 1)"),
+    (["--trigger", "cost-to-go", "--trigger-scope", "agent"], "has no per-agent form"),
+])
+def test_bad_trigger_exits_with_one_message(argv, message, capsys):
+    assert main(["simulate", *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_triggers_lists_every_rule_with_its_threshold_and_scopes(capsys):
+    assert main(["triggers"]) == 0
+    out = capsys.readouterr().out
+    for name in ("initial", "spliced", "current", "cost-to-go", "mahalanobis", "state"):
+        assert f"\n{name} " in "\n" + out
+    assert "threshold: a chi-square level in (0, 1), e.g. 0.99; scope: team, agent" in out
+    assert "threshold: a relative cost deviation >= 0 (0.02 is 2%); scope: team\n" in out

@@ -39,11 +39,27 @@ def test_malformed_epsilons_stop_argparse_naming_the_option(tmp_path, capsys, ep
     (["--runs", "ten"], "argument --runs: 'ten' is not an integer"),
     (["--algorithms", "tlqr,lqg"], "argument --algorithms: algorithm: unknown 'lqg'"),
     (["--horizons", "0"], "argument --control-horizons/--horizons: 0 is below the minimum 1"),
+    (["--triggers", "spliced,sometimes"], "argument --triggers: trigger.rule: unknown 'sometimes'"),
 ])
 def test_bad_counts_and_names_stop_argparse(tmp_path, capsys, argv, message):
     code, err = _error(capsys, ["sweep", "--scenario", "car", "--out", str(tmp_path / "o"),
                                 *argv])
     assert code == 2 and message in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--triggers", "mahalanobis", "--thresholds", "0.9,2"],
+     "rule 'mahalanobis' takes a chi-square level in (0, 1), e.g. 0.99, got 2.0"),
+    (["--triggers", "cost-to-go", "--trigger-scope", "agent"],
+     "trigger.scope: rule 'cost-to-go' has no per-agent form"),
+])
+def test_a_trigger_threshold_or_scope_the_rule_lacks_stops_before_any_file(
+        tmp_path, capsys, argv, message):
+    code, err = _error(capsys, ["sweep", "--scenario", "car", "--out", str(tmp_path / "o"),
+                                *argv])
+    assert code != 0 and "tlqr-drake sweep: error: --triggers/--thresholds" in err
+    assert message in err
     assert not (tmp_path / "o").exists()
 
 

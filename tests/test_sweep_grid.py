@@ -88,3 +88,18 @@ def test_an_algorithm_blind_to_a_knob_runs_once_at_its_default():
                        uses_threshold=lambda a: a == "tlqr2", uses_control_horizon=lambda a: a == "mpc")
     assert sorted((s.algorithm, s.threshold, s.control_horizon) for s in specs) == [
         ("mpc", 0.02, 3), ("mpc", 0.02, 35), ("tlqr2", 0.0, 7), ("tlqr2", 0.05, 7)]
+
+
+def test_triggers_are_an_axis_of_the_triggered_algorithms_only():
+    specs = build_grid(algorithms=["tlqr2", "mpc"], epsilons=[0.4], runs=2, base_seed=0,
+                       thresholds=[0.02, 0.05], control_horizons=[7],
+                       default_threshold=0.02, uses_threshold=lambda a: a == "tlqr2",
+                       triggers=["spliced", "state"], default_trigger="spliced",
+                       trigger_scope="agent")
+    settings = sorted({(s.algorithm, s.trigger, s.threshold, s.trigger_scope) for s in specs})
+    assert settings == [("mpc", "spliced", 0.02, "agent"),
+                        ("tlqr2", "spliced", 0.02, "agent"), ("tlqr2", "spliced", 0.05, "agent"),
+                        ("tlqr2", "state", 0.02, "agent"), ("tlqr2", "state", 0.05, "agent")]
+    # Paired: every setting of run k sees run k's seed; keys tell the settings apart.
+    assert len({s.seed for s in specs if s.run == 1}) == 1
+    assert len({s.key for s in specs}) == len(specs) == 10

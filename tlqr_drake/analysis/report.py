@@ -23,7 +23,9 @@ from tlqr_drake.analysis.markdown import to_markdown
 from tlqr_drake.analysis.regimes import measure_regimes
 from tlqr_drake.analysis.scaling import (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON, scaling_fits,
                                          scaling_markdown)
-from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data
+from tlqr_drake.analysis.frontier import (MARGIN, cheapest_markdown, frontier, frontier_markdown,
+                                         is_frontier_study)
+from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
 from tlqr_drake.core.scenario import Scenario, ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
@@ -43,6 +45,9 @@ _FIGURE_CAPTIONS = {
                       "of J/J̄ for the tracking algorithms.",
     "scaling.png": "Log-log: excess cost J/J̄ − 1 and the paired gap to MPC against ε, "
                    "with fitted power laws (slopes with 95% bootstrap intervals).",
+    "frontier.png": "Mean replans (messages for a team) against mean J/J̄ with 95% CIs, one "
+                    "line per trigger rule through its thresholds; MPC and T-LQR as points; "
+                    "grey: MPC's J/J̄ to +2%.",
 }
 
 
@@ -88,6 +93,17 @@ def team_markdown(data: SweepData) -> str:
         "min distance m [95% CI]", "runs with a pair < r_thresh", "close steps mean"]))
 
 
+def frontier_section(frame: pd.DataFrame, num_agents: int) -> list[str]:
+    """The report's trigger section: the cheapest MPC-equivalent setting, then every setting."""
+    points = frontier(frame, num_agents)
+    return [
+        "## Triggers: the cheapest MPC-equivalent setting", "",
+        f"Per ε, the trigger setting with the fewest {points.cost_column} whose paired "
+        f"difference to MPC has a 95% upper bound within +{MARGIN:.0%} of MPC's J/J̄ "
+        f"(every rule of the store, {points.settings()} settings).", "",
+        cheapest_markdown(points), "### Every setting", "", frontier_markdown(points)]
+
+
 def _ci(e, digits: int) -> str:
     return f"{e.mean:.{digits}f} [{e.ci_low:.{digits}f}, {e.ci_high:.{digits}f}]"
 
@@ -106,8 +122,9 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
     """
     with ResultsStore(store_path, readonly=True) as store:
         data = load_sweep_data(store)
+        # data holds the scenario's own trigger; a trigger study stores others too.
+        frame = read_runs(store.path, data.manifest["scenario_hash"])
     manifest = data.manifest
-    frame = data.frame
     statuses = frame["status"].value_counts()
     cells, labels = data.summaries, {a: algorithm_label(a, data.num_agents)
                                      for a in data.algorithms}
@@ -136,6 +153,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         lines += ["## Claims, measured (from the scenario's .report.yaml)", "",
                   claims_markdown(results)]
     lines += theory_markdown(data, labels)
+    if is_frontier_study(frame):
+        lines += frontier_section(frame, data.num_agents)
     lines += ["## Figures", ""]
     for path in figures:
         relative = os.path.relpath(path, page_dir)

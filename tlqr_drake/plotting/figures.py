@@ -20,10 +20,12 @@ from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
 from tlqr_drake.analysis.regimes import Regimes, measure_regimes
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
-from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data
+from tlqr_drake.analysis.frontier import frontier, is_frontier_study
+from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.plotting.frontier import frontier_figure
 from tlqr_drake.plotting.paths import draw_obstacles
 from tlqr_drake.core.scenario import ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
@@ -385,6 +387,10 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             shown = sorted({nearest_value(available, e) for e in targets})
             save(threshold_study_figure(inputs.summaries, shown, m),
                  "threshold_study.png")
+        # Every trigger's runs, not only the scenario's own rule.
+        every_trigger = read_runs(store.path, manifest["scenario_hash"])
+        if is_frontier_study(every_trigger):
+            save(frontier_figure(frontier(every_trigger, m), m), "frontier.png")
     return written
 
 

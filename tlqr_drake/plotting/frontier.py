@@ -1,0 +1,66 @@
+"""The frontier figure: what each trigger buys in J/Jbar for its replans (messages).
+
+One panel per epsilon; x = mean replans per run (messages for a team), y =
+mean J/Jbar with its 95% interval; one line per rule and scope through its
+thresholds; MPC (and T-LQR) as single points.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from tlqr_drake.analysis.frontier import MARGIN, Frontier
+from tlqr_drake.analysis.sweep_data import algorithm_label
+
+_MARKERS = {"mpc": "*", "tlqr": "s", "mpc-sh": "P"}
+
+
+def frontier_figure(result: Frontier, num_agents: int = 1, margin: float = MARGIN) -> Figure:
+    """The figure of ``result`` (see the module docstring); the band is MPC + margin."""
+    points = result.points
+    epsilons = sorted(points["epsilon"].unique())
+    columns = min(len(epsilons), 4)
+    rows = math.ceil(len(epsilons) / columns)
+    figure = Figure(figsize=(4.2 * columns, 3.6 * rows), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = np.atleast_1d(figure.subplots(rows, columns, squeeze=False)).ravel()
+    cost = result.cost_column
+    settings = points[points["uses_trigger"]][["trigger", "trigger_scope"]].drop_duplicates()
+    colors = {tuple(s): f"C{i % 10}" for i, s in enumerate(settings.itertuples(index=False))}
+    for ax, epsilon in zip(axes, epsilons):
+        at = points[points["epsilon"] == epsilon]
+        for (trigger, scope), line in at[at["uses_trigger"]].groupby(
+                ["trigger", "trigger_scope"], sort=False):
+            line = line.sort_values(cost)
+            label = trigger if scope == "team" else f"{trigger} ({scope})"
+            ax.errorbar(line[cost], line["cost_ratio"],
+                        yerr=[line["cost_ratio"] - line["cost_low"],
+                              line["cost_high"] - line["cost_ratio"]],
+                        marker="o", markersize=3.5, capsize=2, linewidth=1.2,
+                        color=colors[(trigger, scope)], label=label)
+        for _, p in at[~at["uses_trigger"]].iterrows():
+            ax.errorbar([p[cost]], [p["cost_ratio"]],
+                        yerr=[[p["cost_ratio"] - p["cost_low"]],
+                              [p["cost_high"] - p["cost_ratio"]]],
+                        marker=_MARKERS.get(p["algorithm"], "D"), markersize=9, color="k",
+                        capsize=2, linestyle="none",
+                        label=algorithm_label(p["algorithm"], num_agents))
+            if p["algorithm"] == "mpc":
+                ax.axhspan(p["cost_ratio"], p["cost_ratio"] * (1 + margin), color="0.85",
+                           zorder=0)
+        ax.set_title(f"ε = {epsilon:g}")
+        ax.set_xlabel("messages per run" if result.team else "replans per run")
+        ax.set_ylabel("J/J̄ (mean, 95% CI)")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(epsilons):]:
+        ax.set_visible(False)
+    handles, labels = axes[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="outside right upper", fontsize=8)
+    n = int(points["n"].min()) if len(points) else 0
+    figure.suptitle(f"Replans against cost, every trigger (≥ {n} runs a point; grey: "
+                    f"MPC to +{margin:.0%})", fontsize=10)
+    return figure
