@@ -181,3 +181,10 @@ def test_trigger_memory_is_in_the_context_not_the_system(car):
     a, b = run_closed_loop(loop), run_closed_loop(loop)
     assert a.replan_steps == b.replan_steps and a.replan_steps
     np.testing.assert_array_equal(a.states, b.states)
+
+
+def test_the_older_reference_key_still_reads_as_the_rule(car):
+    text = car.text.replace("rule: spliced", "reference: current")
+    assert parse_scenario(text, name="old_current").trigger.rule == "current"
+    with pytest.raises(ScenarioError, match="trigger.reference: 'spliced' not in"):
+        parse_scenario(car.text.replace("rule: spliced", "reference: spliced"), name="old")

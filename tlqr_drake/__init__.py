@@ -22,6 +22,10 @@ Monte Carlo sweeps. Each name is documented where it is defined:
   J/Jbar and the state covariances of a tracking policy, without simulation;
   ``plan_cost_to_go(scenario, states, controls, gains)``: the second-order
   cost-to-go of a deviation from a plan (``CostToGo``).
+- ``TRIGGERS``: the replan trigger registry (``initial``, ``spliced``, ``current``,
+  ``cost-to-go``, ``mahalanobis``, ``state``); ``TriggerSpec`` is a rule plus
+  its threshold, dwell and scope (``simulate(..., trigger=, threshold=,
+  trigger_scope=)`` overrides the scenario's).
 - ``compare_algorithms`` / ``run_example``: every algorithm on the same noise, the
   examples' one command line.
 """
@@ -31,7 +35,8 @@ from tlqr_drake.core.cost_to_go import CostToGo, plan_cost_to_go
 from tlqr_drake.core.models import RobotModel, get_model, register_model
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
 from tlqr_drake.core.predict import Prediction, predict
-from tlqr_drake.core.scenario import Scenario, ScenarioError, list_scenarios, load_scenario, parse_scenario
+from tlqr_drake.core.scenario import Scenario, ScenarioError, TriggerSpec, list_scenarios, load_scenario, parse_scenario
+from tlqr_drake.core.triggers import TRIGGERS, Trigger, make_trigger
 from tlqr_drake.cli.compare import compare_algorithms, run_example
 from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
@@ -44,6 +49,7 @@ __all__ = [
     "RobotModel", "get_model", "register_model",
     "NominalPlanner", "Plan", "PlanningError",
     "Scenario", "ScenarioError", "list_scenarios", "load_scenario", "parse_scenario",
+    "TRIGGERS", "Trigger", "TriggerSpec", "make_trigger",
     "compare_algorithms", "run_example",
     "ClosedLoop", "build_closed_loop", "SimulationResult", "simulate",
     "InlineExecutor", "make_executor", "SweepOutcome", "SweepRequest", "run_sweep",

@@ -106,6 +106,8 @@ class TriggerSpec:
         scope: ``team`` (one test on the team's cost or state, which needs
             every agent's report each step) or ``agent`` (each agent tests its
             own share; the team replans when any fires).
+        reference: the older spelling of the rule (``initial`` or
+            ``current``), still read: it sets ``rule``.
     """
 
     rule: str = "spliced"
@@ -113,6 +115,7 @@ class TriggerSpec:
     criterion: str = "two_sided"
     dwell: int = 0
     scope: str = "team"
+    reference: str = ""
 
 
 @dataclass
@@ -274,6 +277,7 @@ SOLVERS = ("ipopt", "snopt", "sqp", "rti")
 QP_SOLVERS = ("clarabel", "osqp")
 CRITERIA = ("two_sided", "one_sided")
 TRIGGER_SCOPES = ("team", "agent")
+LEGACY_REFERENCES = ("initial", "current")
 
 
 def list_scenarios() -> list[str]:
@@ -458,6 +462,13 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
             f"{spec.interagent.scale} and {spec.interagent.radius}")
 
     trigger = spec.trigger
+    if trigger.reference:
+        if trigger.reference not in LEGACY_REFERENCES:
+            raise ScenarioError(
+                f"trigger.reference: {trigger.reference!r} not in {LEGACY_REFERENCES} "
+                f"(the older spelling of trigger.rule)")
+        trigger = dataclasses.replace(trigger, rule=trigger.reference, reference="")
+        spec.trigger = trigger  # a variant made by Scenario.replace keeps the rule
     # Rule names and rule-specific threshold ranges are checked by the trigger
     # registry when a loop is built (tlqr_drake.core.triggers.check_trigger).
     if not trigger.threshold >= 0:   # +inf is allowed: a trigger that never fires
