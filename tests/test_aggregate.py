@@ -92,14 +92,15 @@ def test_team_metrics_are_summarized_when_runs_have_them():
 
     rows = [{"algorithm": "mpc", "epsilon": 0.4, "threshold": 0.02, "control_horizon": 7, "run": k,
              "status": "ok", "cost_ratio": 1.0 + k, "replans": 35, "planning_time_s": 0.5,
-             "min_interagent_distance": 1.5 + k, "close_steps": k, "communication_rounds": 35}
+             "min_interagent_distance": 1.5 + k, "close_steps": k, "communication_rounds": 35,
+             "messages": 105}
             for k in range(3)]
     (cell,) = summarize(rows)
     assert cell.metrics["min_interagent_distance"].mean == pytest.approx(2.5)
     assert cell.metrics["close_steps"].mean == pytest.approx(1.0)
     table = markdown_table([cell])
     assert "min distance m mean" in table.splitlines()[0]
-    assert table.splitlines()[2].endswith("| 2.5 | 1 | 35 |")
+    assert table.splitlines()[2].endswith("| 2.5 | 1 | 35 | 105 |")
     single = [dict(r, min_interagent_distance=None, close_steps=None,
-                   communication_rounds=None) for r in rows]
+                   communication_rounds=None, messages=None) for r in rows]
     assert "min distance" not in markdown_table(summarize(single))

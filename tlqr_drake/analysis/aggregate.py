@@ -27,7 +27,7 @@ from tlqr_drake.montecarlo.grid import KEY_SCALE
 #: Metrics summarized per cell (store column names).
 SUMMARY_METRICS = ("cost_ratio", "replans", "planning_time_s")
 #: Team metrics, summarized too where the runs have them (M > 1).
-TEAM_METRICS = ("min_interagent_distance", "close_steps", "communication_rounds")
+TEAM_METRICS = ("min_interagent_distance", "close_steps", "communication_rounds", "messages")
 #: Metrics compared with the reference algorithm run by run.
 PAIRED_METRICS = ("cost_ratio", "planning_time_s")
 
@@ -242,7 +242,8 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         "runs ok", "runs with solver failures", "J/Jbar mean ± std", "J/Jbar 95% CI",
         "replans mean", "planning s mean [95% CI]", f"J/Jbar − {reference} [95% CI]"]
     if team:
-        head += ["min distance m mean", "close steps mean", "communication rounds mean"]
+        head += ["min distance m mean", "close steps mean", "communication rounds mean",
+                 "messages mean"]
     rows = []
     for s in summaries:
         cost, replans, time_s = (s.metrics[m] for m in SUMMARY_METRICS)

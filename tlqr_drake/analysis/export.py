@@ -15,11 +15,12 @@ from tlqr_drake.analysis.sweep_data import read_runs
 
 BASE_COLUMNS = (
     "algorithm", "epsilon", "run", "seed", "J", "Jbar", "cost_ratio", "replans",
-    "planning_time_s", "status", "threshold", "control_horizon", "wall_time_s",
+    "planning_time_s", "status", "threshold", "control_horizon", "trigger", "trigger_scope",
+    "wall_time_s",
     "final_goal_error", "solver_failures", "error", "scenario_hash", "noise_sha256",
 )
 #: Columns only multi-agent scenarios fill; exported when any run has them.
-TEAM_COLUMNS = ("min_interagent_distance", "close_steps", "communication_rounds")
+TEAM_COLUMNS = ("min_interagent_distance", "close_steps", "communication_rounds", "messages")
 
 
 def export_frame(store_path: Path | str) -> pd.DataFrame:
