@@ -60,12 +60,14 @@ def test_each_plan_slice_goes_to_one_controller_only(wiring, j):
     assert readers == {(f"controller_{j}", "plan")}
 
 
-def test_a_robot_state_reaches_only_its_controller_the_coordinator_and_the_cost(wiring):
+def test_a_robot_state_reaches_only_its_controller_the_coordinator_the_cost_and_the_trigger(
+        wiring):
     loop, edges = wiring
     loggers = {s.get_name() for s in loop.diagram.GetSystems()
                if isinstance(s, VectorLogSink)}
     for j in range(3):
         readers = {dst for (dst, _), sources in edges.items()
                    if (f"robot_{j}", "state") in sources} - loggers
-        assert readers == {f"controller_{j}", "coordinator", "running_cost"}
+        assert readers == {f"controller_{j}", "coordinator", "running_cost", "replan_trigger"}
         assert edges[("coordinator", f"agent_state_{j}")] == {(f"robot_{j}", "state")}
+        assert edges[("replan_trigger", f"agent_state_{j}")] == {(f"robot_{j}", "state")}
