@@ -12,12 +12,14 @@ from tlqr_drake.diagrams.closed_loop import shared_planner, with_overrides
 from tlqr_drake.diagrams.simulate import simulate
 
 #: (rule, threshold, scope): thresholds at which these seeds replan a few times.
+SLOW = pytest.mark.slow
 CAR_CASES = [
     ("initial", 0.02, "team"), ("spliced", 0.02, "team"), ("current", 0.02, "team"),
     ("cost-to-go", 0.02, "team"), ("mahalanobis", 0.99, "team"), ("state", 0.3, "team"),
-    ("spliced", 0.05, "agent"), ("mahalanobis", 0.999, "agent"), ("state", 0.2, "agent"),
+    ("spliced", 0.05, "agent"),
+    pytest.param("mahalanobis", 0.999, "agent", marks=SLOW),
+    pytest.param("state", 0.2, "agent", marks=SLOW),
 ]
-SLOW = pytest.mark.slow
 # Three agents: the fast suite keeps one case of each kind of rule bookkeeping
 # (a reference curve at both scopes, a covariance per agent); -m slow runs all.
 TEAM_CASES = [
