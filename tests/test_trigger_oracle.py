@@ -1,7 +1,5 @@
 """Every trigger rule in the Diagram against the oracle's own implementation."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -42,8 +40,8 @@ def team():
 
 def _agree(scenario, rule, threshold, scope, epsilon, seed, dwell=0):
     variant = with_overrides(scenario, threshold=threshold, trigger=rule, trigger_scope=scope)
-    variant = dataclasses.replace(variant, trigger=dataclasses.replace(variant.trigger,
-                                                                      dwell=dwell))
+    if dwell:
+        variant = variant.replace(trigger={"dwell": dwell})
     result = simulate(variant, "tlqr2", epsilon, seed)
     oracle = run_algorithm_1(variant, ALGORITHMS["tlqr2"], epsilon, result.noise,
                              shared_planner(scenario))
