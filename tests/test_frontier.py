@@ -81,6 +81,16 @@ def test_figure_has_a_line_per_rule_through_its_thresholds_and_mpc_as_a_point(st
     assert set(lines) == {"spliced", "initial", "MPC", "T-LQR"}
     np.testing.assert_array_equal(lines["spliced"].get_xdata(), [3, 10])
     assert lines["MPC"].get_xdata()[0] == 35
+    # One legend for the figure, with every setting of every panel.
+    (legend,) = figure.legends
+    assert {t.get_text() for t in legend.get_texts()} == {"spliced", "initial", "MPC", "T-LQR"}
+
+
+def test_legend_lists_settings_that_only_some_panels_have(study):
+    partial = study[~((study["epsilon"] == 0.4) & (study["trigger"] == "initial")
+                      & (study["algorithm"] == "tlqr2"))]
+    figure = frontier_figure(frontier(partial, 1))
+    assert "initial" in {t.get_text() for t in figure.legends[0].get_texts()}
 
 
 @pytest.mark.slow

@@ -58,8 +58,11 @@ def frontier_figure(result: Frontier, num_agents: int = 1, margin: float = MARGI
         ax.grid(alpha=0.3)
     for ax in axes[len(epsilons):]:
         ax.set_visible(False)
-    handles, labels = axes[0].get_legend_handles_labels()
-    figure.legend(handles, labels, loc="outside right upper", fontsize=8)
+    legend: dict = {}  # every panel's entries once (a panel may lack some settings)
+    for ax in axes[:len(epsilons)]:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(label, handle)
+    figure.legend(list(legend.values()), list(legend), loc="outside right upper", fontsize=8)
     n = int(points["n"].min()) if len(points) else 0
     figure.suptitle(f"Replans against cost, every trigger (≥ {n} runs a point; grey: "
                     f"MPC to +{margin:.0%})", fontsize=10)
