@@ -94,7 +94,7 @@ def with_overrides(scenario: Scenario, threshold: float | None = None,
               "scope": trigger_scope}
     trigger_changes = {k: v for k, v in wanted.items()
                        if v is not None and v != getattr(current, k)}
-    check_trigger(dataclasses.replace(current, **trigger_changes), scenario.num_agents)
+    check_trigger(dataclasses.replace(current, **trigger_changes))
     changes: dict = {"trigger": trigger_changes} if trigger_changes else {}
     if control_horizon is not None:
         if int(control_horizon) != control_horizon or control_horizon < 1:

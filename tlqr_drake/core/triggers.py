@@ -303,7 +303,7 @@ def get_trigger_rule(name: str) -> type[Trigger]:
             f"trigger.rule: unknown {name!r}; choose one of {list(TRIGGERS)}") from None
 
 
-def check_trigger(spec: TriggerSpec, num_agents: int) -> None:
+def check_trigger(spec: TriggerSpec) -> None:
     """Raise one ScenarioError naming the field unless ``spec`` is a valid trigger.
 
     Checks the rule name, the threshold's range for the rule, the dwell and the
@@ -319,13 +319,12 @@ def check_trigger(spec: TriggerSpec, num_agents: int) -> None:
         raise ScenarioError(
             f"trigger.scope: rule {spec.rule!r} has no per-agent form; use scope 'team' "
             f"or one of {[n for n, r in TRIGGERS.items() if r.agent_form]}")
-    del num_agents  # every rule is defined for any team size
 
 
 def make_trigger(spec: TriggerSpec, scenario: Scenario, epsilon: float,
                  nominal: Plan) -> Trigger:
     """The checked trigger of ``spec`` for one run at noise level ``epsilon``."""
-    check_trigger(spec, scenario.num_agents)
+    check_trigger(spec)
     return TRIGGERS[spec.rule](spec, scenario, epsilon, nominal)
 
 

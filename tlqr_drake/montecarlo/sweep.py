@@ -82,8 +82,7 @@ class SweepRequest:
             for threshold in self.thresholds or [scenario.trigger.threshold]:
                 check_trigger(dataclasses.replace(
                     scenario.trigger, rule=rule, threshold=float(threshold),
-                    scope=self.trigger_scope or scenario.trigger.scope),
-                    scenario.num_agents)
+                    scope=self.trigger_scope or scenario.trigger.scope))
 
     def grid(self, scenario: Any) -> list[RunSpec]:
         """Every run of the sweep, with the scenario's defaults filled in.
