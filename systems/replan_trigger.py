@@ -117,9 +117,10 @@ class ReplanTrigger(LeafSystem):
         discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
 
     def _margin(self, context) -> float:
-        """max(statistic - limit) over the rule's units; 0 at step 0."""
+        """max(statistic - limit) over the rule's units; -inf at step 0 and when the
+        algorithm never tests the rule (its memory is not kept then)."""
         step = self._step(context)
-        if step == 0:
+        if step == 0 or self._policy != "threshold":
             return -np.inf
         plan: Plan = self._plan_port.Eval(context)
         statistic, limit = self._trigger.exceeds(
