@@ -120,7 +120,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         "horizon: 1000000 steps exceeds the limit 10000"),
     BadInput("YAML aliases expanding to a huge matrix",
              lambda d: _sweep(d, scenario=_alias_bomb(d)), 2,
-             "100010065 YAML values exceeds the limit 100000"),
+             "YAML values exceeds the limit 100000"),  # the count follows car.yaml
     BadInput("too many agents", lambda d: _sweep(d, scenario=_many_agents(d)), 2,
              "agents: 65 agents exceeds the limit 64"),
     BadInput("H_c study value too long",
