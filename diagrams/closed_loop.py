@@ -76,6 +76,8 @@ class ClosedLoop:
         # After SetRandomContext, which also resets parameters to defaults.
         for scale in self.noise_scales:
             scale.set_epsilon(scale.GetMyMutableContextFromRoot(context), epsilon)
+        # The trigger's predicted covariance (mahalanobis) scales with eps too.
+        self.trigger.set_epsilon(self.trigger.GetMyMutableContextFromRoot(context), epsilon)
         return context
 
 
@@ -203,8 +205,8 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
         shared_planner(base, algorithm.terminal), first, horizon_cap, algorithm.feedback))
     running_cost = builder.AddNamedSystem("running_cost", RunningCost(scenario))
     trigger = builder.AddNamedSystem("replan_trigger", ReplanTrigger(
-        algorithm.replan, make_trigger(scenario.trigger, scenario, epsilon, nominal), dt,
-        nominal))
+        algorithm.replan, make_trigger(scenario.trigger, scenario, nominal), dt,
+        nominal, epsilon))
     robots, controllers, state_logs, control_logs, noise_logs, holds = [], [], [], [], [], []
     noise_scales = []
     for j in range(M):

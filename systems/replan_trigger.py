@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from tlqr_drake.core.planner import Plan
 from tlqr_drake.core.triggers import Trigger
@@ -42,7 +42,8 @@ class ReplanTrigger(LeafSystem):
         - statistic
     """
 
-    def __init__(self, policy: str, trigger: Trigger, time_step: float, nominal: Plan):
+    def __init__(self, policy: str, trigger: Trigger, time_step: float, nominal: Plan,
+                 epsilon: float = 0.0):
         super().__init__()
         if policy not in REPLAN_POLICIES:
             raise ValueError(f"policy: {policy!r} not in {REPLAN_POLICIES}")
@@ -52,6 +53,8 @@ class ReplanTrigger(LeafSystem):
         self._dt = float(time_step)
         scenario = trigger.scenario
         n, m = scenario.model.num_states, scenario.model.num_inputs
+        # eps is a parameter (set per run, as the noise gain's): one Diagram, any eps.
+        self._epsilon = self.DeclareNumericParameter(BasicVector([float(epsilon)]))
         self._cost_port = self.DeclareVectorInputPort("accumulated_cost", 1)
         self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(nominal))
         self._state_ports = [self.DeclareVectorInputPort(f"agent_state_{j}", n)
@@ -74,6 +77,10 @@ class ReplanTrigger(LeafSystem):
     @property
     def trigger(self) -> Trigger:
         return self._trigger
+
+    def set_epsilon(self, context, epsilon: float) -> None:
+        """Set this run's noise level in this system's (sub)context."""
+        context.get_mutable_numeric_parameter(self._epsilon).SetAtIndex(0, float(epsilon))
 
     def get_accumulated_cost_input_port(self):
         return self._cost_port
@@ -126,7 +133,8 @@ class ReplanTrigger(LeafSystem):
         statistic, limit = self._trigger.exceeds(
             self._memory_of(context), step, plan,
             self._plan_data.Eval(context), self._states(context),
-            float(self._cost_port.Eval(context)[0]))
+            float(self._cost_port.Eval(context)[0]),
+            float(context.get_numeric_parameter(self._epsilon).GetAtIndex(0)))
         return float(np.max(statistic - limit))
 
     def _calc_statistic(self, context, output):

@@ -71,11 +71,11 @@ def _rollout_cost(scenario, plan, t, x):
 def test_cost_to_go_statistic_is_the_exact_cost_of_tracking_from_the_deviated_state(linear):
     plan = _plan(linear)
     trigger = make_trigger(TriggerSpec(rule="cost-to-go", threshold=0.05,
-                                       criterion="one_sided"), linear, 0.3, plan)
+                                       criterion="one_sided"), linear, plan)
     data = trigger.plan_data(plan)
     X = plan.states[3] + np.array([[0.2, -0.4]])
     J = float(plan.stage_costs[:3].sum()) + 0.7  # 0.7 more than planned so far
-    statistic, limit = trigger.exceeds(np.zeros(0), 3, plan, data, X, J)
+    statistic, limit = trigger.exceeds(np.zeros(0), 3, plan, data, X, J, 0.3)
     predicted = J + _rollout_cost(linear, plan, 3, X[0])
     assert statistic[0] == pytest.approx((predicted - plan.cost) / plan.cost, rel=1e-9)
     assert limit[0] == 0.05
@@ -86,8 +86,8 @@ def test_cost_to_go_statistic_is_the_exact_cost_of_tracking_from_the_deviated_st
 def test_mahalanobis_statistic_uses_the_propagated_covariance_and_its_rank(linear):
     plan = _plan(linear)
     eps = 0.3
-    trigger = make_trigger(TriggerSpec(rule="mahalanobis", threshold=0.99), linear, eps, plan)
-    sigma = trigger.plan_data(plan)
+    trigger = make_trigger(TriggerSpec(rule="mahalanobis", threshold=0.99), linear, plan)
+    sigma = eps ** 2 * trigger.plan_data(plan)  # the plan data is at eps = 1
     F = A - B @ plan.gains[0, 0]
     N = eps ** 2 * 3.0 ** 2 * (B @ B.T)  # u_max = max(|-2|, |3|) = 3
     S1 = N
@@ -95,14 +95,28 @@ def test_mahalanobis_statistic_uses_the_propagated_covariance_and_its_rank(linea
     np.testing.assert_allclose(sigma[1, 0], S1, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(sigma[2, 0], S2, rtol=1e-12)
     e = np.array([0.01, -0.02])
-    d2, limit = trigger.exceeds(np.zeros(0), 2, plan, sigma, plan.states[2] + e, 0.0)
+    unit = trigger.plan_data(plan)
+    d2, limit = trigger.exceeds(np.zeros(0), 2, plan, unit, plan.states[2] + e, 0.0, eps)
     assert d2[0] == pytest.approx(e @ np.linalg.solve(S2, e), rel=1e-9)
     assert limit[0] == pytest.approx(chi2.ppf(0.99, 2))
     # One step after the plan's start Sigma has rank 1 (noise enters through B).
     e1 = 0.05 * B[:, 0]
-    d2, limit = trigger.exceeds(np.zeros(0), 1, plan, sigma, plan.states[1] + e1, 0.0)
+    d2, limit = trigger.exceeds(np.zeros(0), 1, plan, unit, plan.states[1] + e1, 0.0, eps)
     assert d2[0] == pytest.approx(e1 @ e1 / np.trace(S1) * 1.0, rel=1e-9)
     assert limit[0] == pytest.approx(chi2.ppf(0.99, 1))
+    # Without noise nothing is predicted and the rule cannot fire.
+    d2, limit = trigger.exceeds(np.zeros(0), 2, plan, unit, plan.states[2] + e, 0.0, 0.0)
+    assert d2[0] == 0 and limit[0] == np.inf
+
+
+def test_one_built_loop_runs_every_noise_level_of_the_mahalanobis_rule(car):
+    from tlqr_drake.diagrams.closed_loop import build_closed_loop
+
+    loop = build_closed_loop(car, "tlqr2", 0.1, 3, trigger="mahalanobis", threshold=0.99)
+    reused = run_closed_loop(loop, 0.4, 3)
+    fresh = simulate(car, "tlqr2", 0.4, 3, trigger="mahalanobis", threshold=0.99)
+    assert reused.replan_steps == fresh.replan_steps and fresh.replan_steps
+    np.testing.assert_array_equal(reused.states, fresh.states)
 
 
 @pytest.mark.parametrize("rule, threshold", [

@@ -54,7 +54,7 @@ def plan_index(plan: Plan, step: int) -> int:
 
 
 class Trigger(ABC):
-    """A rule bound to a scenario, a noise level and the nominal plan.
+    """A rule bound to a scenario and the nominal plan (eps comes with each test).
 
     Subclasses set the class attributes and implement ``exceeds``; rules that
     remember something between steps override ``memory_size``, ``initial_memory``
@@ -67,11 +67,9 @@ class Trigger(ABC):
     #: whether ``scope: agent`` is defined for this rule
     agent_form: ClassVar[bool] = True
 
-    def __init__(self, spec: TriggerSpec, scenario: Scenario, epsilon: float,
-                 nominal: Plan):
+    def __init__(self, spec: TriggerSpec, scenario: Scenario, nominal: Plan):
         self.spec = spec
         self.scenario = scenario
-        self.epsilon = float(epsilon)
         self.nominal = nominal
         self.threshold = float(spec.threshold)
         self.per_agent = spec.scope == "agent"
@@ -107,9 +105,10 @@ class Trigger(ABC):
 
     @abstractmethod
     def exceeds(self, memory: np.ndarray, step: int, plan: Plan, data: Any,
-                X: np.ndarray, cost: float) -> tuple[np.ndarray, np.ndarray]:
-        """(statistic, limit) per unit at step ``step`` (``cost`` is J_{0:step-1});
-        the rule fires when any statistic exceeds its limit."""
+                X: np.ndarray, cost: float, epsilon: float) -> tuple[np.ndarray, np.ndarray]:
+        """(statistic, limit) per unit at step ``step`` (``cost`` is J_{0:step-1},
+        ``epsilon`` this run's noise level); the rule fires when any statistic
+        exceeds its limit."""
 
 
 class _CostCurveTrigger(Trigger):
@@ -147,7 +146,7 @@ class _CostCurveTrigger(Trigger):
             return np.concatenate([reference, actual])
         return reference
 
-    def exceeds(self, memory, step, plan, data, X, cost):
+    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
         deviation = relative_deviation(self._actual(memory, cost), memory[:self.units],
                                        self.spec.criterion)
         return deviation, np.full(self.units, self.threshold)
@@ -200,7 +199,7 @@ class CostToGo(Trigger):
     def plan_data(self, plan):
         return plan_cost_to_go(self.scenario, plan.states, plan.controls, plan.gains)
 
-    def exceeds(self, memory, step, plan, data, X, cost):
+    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
         value = data(min(step - plan.start_step, plan.horizon), X)
         predicted = relative_deviation(cost + value, plan.cost_at_start + plan.cost,
                                        self.spec.criterion)
@@ -212,7 +211,9 @@ class Mahalanobis(Trigger):
 
     Sigma_t is the closed-loop covariance along the plan in force, from zero at
     its start: Sigma_{t+1} = (A - B K) Sigma (A - B K)' + eps^2 B N B', N =
-    diag(u_max^2) (the noise is eps u_max N(0, I)). Sigma is singular right after
+    diag(u_max^2) (the noise is eps u_max N(0, I)). It is eps^2 times the
+    covariance at eps = 1, which is what the plan data holds, so one built
+    Diagram serves every noise level. Sigma is singular right after
     a replan (the noise enters through B only), so the statistic uses the
     pseudo-inverse on Sigma's range and the quantile has that many degrees of
     freedom. Team scope adds the agents' statistics and degrees of freedom
@@ -236,7 +237,7 @@ class Mahalanobis(Trigger):
     def plan_data(self, plan):
         s = self.scenario
         M, n = s.num_agents, s.model.num_states
-        noise = self.epsilon ** 2 * np.diag(s.noise_scale ** 2)
+        noise = np.diag(s.noise_scale ** 2)  # eps = 1; scaled by eps^2 in exceeds
         sigma = np.zeros((plan.horizon + 1, M, n, n))
         for t in range(plan.horizon):
             for j in range(M):
@@ -261,9 +262,12 @@ class Mahalanobis(Trigger):
             dof[j] = int(keep.sum())
         return d2, dof
 
-    def exceeds(self, memory, step, plan, data, X, cost):
+    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
         i = min(step - plan.start_step, plan.horizon)
+        if epsilon <= 0:  # no noise predicted: nothing to test against
+            return np.zeros(self.units), np.full(self.units, np.inf)
         d2, dof = self.distances(data[i], X - plan.states[i])
+        d2 = d2 / epsilon ** 2
         if not self.per_agent:
             d2, dof = np.array([d2.sum()]), np.array([dof.sum()])
         limit = np.array([chi2.ppf(self.threshold, k) if k > 0 else np.inf for k in dof])
@@ -281,7 +285,7 @@ class StateDeviation(Trigger):
     summary = "position deviation from the current plan above a distance [m]"
     threshold_help = "a distance >= 0 [m]"
 
-    def exceeds(self, memory, step, plan, data, X, cost):
+    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
         i = min(step - plan.start_step, plan.horizon)
         idx = list(self.scenario.model.position_indices)
         per_agent = np.linalg.norm(X[:, idx] - plan.states[i][:, idx], axis=1)
@@ -321,11 +325,10 @@ def check_trigger(spec: TriggerSpec) -> None:
             f"or one of {[n for n, r in TRIGGERS.items() if r.agent_form]}")
 
 
-def make_trigger(spec: TriggerSpec, scenario: Scenario, epsilon: float,
-                 nominal: Plan) -> Trigger:
-    """The checked trigger of ``spec`` for one run at noise level ``epsilon``."""
+def make_trigger(spec: TriggerSpec, scenario: Scenario, nominal: Plan) -> Trigger:
+    """The checked trigger of ``spec`` on ``scenario``."""
     check_trigger(spec)
-    return TRIGGERS[spec.rule](spec, scenario, epsilon, nominal)
+    return TRIGGERS[spec.rule](spec, scenario, nominal)
 
 
 def message_count(num_agents: int, rounds: int, reports_per_step: int,
