@@ -11,8 +11,10 @@ from tlqr_drake.diagrams.simulate import simulate
 
 #: (rule, threshold, scope): thresholds at which these seeds replan a few times.
 SLOW = pytest.mark.slow
+# initial and current (one- and two-sided) are also in tests/test_oracle.py.
 CAR_CASES = [
-    ("initial", 0.02, "team"), ("spliced", 0.02, "team"), ("current", 0.02, "team"),
+    pytest.param("initial", 0.02, "team", marks=SLOW), ("spliced", 0.02, "team"),
+    pytest.param("current", 0.02, "team", marks=SLOW),
     ("cost-to-go", 0.02, "team"), ("mahalanobis", 0.99, "team"), ("state", 0.3, "team"),
     ("spliced", 0.05, "agent"),
     pytest.param("mahalanobis", 0.999, "agent", marks=SLOW),
@@ -21,7 +23,8 @@ CAR_CASES = [
 # Three agents: the fast suite keeps one case of each kind of rule bookkeeping
 # (a reference curve at both scopes, a covariance per agent); -m slow runs all.
 TEAM_CASES = [
-    ("spliced", 0.05, "team"), ("spliced", 0.05, "agent"), ("mahalanobis", 0.999, "agent"),
+    ("spliced", 0.05, "team"), ("spliced", 0.05, "agent"),
+    pytest.param("mahalanobis", 0.999, "agent", marks=SLOW),
     pytest.param("initial", 0.05, "team", marks=SLOW),
     pytest.param("current", 0.02, "team", marks=SLOW),
     pytest.param("cost-to-go", 0.05, "team", marks=SLOW),
