@@ -24,7 +24,7 @@ import pandas as pd
 
 from tlqr_drake.analysis.aggregate import CellSummary
 from tlqr_drake.analysis.markdown import to_markdown
-from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
+from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM, REGIME_REPLANNING, REGIME_TRACKING
 from tlqr_drake.core.predict import predict
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.diagrams.closed_loop import nominal_plan
@@ -32,7 +32,7 @@ from tlqr_drake.diagrams.closed_loop import nominal_plan
 LOW_TOLERANCE = 0.01
 MEDIUM_TOLERANCE = 0.02
 #: The regimes are defined on these three (the paper's T-LQR, T-LQR2 and MPC).
-TRACKING, REPLANNING, REFERENCE = "tlqr", "tlqr2", REFERENCE_ALGORITHM
+TRACKING, REPLANNING, REFERENCE = REGIME_TRACKING, REGIME_REPLANNING, REFERENCE_ALGORITHM
 
 
 @dataclass(frozen=True)

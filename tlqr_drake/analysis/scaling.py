@@ -23,7 +23,7 @@ import pandas as pd
 from tlqr_drake.analysis.aggregate import by_run, estimate, paired
 from tlqr_drake.analysis.cells import canonical_values
 from tlqr_drake.analysis.markdown import to_markdown
-from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
+from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM, tracking_only_algorithms
 
 REFERENCE = REFERENCE_ALGORITHM
 #: eps above this stay out of the fits (the expansions are about eps -> 0).
@@ -90,14 +90,17 @@ def fit_power_law(samples: Mapping[float, np.ndarray], label: str,
 
 
 def scaling_fits(frame: pd.DataFrame, labels: Mapping[str, str],
-                 algorithms: Sequence[str] = ("tlqr", "tpfc", "mpc"),
+                 algorithms: Sequence[str] | None = None,
                  max_epsilon: float = MAX_FIT_EPSILON) -> list[PowerLaw]:
     """Excess cost of each algorithm and paired gap to MPC of the others, as power laws.
 
     Args:
         frame: the runs of one (J_thresh, H_c) setting (as ``SweepData.default_frame``).
         labels: algorithm -> display name.
+        algorithms: which to fit (default: the tracking-only algorithms and MPC).
     """
+    if algorithms is None:
+        algorithms = (*tracking_only_algorithms(), REFERENCE_ALGORITHM)
     frame = frame.assign(epsilon=canonical_values(frame["epsilon"]))
     present = [a for a in algorithms if a in set(frame["algorithm"])]
     cells = {(a, e): by_run(cell, "cost_ratio")

@@ -72,6 +72,16 @@ PAPER_ALGORITHMS: tuple[str, ...] = ("tlqr", "tlqr2", "mpc", "mpc-sh")
 #: paper's baseline (tables pair every cell with it under common noise).
 REFERENCE_ALGORITHM: str = "mpc"
 
+#: The paper's noise regimes are stated on T-LQR (tracking, never replanning)
+#: and T-LQR2 (tracking with the trigger), each against the reference.
+REGIME_TRACKING, REGIME_REPLANNING = "tlqr", "tlqr2"
+
+
+def tracking_only_algorithms() -> tuple[str, ...]:
+    """Full-horizon algorithms that track one plan and never replan (T-LQR, T-PFC)."""
+    return tuple(a.name for a in ALGORITHMS.values()
+                 if a.replan == "never" and a.feedback is not None and not a.short_horizon)
+
 
 def get_algorithm(name: str) -> Algorithm:
     """The registered algorithm; ValueError naming the allowed ones."""

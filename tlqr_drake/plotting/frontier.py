@@ -15,8 +15,10 @@ from matplotlib.figure import Figure
 
 from tlqr_drake.analysis.frontier import MARGIN, Frontier
 from tlqr_drake.analysis.sweep_data import algorithm_label
+from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
 
-_MARKERS = {"mpc": "*", "tlqr": "s", "mpc-sh": "P"}
+#: Single points (settings without a trigger): the reference as a star, others in turn.
+_MARKERS = ("s", "P", "D", "X", "v")
 
 
 def frontier_figure(result: Frontier, num_agents: int = 1, margin: float = MARGIN) -> Figure:
@@ -42,14 +44,18 @@ def frontier_figure(result: Frontier, num_agents: int = 1, margin: float = MARGI
                               line["cost_high"] - line["cost_ratio"]],
                         marker="o", markersize=3.5, capsize=2, linewidth=1.2,
                         color=colors[(trigger, scope)], label=label)
+        singles = sorted(points.loc[~points["uses_trigger"], "algorithm"].unique())
+        others = [a for a in singles if a != REFERENCE_ALGORITHM]
+        markers = {a: _MARKERS[k % len(_MARKERS)] for k, a in enumerate(others)}
+        markers[REFERENCE_ALGORITHM] = "*"
         for _, p in at[~at["uses_trigger"]].iterrows():
             ax.errorbar([p[cost]], [p["cost_ratio"]],
                         yerr=[[p["cost_ratio"] - p["cost_low"]],
                               [p["cost_high"] - p["cost_ratio"]]],
-                        marker=_MARKERS.get(p["algorithm"], "D"), markersize=9, color="k",
+                        marker=markers[p["algorithm"]], markersize=9, color="k",
                         capsize=2, linestyle="none",
                         label=algorithm_label(p["algorithm"], num_agents))
-            if p["algorithm"] == "mpc":
+            if p["algorithm"] == REFERENCE_ALGORITHM:
                 ax.axhspan(p["cost_ratio"], p["cost_ratio"] * (1 + margin), color="0.85",
                            zorder=0)
         ax.set_title(f"ε = {epsilon:g}")
