@@ -37,6 +37,21 @@ def test_boundaries_are_the_last_epsilon_before_the_first_failure():
     assert regimes.linearization is None  # no scenario, no prediction
     text = regimes.markdown()
     assert "ε ≤ 0.1" in text and "ε ≤ 0.3" in text
+    assert text.endswith("interval: fails already at the smallest ε > 0 swept (0.05)\n")
+
+
+def test_a_regime_that_holds_only_without_noise_fails_at_the_smallest_noisy_epsilon():
+    # At eps = 0 every algorithm is the nominal; a regime holding only there has
+    # no noisy cell that passes, and the page says so instead of "ε ≤ 0".
+    cells = [_cell(a, 0.0, 1.0, 0.0) for a in ("tlqr", "tlqr2", "mpc")]
+    cells += [_cell("tlqr", e, 1.1, 0.1) for e in (0.1, 0.2)]
+    cells += [_cell("tlqr2", e, 1.1, 0.1) for e in (0.1, 0.2)]
+    cells += [_cell("mpc", e, 1.0, 0.0) for e in (0.1, 0.2)]
+    regimes = measure_regimes(cells)
+    assert regimes.low == 0.0 and regimes.medium == 0.0
+    text = regimes.markdown()
+    assert "ε ≤ 0\n" not in text
+    assert text.count("fails already at the smallest ε > 0 swept (0.1)") == 3
 
 
 def test_no_regimes_without_the_three_algorithms():

@@ -67,10 +67,13 @@ class Regimes:
         } for r in self.rows])
 
         largest = self.rows[-1].epsilon
+        noisy = [r.epsilon for r in self.rows if r.epsilon > 0]
+        smallest = f" ({noisy[0]:g})" if noisy else ""
 
         def bound(value):
-            if value is None:
-                return "fails already at the smallest ε swept"
+            if value is None or value == 0:
+                # At eps = 0 every algorithm is the nominal: only noisy cells decide.
+                return f"fails already at the smallest ε > 0 swept{smallest}"
             if value == largest:
                 return f"holds at every ε swept (up to {value:g})"
             return f"ε ≤ {value:g}"
