@@ -40,19 +40,26 @@ def _sweep(car, path, **executor_options):
     return _stored(path)
 
 
-def test_one_worker_two_workers_and_dask_store_identical_numbers(car, tmp_path):
-    from distributed import LocalCluster
-
+def test_one_worker_and_two_workers_store_identical_numbers(car, tmp_path):
     one = _sweep(car, tmp_path / "one.sqlite", workers=1)
     two = _sweep(car, tmp_path / "two.sqlite", workers=2)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
-        dask = _sweep(car, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address)
     assert len(one) == 8
-    assert one == two == dask
+    assert one == two
     # the seeds are the documented ones, whatever ran them
     assert {k[1:3]: v[0] for k, v in one.items()} == {
         (e, r): run_seed(5, e, r) for e in (0.2, 0.7) for r in range(2)}
+
+
+@pytest.mark.slow
+def test_a_dask_cluster_stores_the_numbers_of_the_process_pool(car, tmp_path):
+    from distributed import LocalCluster
+
+    one = _sweep(car, tmp_path / "one.sqlite", workers=1)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        dask = _sweep(car, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address)
+    assert len(dask) == 8
+    assert one == dask
 
 
 def test_every_algorithm_sees_the_same_noise_for_the_same_epsilon_and_run(car):

@@ -58,6 +58,7 @@ def _stored(path):
                 for r in store.runs()}
 
 
+@pytest.mark.slow
 def test_dask_with_two_threads_per_worker_stores_the_pool_numbers(car, tmp_path):
     from distributed import LocalCluster
 
