@@ -14,7 +14,8 @@ from pathlib import Path
 from tlqr_drake.core.algorithms import ALGORITHMS, PAPER_ALGORITHMS
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.plotting.paths import draw_endpoints, draw_obstacles, draw_run, new_figure
+from tlqr_drake.plotting.paths import (draw_endpoints, draw_obstacles, draw_run, new_figure,
+                                       save_panels)
 
 
 def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[float],
@@ -38,12 +39,4 @@ def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[f
                      nominal=result.nominal_states if k == 0 else None)
         draw_endpoints(ax, scenario)
         ax.set_title(ALGORITHMS[name].display_name(scenario.num_agents))
-        ax.set_xlabel("x [m]")
-        ax.set_aspect("equal", adjustable="box")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("y [m]")
-    axes[0].legend(fontsize=8)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    return path
+    return save_panels(fig, axes, path)

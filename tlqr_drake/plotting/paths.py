@@ -21,6 +21,20 @@ def new_figure(**kwargs) -> Figure:
     return figure
 
 
+def save_panels(fig: Figure, axes, path: Path) -> Path:
+    """Equal-aspect x-y panels with one legend and y label, written as a PNG."""
+    for ax in axes:
+        ax.set_xlabel("x [m]")
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("y [m]")
+    axes[0].legend(fontsize=8)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    return path
+
+
 def draw_obstacles(ax, scenario: Scenario) -> None:
     """Draw each ellipse (p - o)' E (p - o) = 1 of the scenario."""
     for obstacle in scenario.obstacles:
@@ -135,12 +149,4 @@ def save_tube_figure(path: Path, scenario: Scenario, label: str,
         draw_endpoints(ax, scenario)
         ax.set_title(f"{label}, ε = {prediction.epsilon:g}: E[J/Jbar] "
                      f"{prediction.expected_cost_ratio:.3f} (predicted)", fontsize=9)
-        ax.set_xlabel("x [m]")
-        ax.set_aspect("equal", adjustable="box")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("y [m]")
-    axes[0].legend(fontsize=8)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    return path
+    return save_panels(fig, axes, path)
