@@ -206,13 +206,18 @@ def _seed(text: str, option: str) -> int:
     return value
 
 
-def _triggers(text: str, option: str) -> list[str]:
+def _registry_names(text: str, lookup, what: str) -> list[str]:
+    """``a,b,c`` as registry names, each checked by ``lookup``, none repeated."""
     names = [name.strip() for name in text.split(",")]
     for name in names:
-        get_trigger_rule(name)
+        lookup(name)
     if len(set(names)) != len(names):
-        raise ValueError(f"repeated trigger in {text!r}")
+        raise ValueError(f"repeated {what} in {text!r}")
     return names
+
+
+def _triggers(text: str, option: str) -> list[str]:
+    return _registry_names(text, get_trigger_rule, "trigger")
 
 
 def _positive_int(text: str, option: str) -> int:
@@ -234,12 +239,7 @@ def _int_at_least(text: str, option: str, minimum: int) -> int:
 
 
 def _algorithms(text: str, option: str) -> list[str]:
-    names = [name.strip() for name in text.split(",")]
-    for name in names:
-        get_algorithm(name)
-    if len(set(names)) != len(names):
-        raise ValueError(f"repeated algorithm in {text!r}")
-    return names
+    return _registry_names(text, get_algorithm, "algorithm")
 
 
 def _fail(command: str, message: str, status: int = EXIT_INPUT) -> CommandError:
