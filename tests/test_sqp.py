@@ -80,8 +80,9 @@ def test_rti_stays_close_to_snopt_mpc_under_noise(car):
     assert {e.step for e in rti.plan_events} == set(range(car.horizon))
 
 
-def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
-    scenario = solved_by(car, replan=SolverSpec("rti", {"max_iter": 1}))
+@pytest.mark.parametrize("qp_solver", ["condensed", "clarabel"])
+def test_a_qp_iteration_limit_raises_with_its_status(car, qp_solver):
+    scenario = solved_by(car, replan=SolverSpec("rti", {"qp_solver": qp_solver, "max_iter": 1}))
     planner = NominalPlanner(scenario)
     nominal = planner.nominal(feedback=False)
     x = nominal.states[5] + np.array([[0.0, 0.2, 0.0, 0.0]])
@@ -90,6 +91,12 @@ def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
     assert failure.value.status == "SolutionResult.kIterationLimit"
     assert "rti failed on a 30-step plan" in str(failure.value)
     assert failure.value.wall_time_s > 0
+
+
+def test_a_failed_qp_keeps_the_previous_plan_in_the_loop(car):
+    # Clarabel with one iteration fails every QP (the condensed solver's first
+    # guess is exact here: without noise the shifted plan is optimal).
+    scenario = solved_by(car, replan=SolverSpec("rti", {"qp_solver": "clarabel", "max_iter": 1}))
     result = simulate(scenario, "mpc", 0.0, seed=0)
     assert len(result.solver_failures) == car.horizon and not result.replan_steps
     # Every replan failed, so the nominal was applied open loop throughout.

@@ -273,8 +273,8 @@ class Scenario:
 
 
 SOLVERS = ("ipopt", "snopt", "sqp", "rti")
-#: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
-QP_SOLVERS = ("clarabel", "osqp")
+#: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``; the first is the default).
+QP_SOLVERS = ("condensed", "clarabel", "osqp")
 CRITERIA = ("two_sided", "one_sided")
 TRIGGER_SCOPES = ("team", "agent")
 LEGACY_REFERENCES = ("initial", "current")

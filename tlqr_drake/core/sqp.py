@@ -1,12 +1,17 @@
 """SQP and real-time-iteration (RTI) solves of the planner's OCP, through a QP.
 
-The QP of one horizon is built once from the nonlinear program (NLP) of the same
-horizon and updated in place. It shares the NLP's quadratic and linear cost
-evaluators and its bound and linear constraints (so bounds set on the NLP for a
-solve, and any quadratic cost term added to the NLP, are seen here too); the
-dynamics become one sparse linear equality, refreshed from a batched
-linearization of the step function; the non-convex penalties become
-convexified second-order models, one per stage.
+Two forms of the same subproblem, chosen by the ``qp_solver`` option:
+
+- ``condensed`` (the default): the QP in the controls alone
+  (``core/condensed_qp.py``), solved by the dense active-set / interior-point
+  solver of ``core/dense_qp.py``, whose active set carries over from one
+  iteration (and one warm-started solve) to the next.
+- ``clarabel`` / ``osqp``: the QP of one horizon as a Drake program, built once
+  from the nonlinear program (NLP) of the same horizon and updated in place. It
+  shares the NLP's quadratic and linear cost evaluators and its bound and linear
+  constraints; the dynamics become one sparse linear equality, refreshed from a
+  batched linearization of the step function; the non-convex penalties become
+  convexified second-order models, one per stage.
 
 Iterates stay dynamically feasible: each QP gives a control step, and a
 backtracking search over the rolled-out trajectory's cost (the NLP's own
@@ -21,18 +26,23 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sparse
 from pydrake.solvers import (ClarabelSolver, LinearCost, MathematicalProgram, OsqpSolver,
-                             QuadraticCost, SolverOptions)
+                             QuadraticCost, SolutionResult, SolverOptions)
 
+from tlqr_drake.core import dense_qp
+from tlqr_drake.core.blas import use_one_blas_thread
+from tlqr_drake.core.condensed_qp import (DYNAMICS_PREFIX, PENALTY_PREFIX, CondensedQp,
+                                          step_of)
 from tlqr_drake.core.jacobians import (batched_step, convexified, penalty_derivatives,
                                        penalty_values, step_jacobians)
 from tlqr_drake.core.limits import constrain_sequence
 from tlqr_drake.core.scenario import Scenario
 
+#: The dense solver of the condensed QP, by option value ``qp_solver``.
+CONDENSED = "condensed"
 #: Drake QP solvers by option value ``qp_solver`` (scenario.QP_SOLVERS).
 QP_SOLVER_CLASSES = {"clarabel": ClarabelSolver, "osqp": OsqpSolver}
-#: Description prefix of the NLP's penalty costs (see planner._Program).
-PENALTY_PREFIX = "penalties"
-DYNAMICS_PREFIX = "dynamics"
+#: The options the condensed solver takes (any other is refused by name).
+CONDENSED_OPTIONS = ("max_iter",)
 
 
 class SqpFailure(RuntimeError):
@@ -52,19 +62,20 @@ class SqpSettings:
         tolerance: stop when no control moves more than this (in its units)
             or the cost falls by less than ``tolerance`` relative.
         backtracks: step halvings tried before a step is rejected.
-        qp_solver: ``clarabel`` or ``osqp``.
-        qp_options: passed to the QP solver's SolverOptions as given.
+        qp_solver: ``condensed``, ``clarabel`` or ``osqp``.
+        qp_options: passed to the QP solver's SolverOptions as given
+            (``condensed``: ``max_iter``, its interior point's iteration limit).
     """
 
     max_iterations: int
     tolerance: float = 1e-8
     backtracks: int = 8
-    qp_solver: str = "clarabel"
+    qp_solver: str = CONDENSED
     qp_options: tuple[tuple[str, float | int | str], ...] = ()
 
 
-class QpProgram:
-    """The QP of one horizon, built once from that horizon's NLP program.
+class DrakeQp:
+    """The QP of one horizon as a Drake program, built once from that horizon's NLP.
 
     Args:
         scenario: the validated scenario.
@@ -98,7 +109,7 @@ class QpProgram:
             if isinstance(evaluator, (QuadraticCost, LinearCost)):
                 self.costs.append(prog.AddCost(evaluator, mine(binding)))
             elif name.startswith(PENALTY_PREFIX):
-                self.penalty_steps.append(_step_of(name))
+                self.penalty_steps.append(step_of(name))
             else:
                 raise ValueError(f"solvers: cost {name!r} is neither quadratic nor a "
                                  "penalty; the QP solvers cannot model it")
@@ -239,13 +250,29 @@ class QpProgram:
         return total
 
 
-def _step_of(description: str) -> int:
-    """The step k of a stage cost named like ``penalties[t=k]``."""
-    try:
-        return int(description.split("t=", 1)[1].split("]", 1)[0])
-    except (IndexError, ValueError):
-        raise ValueError(f"solvers: cost {description!r} does not name its step "
-                         "(penalties[t=k])") from None
+class QpProgram:
+    """The SQP subproblem of one horizon in both forms, each built on first use.
+
+    Args:
+        scenario: the validated scenario.
+        nlp: the planner's program of this horizon (``x``, ``u``, ``prog``).
+    """
+
+    def __init__(self, scenario: Scenario, nlp):
+        self.scenario = scenario
+        self.nlp = nlp
+        self._drake: DrakeQp | None = None
+        self._condensed: CondensedQp | None = None
+
+    def drake(self) -> DrakeQp:
+        if self._drake is None:
+            self._drake = DrakeQp(self.scenario, self.nlp)
+        return self._drake
+
+    def condensed(self) -> CondensedQp:
+        if self._condensed is None:
+            self._condensed = CondensedQp(self.scenario, self.nlp)
+        return self._condensed
 
 
 def rollout_batched(scenario: Scenario, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
@@ -269,10 +296,19 @@ class SqpSolver:
     """
 
     def __init__(self, settings: SqpSettings):
-        if settings.qp_solver not in QP_SOLVER_CLASSES:
+        if settings.qp_solver != CONDENSED and settings.qp_solver not in QP_SOLVER_CLASSES:
             raise ValueError(f"solvers: qp_solver {settings.qp_solver!r} not in "
-                             f"{sorted(QP_SOLVER_CLASSES)}")
+                             f"{sorted([CONDENSED, *QP_SOLVER_CLASSES])}")
         self.settings = settings
+        if settings.qp_solver == CONDENSED:
+            options = dict(settings.qp_options)
+            unknown = sorted(set(options) - set(CONDENSED_OPTIONS))
+            if unknown:
+                raise ValueError(f"solvers: qp_solver condensed takes only "
+                                 f"{list(CONDENSED_OPTIONS)}, not {unknown}")
+            self.max_iter = int(options.get("max_iter", dense_qp.DEFAULT_MAX_ITER))
+            use_one_blas_thread()
+            return
         self.solver = QP_SOLVER_CLASSES[settings.qp_solver]()
         self.options = SolverOptions()
         for key, value in settings.qp_options:
@@ -289,21 +325,19 @@ class SqpSolver:
             SqpFailure: a QP failed, or no step length lowered the cost.
         """
         s, settings = qp.scenario, self.settings
+        if settings.qp_solver == CONDENSED:
+            problem = qp.condensed()
+            problem.begin()
+            step_of = self._condensed_step(problem)
+        else:
+            problem = qp.drake()
+            step_of = self._drake_step(problem)
         controls = constrain_sequence(guess_controls, u_prev, s.control_lower,
                                       s.control_upper, s.rate_limit)
         states = rollout_batched(s, x0, controls)
-        cost = qp.objective(states, controls)
+        cost = problem.objective(states, controls)
         for iteration in range(1, settings.max_iterations + 1):
-            qp.linearize_at(states, controls)
-            guess = np.concatenate([states.ravel(), controls.ravel()])
-            result = self.solver.Solve(qp.prog, guess, self.options)
-            if not result.is_success():
-                status = str(result.get_solution_result())
-                raise SqpFailure(f"QP {iteration} failed: {status}", status)
-            step = result.GetSolution(qp.u.ravel()).reshape(controls.shape) - controls
-            # The warm start is feasible for the QP and its model is exact
-            # there, so this is the decrease the QP predicts.
-            predicted = qp.model_value(guess) - result.get_optimal_cost()
+            step, predicted = step_of(states, controls, iteration)
             if predicted <= settings.tolerance * abs(cost):
                 break  # stationary to the tolerance: nothing left to gain
             alpha = 1.0
@@ -312,7 +346,7 @@ class SqpSolver:
                 # QP's tolerance; the planner projects the final plan).
                 trial = controls + alpha * step
                 trial_states = rollout_batched(s, x0, trial)
-                trial_cost = qp.objective(trial_states, trial)
+                trial_cost = problem.objective(trial_states, trial)
                 if trial_cost <= cost + 1e-12 * abs(cost):
                     break
                 alpha *= 0.5
@@ -329,6 +363,40 @@ class SqpSolver:
             if moved <= settings.tolerance or decrease <= settings.tolerance * abs(cost):
                 break
         return controls, iteration
+
+    def _condensed_step(self, problem: CondensedQp):
+        """(step, predicted decrease) of the condensed QP; its active set carries over."""
+        active = None
+
+        def step_of(states, controls, iteration):
+            nonlocal active
+            qp = problem.subproblem(states, controls)
+            try:
+                solution = dense_qp.solve(qp, active, max_iter=self.max_iter)
+            except dense_qp.QpNotSolved as failure:
+                status = str(SolutionResult.kIterationLimit)
+                raise SqpFailure(f"QP {iteration} failed: {failure} ({status})",
+                                 status) from None
+            active = solution.active
+            du = solution.x
+            predicted = -(qp.g @ du + 0.5 * du @ (qp.H @ du))
+            return du.reshape(controls.shape), predicted
+        return step_of
+
+    def _drake_step(self, problem: DrakeQp):
+        """(step, predicted decrease) of the Drake QP at the iterate."""
+        def step_of(states, controls, iteration):
+            problem.linearize_at(states, controls)
+            guess = np.concatenate([states.ravel(), controls.ravel()])
+            result = self.solver.Solve(problem.prog, guess, self.options)
+            if not result.is_success():
+                status = str(result.get_solution_result())
+                raise SqpFailure(f"QP {iteration} failed: {status}", status)
+            step = result.GetSolution(problem.u.ravel()).reshape(controls.shape) - controls
+            # The warm start is feasible for the QP and its model is exact
+            # there, so this is the decrease the QP predicts.
+            return step, problem.model_value(guess) - result.get_optimal_cost()
+        return step_of
 
 
 #: Option keys the QP family reads itself; any other key goes to the QP solver.
