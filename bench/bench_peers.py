@@ -1,195 +1,273 @@
-"""The car OCP in CasADi (Opti, multiple shooting, Ipopt with exact Hessians) beside ours.
+"""The planner's OCP in CasADi (fatrop, Ipopt, sqpmethod + hpipm) beside ours, one process.
 
-Same problem: the robot's own step function evaluated on CasADi symbols, the
-scenario's quadratic cost, control bounds and rate limits (the first against
-the previous control), x_0 fixed. Timed in one process, medians over repeats:
-the cold nominal (guess: standing still, zero controls) and warm MPC steps
-(re-solves from the states of one SNOPT MPC run at eps = 0.4, each warm-started
-from the previous solution shifted), for CasADi's Ipopt, CasADi's own SQP
-(``sqpmethod`` with OSQP) where it converges, and our
-SNOPT, sqp and rti. Needs the optional extra: pip install -e '.[peers]'.
+Same problem for every solver: the robot's own step function and the package's
+stage and terminal costs evaluated on CasADi symbols, the scenario's control
+bounds and rate limits (the first against the previous control), x_0 fixed.
+CasADi's problem is written once, stage by stage, the form fatrop and hpipm
+need: one variable vector per step, every constraint a function of one step's
+(x_k, u_k), the rate limit through the previous control carried as an
+augmented state, p_{k+1} = u_k. Each CasADi solver is called as a compiled
+``Opti.to_function`` (no Opti bookkeeping in the timing).
 
-Run: .venv/bin/python bench/bench_peers.py [--repeats N] [--steps K] [--json]
+Timed, medians over repeats: the cold nominal (guess: standing still, zero
+controls) and warm MPC steps (re-solves from the states of one SNOPT MPC run at
+eps = 0.4, each warm-started from the previous solution shifted). Ours:
+``ours_default`` is SQP iterated to convergence (condensed QP), ``ours_rti`` one
+QP per replan (no nominal of its own), ``ours_snopt`` SNOPT. A peer that fails
+is reported in one line and its figures are null.
+
+Needs the optional extra: pip install -e '.[peers]'.
+
+Run: .venv/bin/python bench/bench_peers.py --scenario car [--repeats N] [--steps K] [--json]
+     .venv/bin/python bench/bench_peers.py --from-json docs/bench/peers-car.json
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import statistics
-import sys
-import time
-from pathlib import Path
 
-import casadi as ca
-import numpy as np
+# Before numpy and CasADi load their BLAS: threads that spin after each call
+# would take the second core from the solver being timed.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from tlqr_drake.core.planner import NominalPlanner
-from bench_planner import variant
-from tlqr_drake.core.scenario import Scenario, load_scenario
-from tlqr_drake.diagrams.simulate import simulate
+import argparse  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import casadi as ca  # noqa: E402
+import numpy as np  # noqa: E402
+
+from tlqr_drake.core import costs  # noqa: E402
+from tlqr_drake.core.planner import NominalPlanner  # noqa: E402
+from tlqr_drake.core.scenario import Scenario, load_scenario  # noqa: E402
+from tlqr_drake.core.solver_options import stdout_silenced  # noqa: E402
+from tlqr_drake.diagrams.simulate import simulate  # noqa: E402
 
 ca.GlobalOptions.setNumpyMode(-1)  # the legacy numpy-on-casadi behaviour, silently
 
+PEERS = ("casadi_fatrop", "casadi_ipopt", "casadi_sqp_hpipm")
+OURS = {"ours_default": {"solver": "sqp", "options": {}},
+        "ours_rti": {"solver": "rti", "options": {}},
+        "ours_snopt": {"solver": "snopt", "options": {}}}
+EPSILON = 0.4
+TOLERANCE = 1e-8
 
-class CasadiOcp:
-    """One horizon's OCP in Opti, with x_0 and the previous control as parameters."""
 
-    def __init__(self, scenario: Scenario, horizon: int, method: str):
-        s, n, m = scenario, scenario.model.num_states, scenario.model.num_inputs
+def stage_functions(s: Scenario) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """The team's step F(x, u), stage cost L(x, u) and terminal cost Lf(x), on stacked vectors."""
+    M, n, m = s.num_agents, s.model.num_states, s.model.num_inputs
+    x, u = ca.SX.sym("x", M * n), ca.SX.sym("u", M * m)
+    X = np.array([[x[j * n + i] for i in range(n)] for j in range(M)], dtype=object)
+    U = np.array([[u[j * m + i] for i in range(m)] for j in range(M)], dtype=object)
+    step = ca.vertcat(*[e for j in range(M)
+                        for e in s.model.step(X[j], U[j], s.parameters, s.dt)])
+    return (ca.Function("F", [x, u], [step]),
+            ca.Function("L", [x, u], [costs.stage_cost(X, U, s)]),
+            ca.Function("Lf", [x], [costs.terminal_cost(X, s)]))
+
+
+class StageOcp:
+    """One horizon's OCP, stage-wise, as a function (x0, u_prev, guess) -> (z, u, cost).
+
+    z_k = (x_k, p_k) with p_k the previous control where the scenario has rate
+    limits, x_k alone otherwise.
+    """
+
+    def __init__(self, scenario: Scenario, horizon: int, method: str, functions):
+        s, H = scenario, horizon
+        M = s.num_agents
+        nx, nu = M * s.model.num_states, M * s.model.num_inputs
+        self.rate = s.rate_limit is not None
+        nz = nx + (nu if self.rate else 0)
+        self.nx, self.nu, self.nz, self.H = nx, nu, nz, H
+        F, L, Lf = functions
         opti = ca.Opti()
-        self.X = opti.variable(n, horizon + 1)
-        self.U = opti.variable(m, horizon)
-        self.x0 = opti.parameter(n)
-        self.u_prev = opti.parameter(m)
-        goal = s.goals[0]
+        x0, u_prev = opti.parameter(nx), opti.parameter(nu)
+        Z, U = [], []
+        for k in range(H + 1):  # declared stage by stage: z_0, u_0, z_1, ...
+            Z.append(opti.variable(nz))
+            if k < H:
+                U.append(opti.variable(nu))
+        lo, hi = np.tile(s.control_lower, M), np.tile(s.control_upper, M)
         cost = 0
-        for t in range(horizon):
-            x = np.array([self.X[i, t] for i in range(n)], dtype=object)
-            u = np.array([self.U[i, t] for i in range(m)], dtype=object)
-            opti.subject_to(self.X[:, t + 1] == ca.vertcat(*s.model.step(
-                x, u, s.parameters, s.dt)))
-            e = self.X[:, t] - goal
-            cost += ca.mtimes([e.T, s.state_weight, e]) + ca.mtimes(
-                [self.U[:, t].T, s.control_weight, self.U[:, t]])
-        e = self.X[:, horizon] - goal
-        cost += ca.mtimes([e.T, s.terminal_weight, e])
+        for k in range(H):
+            x = Z[k][:nx]
+            nxt = F(x, U[k])
+            opti.subject_to(Z[k + 1] == (ca.vertcat(nxt, U[k]) if self.rate else nxt))
+            if k == 0:
+                opti.subject_to(Z[0] == (ca.vertcat(x0, u_prev) if self.rate else x0))
+            opti.subject_to(opti.bounded(lo, U[k], hi))
+            if self.rate:
+                du = np.tile(s.rate_limit, M)
+                opti.subject_to(opti.bounded(-du, U[k] - Z[k][nx:], du))
+            cost += L(x, U[k])
+        cost += Lf(Z[H][:nx])
         opti.minimize(cost)
-        opti.subject_to(self.X[:, 0] == self.x0)
-        for t in range(horizon):
-            opti.subject_to(opti.bounded(s.control_lower, self.U[:, t], s.control_upper))
-        if s.rate_limit is not None:
-            previous = self.u_prev
-            for t in range(horizon):
-                opti.subject_to(opti.bounded(-s.rate_limit, self.U[:, t] - previous,
-                                             s.rate_limit))
-                previous = self.U[:, t]
-        if method == "ipopt":
-            opti.solver("ipopt", {"print_time": False},
-                        {"print_level": 0, "sb": "yes", "tol": 1e-8})
-        else:
-            opti.solver("sqpmethod", {"print_time": False, "print_header": False,
-                                      "print_iteration": False, "print_status": False,
-                                      "qpsol": "osqp", "max_iter": 200,
-                                      "qpsol_options": {"error_on_fail": False,
-                                                        "osqp": {"verbose": False,
-                                                                 "eps_abs": 1e-8,
-                                                                 "eps_rel": 1e-8}}})
-        self.opti = opti
+        opti.solver(*self._solver(method, H, nz, nu))
+        guesses = [*Z, *U]
+        self.function = opti.to_function(
+            "solve", [x0, u_prev, *guesses], [ca.horzcat(*Z), ca.horzcat(*U), cost])
 
-    def solve(self, x0, u_prev, guess_x, guess_u):
-        """(controls (H, m), wall time [s], cost) of one solve."""
-        o = self.opti
-        o.set_value(self.x0, x0)
-        o.set_value(self.u_prev, u_prev)
-        o.set_initial(self.X, guess_x.T)
-        o.set_initial(self.U, guess_u.T)
-        start = time.perf_counter()
-        solution = o.solve()
-        elapsed = time.perf_counter() - start
-        self.states = np.atleast_2d(np.array(solution.value(self.X))).reshape(
-            self.X.shape).T
-        controls = np.atleast_2d(np.array(solution.value(self.U))).reshape(self.U.shape).T
-        return controls, elapsed, float(solution.value(o.f))
+    def _solver(self, method: str, H: int, nz: int, nu: int) -> tuple[str, dict, dict]:
+        quiet = {"print_time": False, "expand": True}
+        if method == "casadi_fatrop":
+            return "fatrop", {**quiet, "structure_detection": "auto",
+                              "fatrop": {"print_level": 0, "tol": TOLERANCE}}, {}
+        if method == "casadi_ipopt":
+            return "ipopt", quiet, {"print_level": 0, "sb": "yes", "tol": TOLERANCE}
+        first = nz + 2 * nu if self.rate else nz + nu  # x_0 (and p_0) fixed, then the bounds
+        per_step = 2 * nu if self.rate else nu
+        structure = {"N": H, "nx": [nz] * (H + 1), "nu": [nu] * H + [0],
+                     "ng": [first] + [per_step] * (H - 1) + [0]}
+        return "sqpmethod", {**quiet, "qpsol": "hpipm", "max_iter": 100,
+                             "tol_pr": TOLERANCE, "tol_du": TOLERANCE,
+                             "print_header": False, "print_iteration": False,
+                             "print_status": False,
+                             "qpsol_options": {**structure, "error_on_fail": False}}, {}
+
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, guess_x: np.ndarray,
+              guess_u: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """(states (H + 1, nx), controls (H, nu), cost, wall time [s]) of one solve."""
+        p = np.repeat(u_prev[None], self.H + 1, axis=0)
+        p[1:] = guess_u
+        z = np.hstack([guess_x, p]) if self.rate else guess_x
+        args = [x0, u_prev, *z, *guess_u]
+        with stdout_silenced():
+            start = time.perf_counter()
+            Z, U, cost = self.function(*args)
+            elapsed = time.perf_counter() - start
+        Z, U = np.array(Z).T.reshape(self.H + 1, -1), np.array(U).T.reshape(self.H, -1)
+        return Z[:, :self.nx], U, float(cost), elapsed
 
 
-def casadi_times(scenario, method, repeats, states, controls, steps):
-    """Median cold nominal [ms], its cost, and the median warm step [ms]."""
-    H, m = scenario.horizon, scenario.model.num_inputs
-    ocp = CasadiOcp(scenario, H, method)
-    still = np.repeat(scenario.starts[0][None], H + 1, axis=0)
-    cold, cost = [], None
-    for _ in range(repeats):
-        u, elapsed, cost = ocp.solve(scenario.starts[0], np.zeros(m), still, np.zeros((H, m)))
-        cold.append(elapsed)
-    tails = [CasadiOcp(scenario, H - k, method) for k in range(1, steps + 1)]
-    warm, previous_u, previous_x = [], u, ocp.states
-    for k, tail in enumerate(tails, start=1):
-        guess_x = np.vstack([states[k][None], previous_x[2:]])
-        # Opti builds its solver on the first solve: time the second.
-        tail.solve(states[k], controls[k - 1], guess_x, previous_u[1:])
-        u, elapsed, _ = tail.solve(states[k], controls[k - 1], guess_x, previous_u[1:])
+def peer_figures(scenario: Scenario, method: str, repeats: int, states, controls,
+                 steps: int) -> dict:
+    """Median cold nominal [ms] and its cost, median warm step [ms]."""
+    H = scenario.horizon
+    functions = stage_functions(scenario)
+    ocp = StageOcp(scenario, H, method, functions)
+    x0 = scenario.starts.ravel()
+    still = np.repeat(x0[None], H + 1, axis=0)
+    nominal = [ocp.solve(x0, np.zeros(ocp.nu), still, np.zeros((H, ocp.nu)))
+               for _ in range(repeats)]
+    x_plan, u_plan, cost, _ = nominal[-1]
+    _check(u_plan, cost, scenario, method)
+    warm = []
+    for k in range(1, steps + 1):
+        tail = StageOcp(scenario, H - k, method, functions)
+        guess_x = np.vstack([states[k].ravel()[None], x_plan[2:]])
+        start = (states[k].ravel(), controls[k - 1].ravel(), guess_x, u_plan[1:])
+        tail.solve(*start)  # the first call allocates the solver's memory: time the second
+        x_plan, u_plan, cost, elapsed = tail.solve(*start)
+        _check(u_plan, cost, scenario, method)
         warm.append(elapsed)
-        previous_u, previous_x = u, tail.states
-    return 1e3 * statistics.median(cold), cost, 1e3 * statistics.median(warm)
+    return {"nominal_ms": 1e3 * statistics.median(t for *_, t in nominal),
+            "nominal_cost": nominal[-1][2], "mpc_step_ms": 1e3 * statistics.median(warm)}
 
 
-def ours(scenario, solver, repeats, states, controls, steps):
-    """The same figures for our planner with ``solver`` (initial and replan)."""
-    H, m = scenario.horizon, scenario.model.num_inputs
-    initial = "sqp" if solver.startswith(("rti", "sqp")) else solver
-    planner = NominalPlanner(variant(variant(scenario, "initial", initial), "replan", solver))
+def _check(controls: np.ndarray, cost: float, scenario: Scenario, method: str) -> None:
+    """A solve that returned without converging (fatrop and hpipm say so only in stats)."""
+    bounds = np.tile(scenario.control_upper, scenario.num_agents)
+    if not (np.isfinite(cost) and np.all(np.abs(controls) <= bounds * (1 + 1e-6) + 1e-9)):
+        raise RuntimeError(f"{method} returned an infeasible plan (cost {cost:g})")
+
+
+def our_figures(scenario: Scenario, name: str, repeats: int, states, controls,
+                steps: int) -> dict:
+    """The same figures for our planner with this replan solver (nominal by ``sqp`` for rti)."""
+    H, M, m = scenario.horizon, scenario.num_agents, scenario.model.num_inputs
+    spec = OURS[name]
+    initial = OURS["ours_default"] if spec["solver"] == "rti" else spec
+    planner = NominalPlanner(scenario.replace(solvers={"initial": initial, "replan": spec}))
     plan = planner.nominal(feedback=False)
     still = np.repeat(scenario.starts[None], H + 1, axis=0)
-    cold = [planner.solve(scenario.starts, np.zeros((1, m)), H, still, np.zeros((H, 1, m)),
+    cold = [planner.solve(scenario.starts, np.zeros((M, m)), H, still, np.zeros((H, M, m)),
                           "initial")[1] for _ in range(repeats)]
     for k in range(1, steps + 1):  # build the tail programs outside the timing
         planner.program(H - k), planner.qp_program(H - k)
     warm, previous = [], plan
     for k in range(1, steps + 1):
-        new = planner.replan(previous, k, states[k][None], controls[k - 1][None], H - k,
-                             False, 0.0)
-        warm.append(new.solve_time_s)
-        previous = new
-    return 1e3 * statistics.median(cold), plan.cost, 1e3 * statistics.median(warm)
+        previous = planner.replan(previous, k, states[k], controls[k - 1], H - k, False, 0.0)
+        warm.append(previous.solve_time_s)
+    is_rti = spec["solver"] == "rti"
+    return {"nominal_ms": None if is_rti else 1e3 * statistics.median(cold),
+            "nominal_cost": None if is_rti else plan.cost,
+            "mpc_step_ms": 1e3 * statistics.median(warm)}
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default="car")
+    parser.add_argument("--repeats", type=int, default=5, help="cold nominal solves")
     parser.add_argument("--steps", type=int, default=10, help="warm MPC steps timed")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--from-json", type=Path, default=None,
                         help="print the Markdown table of a stored --json output")
     args = parser.parse_args()
     if args.from_json is not None:
-        print_table(json.loads(args.from_json.read_text()))
+        print(markdown_table(json.loads(args.from_json.read_text())))
         return 0
-    car = load_scenario("car")
-    run = simulate(car, "mpc", 0.4, seed=0)  # the states the warm steps start from
-    states, controls = run.states[:, 0], run.controls[:, 0]
+    scenario = load_scenario(args.scenario)
+    snopt = scenario.replace(solvers={"replan": OURS["ours_snopt"]})
+    run = simulate(snopt, "mpc", EPSILON, seed=0)  # the states the warm steps start from
+    states, controls = run.states, run.controls
     load = os.getloadavg()[0]
     rows = {}
-    for name, method in (("casadi_ipopt_exact_hessian", "ipopt"),
-                         ("casadi_sqpmethod", "sqpmethod")):
+    for name in PEERS:
         try:
-            rows[name] = casadi_times(car, method, args.repeats, states, controls,
+            rows[name] = peer_figures(scenario, name, args.repeats, states, controls,
                                       args.steps)
-        except RuntimeError as error:  # a peer method that does not converge
-            rows[name] = (float("nan"), float("nan"), float("nan"))
-            print(f"{name} failed: {str(error).strip().splitlines()[-1]}", file=sys.stderr)
-    for solver in ("snopt", "sqp", "sqp:2", "rti"):
-        rows[f"ours_{solver}"] = ours(car, solver, args.repeats, states, controls,
-                                      args.steps)
-    for solver in ("sqp:2", "rti"):  # replan settings: their nominal is sqp's
-        rows[f"ours_{solver}"] = (float("nan"), float("nan"), rows[f"ours_{solver}"][2])
-    out = {"nominal_ms": {k: v[0] for k, v in rows.items()},
-           "nominal_cost": {k: v[1] for k, v in rows.items()},
-           "mpc_step_ms": {k: v[2] for k, v in rows.items()},
-           "load_1min": [load, os.getloadavg()[0]], "casadi": ca.__version__,
-           "repeats": args.repeats, "steps": args.steps}
-    ref = rows["casadi_ipopt_exact_hessian"]
-    out["ratio_to_casadi_ipopt"] = {
-        k: {"nominal": v[0] / ref[0], "mpc_step": v[2] / ref[2]} for k, v in rows.items()}
-    if args.json:
-        print(json.dumps(out))
-        return 0
-    print_table(out)
+        except RuntimeError as error:
+            print(f"{name} failed on {scenario.name}: {one_line(error)}", file=sys.stderr)
+            rows[name] = {"nominal_ms": None, "nominal_cost": None, "mpc_step_ms": None}
+    for name in OURS:
+        rows[name] = our_figures(scenario, name, args.repeats, states, controls, args.steps)
+    out = {"scenario": scenario.name,
+           **{key: {name: row[key] for name, row in rows.items()}
+              for key in ("nominal_ms", "nominal_cost", "mpc_step_ms")},
+           "load_1min": [load, os.getloadavg()[0]], "cpus": os.cpu_count(),
+           "casadi": ca.__version__, "repeats": args.repeats, "steps": args.steps,
+           "epsilon": EPSILON}
+    print(json.dumps(out) if args.json else markdown_table(out))
     return 0
 
 
-def print_table(out: dict) -> None:
-    """The Markdown table of one run's output."""
-    print(f"car, medians (nominal: {out['repeats']} cold solves; MPC: {out['steps']} warm "
-          f"steps), load {out['load_1min'][0]:.2f}, CasADi {out['casadi']}")
-    print("| solver | nominal, cold | cost | warm MPC step | vs CasADi Ipopt (nominal, step) |")
-    print("|---|---|---|---|---|")
-    for k, nominal in out["nominal_ms"].items():
-        cost, step = out["nominal_cost"][k], out["mpc_step_ms"][k]
-        r = out["ratio_to_casadi_ipopt"][k]
-        print(f"| {k} | {nominal:.1f} ms | {cost:.2f} | {step:.2f} ms | "
-              f"{r['nominal']:.2f}x, {r['mpc_step']:.2f}x |")
+def one_line(error: Exception) -> str:
+    """CasADi's message without its file locations and advice (often a page long)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    told = [line for line in lines
+            if not line.startswith((".../", "Error in", "Note ", "These ", "Use "))]
+    return (told or lines or [type(error).__name__])[0][:200]
+
+
+def markdown_table(out: dict) -> str:
+    """One run's table: times, ratios to fatrop's, the nominal's cost."""
+    def ms(value):
+        return "-" if value is None else f"{value:.2f} ms"
+
+    def ratio(value, reference):
+        return "-" if value is None or not reference else f"{value / reference:.2f}x"
+
+    fatrop_nominal = out["nominal_ms"].get("casadi_fatrop")
+    fatrop_step = out["mpc_step_ms"].get("casadi_fatrop")
+    lines = [f"{out['scenario']}: medians ({out['repeats']} cold nominals, {out['steps']} warm "
+             f"MPC steps at eps {out['epsilon']}), load {out['load_1min'][0]:.2f} -> "
+             f"{out['load_1min'][1]:.2f} on {out['cpus']} CPUs, CasADi {out['casadi']}",
+             "",
+             "| solver | nominal, cold | / fatrop | nominal cost | warm MPC step | / fatrop |",
+             "|---|---|---|---|---|---|"]
+    for name in out["nominal_ms"]:
+        nominal, step = out["nominal_ms"][name], out["mpc_step_ms"][name]
+        cost = out["nominal_cost"][name]
+        lines.append(f"| {name} | {ms(nominal)} | {ratio(nominal, fatrop_nominal)} | "
+                     + ("-" if cost is None else f"{cost:.4f}")
+                     + f" | {ms(step)} | {ratio(step, fatrop_step)} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -220,7 +220,7 @@ class CondensedQp:
         Pxx, Pxu, Puu = blocks[:, :Mn, :Mn], blocks[:H, :Mn, Mn:], blocks[:H, Mn:, Mn:]
         flat = G.reshape(-1, N)
         hessian = flat.T @ (Pxx @ G).reshape(-1, N)
-        cross = np.einsum("tiN,tik->Ntk", G[:H], Pxu).reshape(N, N)
+        cross = (G[:H].transpose(0, 2, 1) @ Pxu).transpose(1, 0, 2).reshape(N, N)
         hessian += cross + cross.T
         hessian = hessian.reshape(H, Mm, H, Mm)
         hessian[np.arange(H), :, np.arange(H), :] += Puu

@@ -19,12 +19,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+import scipy.linalg.lapack as lapack
 
 #: Interior-point iterations unless the caller gives a limit.
 DEFAULT_MAX_ITER = 60
 #: Relative tolerance of feasibility, stationarity and complementarity.
 DEFAULT_TOLERANCE = 1e-11
+#: The interior point's tolerance before its active set is polished.
+POLISH_TOLERANCE = 1e-7
 #: Active-set corrections tried on the interior point's active set.
 POLISH_UPDATES = 3
 #: Residuals at which an interior point whose Newton system became singular stops.
@@ -89,13 +91,18 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None, max_iter: int = DEFAULT_M
             x, active, count = found
             return QpSolution(x, active, solves + count, 0)
         solves += min(max_iter, PRIMAL_ITERATIONS)
-    x, active, iterations = _interior_point(qp, max_iter, tolerance)
-    for _ in range(POLISH_UPDATES):
-        solves += 1
-        polished, update = _check_active_set(qp, active, tolerance)
-        if update is None:
-            return QpSolution(polished, active, solves, iterations)
-        active = update
+    # The interior point only has to find the active set: to a loose
+    # tolerance, then polished; to the full tolerance where polishing fails.
+    iterations = 0
+    for accuracy in (POLISH_TOLERANCE, tolerance):
+        x, active, count = _interior_point(qp, max_iter, accuracy)
+        iterations += count
+        for _ in range(POLISH_UPDATES):
+            solves += 1
+            polished, update = _check_active_set(qp, active, tolerance)
+            if update is None:
+                return QpSolution(polished, active, solves, iterations)
+            active = update
     return QpSolution(x, active, solves, iterations)
 
 
@@ -169,7 +176,7 @@ def _primal_active_set(qp: DenseQp, x: np.ndarray, working: ActiveSet, max_iter:
 
 
 #: Primal active-set iterations before the interior point takes over.
-PRIMAL_ITERATIONS = 12
+PRIMAL_ITERATIONS = 6
 
 
 def _equality_qp(qp: DenseQp, active: ActiveSet):
@@ -191,13 +198,18 @@ def _equality_qp(qp: DenseQp, active: ActiveSet):
     if not (np.all(np.isfinite(x[fixed])) and np.all(np.isfinite(target))):
         return None, None, None
     k = int(free.sum())
+    kkt = np.zeros((k + len(on), k + len(on)))
     if fixed.any():
-        rhs = np.concatenate([-(g[free] + H[np.ix_(free, fixed)] @ x[fixed]),
-                              target - A[:, fixed] @ x[fixed]])
-        A_free, H_free = A[:, free], H[np.ix_(free, free)]
+        free_at, fixed_at = np.flatnonzero(free), np.flatnonzero(fixed)
+        rhs = np.concatenate([-(g[free_at] + H[free_at][:, fixed_at] @ x[fixed_at]),
+                              target - A[:, fixed_at] @ x[fixed_at]])
+        A_free = A[:, free_at]
+        kkt[:k, :k] = H[free_at][:, free_at]
     else:
-        rhs, A_free, H_free = np.concatenate([-g, target]), A, H
-    kkt = np.block([[H_free, A_free.T], [A_free, np.zeros((len(on), len(on)))]])
+        rhs, A_free = np.concatenate([-g, target]), A
+        kkt[:k, :k] = H
+    kkt[:k, k:] = A_free.T
+    kkt[k:, :k] = A_free
     try:
         solution = np.linalg.solve(kkt, rhs)
     except np.linalg.LinAlgError:
@@ -244,7 +256,10 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
     G stacks the finite sides: x <= upper, -x <= -lower, C x <= c_upper, -C x <= -c_lower;
     G'WG is formed as a diagonal plus C' W C, never as the stack.
     """
-    H, g, C = qp.H, qp.g, qp.C
+    # Multipliers of order one: the cost weights (thousands) otherwise double
+    # the iterations from the standard start z = 1.
+    scale = 1.0 / max(1.0, float(np.abs(qp.g).max(initial=0.0)))
+    H, g, C = scale * qp.H, scale * qp.g, qp.C
     n, rows = len(g), C.shape[0]
     bu, bl = np.flatnonzero(np.isfinite(qp.upper)), np.flatnonzero(np.isfinite(qp.lower))
     ru, rl = np.flatnonzero(np.isfinite(qp.c_upper)), np.flatnonzero(np.isfinite(qp.c_lower))
@@ -278,25 +293,25 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
         r_d = H @ x + g + Gt(z)
         r_p = G(x) + s - h
         mu = s @ z / m
+        # The duality gap s'z bounds how far the objective is from its optimum.
+        gap_scale = 1.0 + abs(0.5 * x @ (H @ x) + g @ x)
         if (np.abs(r_d).max() <= tolerance * scale_d and np.abs(r_p).max() <= tolerance * scale_p
-                and mu <= tolerance * scale_d):
+                and s @ z <= tolerance * gap_scale):
             break
         d, r = fold(z / s, 1.0)
         K = (C.T * r) @ C + H
         K[np.diag_indices(n)] += d
-        try:
-            factor = scipy.linalg.cho_factor(K, check_finite=False)
-        except np.linalg.LinAlgError:
+        factor, info = lapack.dpotrf(K, lower=0, clean=0)
+        if info != 0:
             # Near the optimum z/s spans many decades; close enough is accepted.
             if (np.abs(r_d).max() <= ACCEPTABLE * scale_d
                     and np.abs(r_p).max() <= ACCEPTABLE * scale_p
-                    and mu <= ACCEPTABLE * scale_d * scale_p):
+                    and s @ z <= ACCEPTABLE * gap_scale):
                 break
             raise QpNotSolved("the interior point's Newton system is singular") from None
 
         def direction(r_c):
-            dx = scipy.linalg.cho_solve(factor, -r_d - Gt((z * r_p - r_c) / s),
-                                        check_finite=False)
+            dx = lapack.dpotrs(factor, -r_d - Gt((z * r_p - r_c) / s), lower=0)[0]
             ds = -r_p - G(dx)
             return dx, ds, (-r_c - z * ds) / s
 
