@@ -92,7 +92,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_limit_option(sweep)
     sweep.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed (default: skip them)")
-    sweep.add_argument("--start-method", choices=START_METHODS, default="spawn",
+    sweep.add_argument("--start-method", choices=START_METHODS, default=START_METHODS[0],
                        help="multiprocessing start method of the local pool")
     sweep.add_argument("--no-figures", action="store_true", help="skip the figures")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -1,9 +1,11 @@
 """Where runs execute: in-process, a local process pool, or a Dask cluster.
 
 The sweep only sees a ``concurrent.futures.Executor``; this module makes one.
-Local pools use the 'spawn' start method by default: the parent has imported
-Drake (and may hold solver threads), and forking such a process is not
-something Drake promises to survive.
+Local pools use the 'forkserver' start method by default: workers are forked
+from a fresh server process, never from the parent (which has imported Drake
+and may hold solver threads), and the server has imported Drake and built the
+sweep's closed loops once before the first fork (``warm_start``), so no
+worker pays that start-up again. 'spawn' starts each worker from nothing.
 
 Executors made here also tell the sweep how to survive their faults
 (``capacity``, ``recover``, ``is_culprit``): a process pool whose worker died
@@ -20,12 +22,19 @@ import contextlib
 import math
 import multiprocessing
 import multiprocessing.connection
+import multiprocessing.forkserver
 import os
+import tempfile
 import threading
 import weakref
-from typing import Callable, Iterator
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
 
-START_METHODS = ("spawn", "forkserver", "fork")
+from tlqr_drake.montecarlo import warm_start
+
+START_METHODS = ("forkserver", "spawn", "fork")
+#: What the fork server imports before its first fork.
+FORKSERVER_PRELOAD = ("tlqr_drake.montecarlo.worker", "tlqr_drake.montecarlo.warm_start")
 #: Exit status of a worker that noticed its parent is gone.
 ORPHAN_EXIT_STATUS = 70
 
@@ -107,12 +116,43 @@ class RestartingProcessPool(concurrent.futures.Executor):
         self._lock = threading.Lock()
         self._generation = 0
         self._generation_of: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._plan: Path | None = None
         self._pool = self._new_pool()
 
     def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
         return concurrent.futures.ProcessPoolExecutor(
             max_workers=self.capacity, mp_context=self._context,
             initializer=_worker_initializer)
+
+    def prepare(self, source: Any, specs: Sequence[Any]) -> None:
+        """Before the first submit: start the fork server warm for these runs.
+
+        The server runs one spec of each kind (``warm_start.warm_up_specs``)
+        with its output silenced; workers forked later find everything built.
+        Other start methods have no server: nothing to do.
+        """
+        if self._context.get_start_method() != "forkserver":
+            return
+        _stop_forkserver()  # one started earlier in this process knows other runs
+        handle, name = tempfile.mkstemp(prefix="tlqr-drake-warm-", suffix=".pickle")
+        os.close(handle)
+        self._plan = Path(name)
+        warm_start.write_plan(self._plan, source, warm_start.warm_up_specs(specs))
+        self._context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
+        # The server reads the variable once, when it starts; OpenMP (Ipopt's
+        # linear solver) with one thread keeps the forked workers safe.
+        saved = {key: os.environ.get(key) for key in (warm_start.ENVIRONMENT,
+                                                      "OMP_NUM_THREADS")}
+        os.environ[warm_start.ENVIRONMENT] = str(self._plan)
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+        try:
+            multiprocessing.forkserver.ensure_running()
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
         with self._lock:
@@ -139,6 +179,17 @@ class RestartingProcessPool(concurrent.futures.Executor):
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+        if self._plan is not None:
+            _stop_forkserver()
+            self._plan.unlink(missing_ok=True)
+            self._plan = None
+
+
+def _stop_forkserver() -> None:
+    """Stop this process's fork server, if one runs (the next pool starts its own)."""
+    stop = getattr(multiprocessing.forkserver._forkserver, "_stop", None)
+    if stop is not None:
+        stop()
 
 
 class InlineExecutor(concurrent.futures.Executor):
@@ -170,7 +221,7 @@ def make_executor(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
-    start_method: str = "spawn",
+    start_method: str = "forkserver",
     scheduler_timeout_s: float = 5.0,
 ) -> Iterator[tuple[concurrent.futures.Executor, str]]:
     """Yield an executor and a one-line description of it; shut it down after.

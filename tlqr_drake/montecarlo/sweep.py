@@ -249,6 +249,9 @@ def run_sweep(
                 if record.status != "ok":
                     bar.set_postfix(not_ok=outcome.completed - outcome.statuses["ok"])
 
+            prepare = getattr(executor, "prepare", None)  # a pool's warm fork server
+            if prepare is not None and pending:
+                prepare(source, pending)
             _Dispatcher(executor, task, source, pending, store_record, outcome).run()
     outcome.wall_time_s = time.perf_counter() - start
     return outcome

@@ -1,0 +1,74 @@
+"""Worker start-up paid once: a fork server that has imported Drake and built the sweep's loops.
+
+A spawned worker imports Drake, parses the scenario, solves its nominal and
+builds its programs and Diagrams before its first run; with two workers on
+two cores both pay it at once, which made a short sweep slower on two
+workers than on one. A local pool with the 'forkserver' start method instead
+forks its workers from one server process, and multiprocessing imports the
+server's preload modules once before the first fork. This module is that
+preload: at import it runs one run of each kind the sweep holds (one per
+algorithm and overrides), so the server's caches hold the built scenario,
+planners and closed loops, and every worker forked from it starts warm.
+
+What the server runs is handed over in a file named by an environment
+variable that is set only while the server starts. Warming up changes no
+numbers: a built Diagram reruns with a fresh context per run (tested
+bit-identical against a fresh worker).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import sys
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+#: Names the file of (source, specs) the fork server runs at start.
+ENVIRONMENT = "TLQR_DRAKE_WARM_START"
+#: RunSpec fields that differ between runs of one built closed loop.
+PER_RUN_FIELDS = ("epsilon", "run", "seed")
+
+
+def warm_up_specs(specs: Iterable[Any]) -> list[Any]:
+    """The first spec of each kind: one per distinct value of the fields a Diagram is built for."""
+    kinds: dict[tuple, Any] = {}
+    for spec in specs:
+        kind = tuple((f.name, getattr(spec, f.name)) for f in dataclasses.fields(spec)
+                     if f.name not in PER_RUN_FIELDS)
+        kinds.setdefault(kind, spec)
+    return list(kinds.values())
+
+
+def write_plan(path: Path, source: Any, specs: Sequence[Any]) -> None:
+    """Store what the server runs at start: the worker's run of each spec."""
+    with open(path, "wb") as out:
+        pickle.dump((source, list(specs)), out)
+
+
+def run_plan(path: Path) -> int:
+    """Run a stored plan here (results are dropped); returns how many runs it made."""
+    from tlqr_drake.core.solver_options import stdout_silenced
+    from tlqr_drake.montecarlo.worker import run_task
+
+    with open(path, "rb") as stored:
+        source, specs = pickle.load(stored)
+    with stdout_silenced():
+        for spec in specs:
+            run_task(source, spec)
+    return len(specs)
+
+
+def _warm_up_from_environment() -> None:
+    path = os.environ.get(ENVIRONMENT)
+    if not path:
+        return
+    try:
+        run_plan(Path(path))
+    except Exception as error:  # noqa: BLE001 - workers then build for themselves
+        print(f"tlqr-drake: fork server warm-up skipped ({type(error).__name__}: {error})",
+              file=sys.stderr)
+
+
+_warm_up_from_environment()
