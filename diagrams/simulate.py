@@ -9,6 +9,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from tlqr_drake.core import costs, metrics
+from tlqr_drake.core.algorithms import Replan
 from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.core.triggers import message_count
@@ -193,7 +194,7 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
         trigger=scenario.trigger.rule, trigger_scope=scenario.trigger.scope,
         trigger_threshold=float(scenario.trigger.threshold),
         trigger_reports_per_step=(loop.trigger.trigger.reports_per_step()
-                                  if loop.algorithm.replan == "threshold" else 0))
+                                  if loop.algorithm.replan == Replan.EVENT else 0))
 
 
 def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int, *,

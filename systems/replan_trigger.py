@@ -6,22 +6,23 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from tlqr_drake.core.algorithms import Replan
 from tlqr_drake.core.planner import Plan
-from tlqr_drake.core.triggers import Trigger
-
-REPLAN_POLICIES = ("never", "threshold", "every_step")
+from tlqr_drake.core.triggers import StepInputs, Trigger
 
 
 class ReplanTrigger(LeafSystem):
     """Outputs 1 when the coordinator should replan at this step.
 
-    ``policy`` is ``never`` (T-LQR), ``threshold`` (T-LQR2: the rule of
-    ``trigger``, a registry entry of ``tlqr_drake.core.triggers``) or
-    ``every_step`` (MPC, MPC-SH: also at step 0). At step k >= 1 the rule sees
-    J_{0:k-1} (``accumulated_cost``), the robots' x_k and the current plan; it
-    fires no sooner than ``dwell`` steps after the current plan's start. Under
-    ``threshold`` the trigger also fires when the current plan has run out (a
-    short H_c-step plan, T-LQR2-SH), since there is nothing left to track.
+    ``policy`` is ``Replan.NEVER`` (T-LQR), ``Replan.EVENT`` (T-LQR2: the
+    rule of ``trigger``, a registry entry of ``tlqr_drake.core.triggers``) or
+    ``Replan.EVERY_STEP`` (MPC, MPC-SH: also at step 0). At step k >= 1 the
+    rule sees the step's ``StepInputs`` (J_{0:k-1} from ``accumulated_cost``,
+    the robots' x_k, the current plan, eps), which ``_inputs`` fills, the
+    one place that does; it fires no sooner than ``dwell`` steps after the
+    current plan's start. Under ``Replan.EVENT`` the trigger also fires when
+    the current plan has run out (a short H_c-step plan, T-LQR2-SH), since
+    there is nothing left to track.
 
     The rule's memory (reference curves, per-agent cost shares) is this
     system's discrete state, advanced at each step's discrete update, which
@@ -39,15 +40,14 @@ class ReplanTrigger(LeafSystem):
         - agent_control_0
         output_ports:
         - replan_requested
-        - statistic
     """
 
-    def __init__(self, policy: str, trigger: Trigger, time_step: float, nominal: Plan,
+    def __init__(self, policy: Replan, trigger: Trigger, time_step: float, nominal: Plan,
                  epsilon: float = 0.0):
         super().__init__()
-        if policy not in REPLAN_POLICIES:
-            raise ValueError(f"policy: {policy!r} not in {REPLAN_POLICIES}")
-        self._policy = policy
+        if policy not in tuple(Replan):
+            raise ValueError(f"policy: {policy!r} not in {[str(p) for p in Replan]}")
+        self._policy = Replan(policy)
         self._trigger = trigger
         self._dwell = int(trigger.spec.dwell)
         self._dt = float(time_step)
@@ -66,13 +66,11 @@ class ReplanTrigger(LeafSystem):
                 allocate=lambda: AbstractValue.Make(object()), calc=self._calc_plan_data),
             {self.input_port_ticket(self._plan_port.get_index())})
         self._memory = None
-        if policy == "threshold" and trigger.memory_size:
+        if self._policy == Replan.EVENT and trigger.memory_size:
             self._memory = self.DeclareDiscreteState(trigger.initial_memory())
             self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._advance)
         self._request_port = self.DeclareVectorOutputPort(
             "replan_requested", 1, self._calc_request)
-        self._statistic_port = self.DeclareVectorOutputPort(
-            "statistic", 1, self._calc_statistic)
 
     @property
     def trigger(self) -> Trigger:
@@ -97,10 +95,6 @@ class ReplanTrigger(LeafSystem):
     def get_replan_requested_output_port(self):
         return self._request_port
 
-    def get_statistic_output_port(self):
-        """The rule's largest statistic minus its limit (> 0: the rule fires)."""
-        return self._statistic_port
-
     def _step(self, context) -> int:
         return int(round(context.get_time() / self._dt))
 
@@ -115,35 +109,31 @@ class ReplanTrigger(LeafSystem):
     def _calc_plan_data(self, context, value):
         value.set_value(self._trigger.plan_data(self._plan_port.Eval(context)))
 
+    def _inputs(self, context, with_controls: bool) -> StepInputs:
+        """The step's inputs to the rule (u_k only at the update, after it is applied)."""
+        controls = (np.array([port.Eval(context) for port in self._control_ports])
+                    if with_controls else None)
+        return StepInputs(
+            step=self._step(context), plan=self._plan_port.Eval(context),
+            plan_data=self._plan_data.Eval(context), states=self._states(context),
+            controls=controls, cost=float(self._cost_port.Eval(context)[0]),
+            epsilon=float(context.get_numeric_parameter(self._epsilon).GetAtIndex(0)))
+
     def _advance(self, context, discrete_state):
-        controls = np.array([port.Eval(context) for port in self._control_ports])
-        memory = self._trigger.advance(
-            self._memory_of(context).copy(), self._step(context),
-            self._plan_port.Eval(context), self._states(context), controls,
-            float(self._cost_port.Eval(context)[0]))
+        memory = self._trigger.advance(self._memory_of(context).copy(),
+                                       self._inputs(context, with_controls=True))
         discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
 
     def _margin(self, context) -> float:
-        """max(statistic - limit) over the rule's units; -inf at step 0 and when the
-        algorithm never tests the rule (its memory is not kept then)."""
-        step = self._step(context)
-        if step == 0 or self._policy != "threshold":
-            return -np.inf
-        plan: Plan = self._plan_port.Eval(context)
-        statistic, limit = self._trigger.exceeds(
-            self._memory_of(context), step, plan,
-            self._plan_data.Eval(context), self._states(context),
-            float(self._cost_port.Eval(context)[0]),
-            float(context.get_numeric_parameter(self._epsilon).GetAtIndex(0)))
+        """max(statistic - limit) over the rule's units (> 0: the rule fires)."""
+        statistic, limit = self._trigger.exceeds(self._memory_of(context),
+                                                 self._inputs(context, with_controls=False))
         return float(np.max(statistic - limit))
 
-    def _calc_statistic(self, context, output):
-        output.SetAtIndex(0, self._margin(context))
-
     def _calc_request(self, context, output):
-        if self._policy == "every_step":
+        if self._policy == Replan.EVERY_STEP:
             fire = True
-        elif self._policy == "never":
+        elif self._policy == Replan.NEVER or self._step(context) == 0:
             fire = False
         else:
             plan: Plan = self._plan_port.Eval(context)

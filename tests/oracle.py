@@ -18,6 +18,7 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from scipy.stats import chi2
 
+from tlqr_drake.core.algorithms import Replan
 from tlqr_drake.core.gains import design_gains
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
 
@@ -253,7 +254,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     J, previous, replans, replan_now = 0.0, np.zeros((M, m)), [], False
     trigger = OracleTrigger(scenario, epsilon, nominal)
     for t in range(T):
-        if algorithm.replan == "every_step" or replan_now:
+        if algorithm.replan == Replan.EVERY_STEP or replan_now:
             try:
                 new = planner.replan(plan, t, x[t], previous, min(cap, T - t), False, J)
                 plan = dataclasses.replace(
@@ -270,7 +271,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
         previous = u[t].copy()
         trigger.after_step(t, plan, x[t], u[t], J)
         J += _cost(scenario, x[t], u[t])
-        if algorithm.replan == "threshold" and t + 1 < T:
+        if algorithm.replan == Replan.EVENT and t + 1 < T:
             exhausted = t + 1 - plan.start_step >= plan.horizon
             replan_now = exhausted or trigger.fires(t + 1, plan, x[t + 1], J)
     J += _cost(scenario, x[T])

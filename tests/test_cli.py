@@ -89,4 +89,4 @@ def test_triggers_lists_every_rule_with_its_threshold_and_scopes(capsys):
     for name in ("initial", "spliced", "current", "cost-to-go", "mahalanobis", "state"):
         assert f"\n{name} " in "\n" + out
     assert "threshold: a chi-square level in (0, 1), e.g. 0.99; scope: team, agent" in out
-    assert "threshold: a relative cost deviation >= 0 (0.02 is 2%); scope: team\n" in out
+    assert "threshold: a relative cost deviation >= 0, e.g. 0.02 (2%); scope: team\n" in out

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from oracle import run_algorithm_1
-from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.algorithms import ALGORITHMS, Replan
 from tlqr_drake.diagrams.closed_loop import shared_planner, nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.core.scenario import load_scenario
@@ -88,7 +88,7 @@ def test_diagram_matches_plain_numpy_algorithm_1(name, algorithm, epsilon, seed)
     assert result.J == pytest.approx(oracle.J, rel=1e-6)
     assert result.Jbar == pytest.approx(oracle.Jbar, rel=1e-6)
     assert result.replan_steps == oracle.replan_steps
-    if ALGORITHMS[algorithm].replan != "never":
+    if ALGORITHMS[algorithm].replan != Replan.NEVER:
         assert len(result.replan_steps) > 0
     assert np.abs(result.states - result.nominal_states).max() > 0.05
 

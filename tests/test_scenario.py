@@ -43,7 +43,8 @@ def _car_text(car, old, new):
     ("wheelbase: 0.5", "wheelbase: -0.5", r"parameters.wheelbase: must be > 0"),
     ("wheelbase: 0.5", "mass: 1.0", r"parameters: robot 'car' takes exactly \['wheelbase'\]"),
     ("robot: car", "robot: boat", "robot: unknown model 'boat'"),
-    ("threshold: 0.02", "threshold: -0.02", "trigger.threshold: must be >= 0"),
+    ("threshold: 0.02", "threshold: -0.02",
+     "trigger.threshold: rule 'spliced' takes a relative cost deviation >= 0"),
     ("criterion: two_sided", "criterion: sideways", "trigger.criterion"),
     ("start: [3.0, 1.0, 0.0, 0.0]", "start: [3.0, 1.0]", r"agents\[0\].start: expected 4"),
 ])
@@ -78,7 +79,8 @@ def test_same_text_gives_the_same_scenario_object(car):
     ("dt: 0.1", "dt: .inf", "dt: must be > 0 seconds and finite"),
     ("Q: [10, 10, 100, 100]", "Q: [10, .nan, 100, 100]", r"lqr.Q: entries must be finite"),
     ("wheelbase: 0.5", "wheelbase: .inf", "parameters.wheelbase: must be finite"),
-    ("threshold: 0.02", "threshold: .nan", "trigger.threshold: must be >= 0"),
+    ("threshold: 0.02", "threshold: .nan",
+     "trigger.threshold: rule 'spliced' takes a relative cost deviation >= 0"),
     ("goal: [3.5, 7.0, 1.5707963267948966, 0.0]", "goal: [3.0, 1.0, 0.0, 0.0]",
      "every agent starts at its goal"),
     ("robot: car", "robot: car\nsolvers:\n  initial:\n    solver: ipopt\n"

@@ -7,7 +7,7 @@ from scipy.stats import chi2
 from tlqr_drake.core.models import RobotModel, register_model
 from tlqr_drake.core.planner import Plan
 from tlqr_drake.core.scenario import ScenarioError, TriggerSpec, load_scenario, parse_scenario
-from tlqr_drake.core.triggers import TRIGGERS, make_trigger
+from tlqr_drake.core.triggers import TRIGGERS, StepInputs, make_trigger
 from tlqr_drake.diagrams.closed_loop import build_closed_loop
 from tlqr_drake.diagrams.simulate import run_closed_loop, simulate
 
@@ -56,6 +56,12 @@ def _plan(scenario):
     return Plan(0, states, controls, gains, np.array(stage), 0.0, 0.0, "hand")
 
 
+def _inputs(step, plan, data, X, cost, epsilon):
+    """The inputs of a test at ``step`` (no control: u_k comes after the test)."""
+    return StepInputs(step=step, plan=plan, plan_data=data, states=X, controls=None,
+                      cost=cost, epsilon=epsilon)
+
+
 def _rollout_cost(scenario, plan, t, x):
     """The cost from step t tracking the plan from x (linear: exactly quadratic in x)."""
     W, R, Wf, g = (scenario.state_weight, scenario.control_weight,
@@ -75,7 +81,7 @@ def test_cost_to_go_statistic_is_the_exact_cost_of_tracking_from_the_deviated_st
     data = trigger.plan_data(plan)
     X = plan.states[3] + np.array([[0.2, -0.4]])
     J = float(plan.stage_costs[:3].sum()) + 0.7  # 0.7 more than planned so far
-    statistic, limit = trigger.exceeds(np.zeros(0), 3, plan, data, X, J, 0.3)
+    statistic, limit = trigger.exceeds(np.zeros(0), _inputs(3, plan, data, X, J, 0.3))
     predicted = J + _rollout_cost(linear, plan, 3, X[0])
     assert statistic[0] == pytest.approx((predicted - plan.cost) / plan.cost, rel=1e-9)
     assert limit[0] == 0.05
@@ -96,16 +102,17 @@ def test_mahalanobis_statistic_uses_the_propagated_covariance_and_its_rank(linea
     np.testing.assert_allclose(sigma[2, 0], S2, rtol=1e-12)
     e = np.array([0.01, -0.02])
     unit = trigger.plan_data(plan)
-    d2, limit = trigger.exceeds(np.zeros(0), 2, plan, unit, plan.states[2] + e, 0.0, eps)
+    d2, limit = trigger.exceeds(np.zeros(0), _inputs(2, plan, unit, plan.states[2] + e, 0.0, eps))
     assert d2[0] == pytest.approx(e @ np.linalg.solve(S2, e), rel=1e-9)
     assert limit[0] == pytest.approx(chi2.ppf(0.99, 2))
     # One step after the plan's start Sigma has rank 1 (noise enters through B).
     e1 = 0.05 * B[:, 0]
-    d2, limit = trigger.exceeds(np.zeros(0), 1, plan, unit, plan.states[1] + e1, 0.0, eps)
+    d2, limit = trigger.exceeds(np.zeros(0), _inputs(1, plan, unit, plan.states[1] + e1, 0.0,
+                                                     eps))
     assert d2[0] == pytest.approx(e1 @ e1 / np.trace(S1) * 1.0, rel=1e-9)
     assert limit[0] == pytest.approx(chi2.ppf(0.99, 1))
     # Without noise nothing is predicted and the rule cannot fire.
-    d2, limit = trigger.exceeds(np.zeros(0), 2, plan, unit, plan.states[2] + e, 0.0, 0.0)
+    d2, limit = trigger.exceeds(np.zeros(0), _inputs(2, plan, unit, plan.states[2] + e, 0.0, 0.0))
     assert d2[0] == 0 and limit[0] == np.inf
 
 

@@ -19,7 +19,7 @@ import pandas as pd
 from tlqr_drake.analysis.aggregate import REFERENCE_ALGORITHM, by_run, estimate, paired_difference
 from tlqr_drake.analysis.cells import value_keys
 from tlqr_drake.analysis.markdown import to_markdown
-from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.algorithms import ALGORITHMS, Replan
 from tlqr_drake.montecarlo.grid import KEY_SCALE
 
 #: MPC-equivalent: paired difference's 95% upper bound <= MARGIN * MPC's mean J/Jbar.
@@ -53,7 +53,7 @@ class Frontier:
 
 def _uses_trigger(algorithm: str) -> bool:
     entry = ALGORITHMS.get(algorithm)
-    return entry is not None and entry.replan == "threshold"
+    return entry is not None and entry.replan == Replan.EVENT
 
 
 def frontier(frame: pd.DataFrame, num_agents: int, confidence: float = 0.95) -> Frontier:

@@ -117,7 +117,7 @@ def _scenarios(args: argparse.Namespace) -> int:
 def _triggers(args: argparse.Namespace) -> int:
     for name, rule in TRIGGERS.items():
         scopes = "team, agent" if rule.agent_form else "team"
-        print(f"{name:<12} {rule.summary}\n{'':<12} threshold: {rule.threshold_help}; "
+        print(f"{name:<12} {rule.summary}\n{'':<12} threshold: {rule.threshold.help}; "
               f"scope: {scopes}")
     return 0
 

@@ -6,7 +6,19 @@ these settings.
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
+
+
+class Replan(enum.StrEnum):
+    """When an algorithm replans (``Algorithm.replan``); compare with these, not strings."""
+
+    #: never: track the nominal plan to the end (T-LQR)
+    NEVER = "never"
+    #: event-triggered: when the scenario's trigger fires (T-LQR2)
+    EVENT = "event"
+    #: at every step, step 0 included (MPC, MPC-SH)
+    EVERY_STEP = "every_step"
 
 
 #: How a short plan ends (``Algorithm.terminal``).
@@ -22,8 +34,8 @@ class Algorithm:
         label: name in figures (single agent).
         team_label: name in figures for a team (the paper's MT- prefix).
         short_horizon: plan over min(H_c, T - t) instead of T - t.
-        replan: ``never``, ``threshold`` (the cost-deviation trigger) or
-            ``every_step``.
+        replan: ``Replan.NEVER``, ``Replan.EVENT`` (when the scenario's
+            trigger fires) or ``Replan.EVERY_STEP``.
         feedback: the gain design that tracks the plan (``lqr``, ``tpfc``, see
             ``gains.GAIN_DESIGNS``), or None to apply it open loop.
         terminal: how a short plan that ends before T ends: ``goal`` (the
@@ -35,7 +47,7 @@ class Algorithm:
     label: str
     team_label: str
     short_horizon: bool
-    replan: str
+    replan: Replan
     feedback: str | None
     terminal: str = "goal"
 
@@ -44,25 +56,25 @@ class Algorithm:
 
 
 ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
-    Algorithm("tlqr", "T-LQR", "MT-LQR", short_horizon=False, replan="never", feedback="lqr"),
-    Algorithm("tlqr2", "T-LQR2", "MT-LQR2", short_horizon=False, replan="threshold",
+    Algorithm("tlqr", "T-LQR", "MT-LQR", short_horizon=False, replan=Replan.NEVER, feedback="lqr"),
+    Algorithm("tlqr2", "T-LQR2", "MT-LQR2", short_horizon=False, replan=Replan.EVENT,
               feedback="lqr"),
-    Algorithm("mpc", "MPC", "MPC", short_horizon=False, replan="every_step", feedback=None),
-    Algorithm("mpc-sh", "MPC-SH", "MPC-SH", short_horizon=True, replan="every_step",
+    Algorithm("mpc", "MPC", "MPC", short_horizon=False, replan=Replan.EVERY_STEP, feedback=None),
+    Algorithm("mpc-sh", "MPC-SH", "MPC-SH", short_horizon=True, replan=Replan.EVERY_STEP,
               feedback=None),
     # T-LQR2 on H_c-step plans: the paper's J_thresh x H_c study varies both.
     Algorithm("tlqr2-sh", "T-LQR2-SH", "MT-LQR2-SH", short_horizon=True,
-              replan="threshold", feedback="lqr"),
+              replan=Replan.EVENT, feedback="lqr"),
     # The supplement's T-PFC gains (the scenario's own cost, dynamics curvature).
-    Algorithm("tpfc", "T-PFC", "MT-PFC", short_horizon=False, replan="never",
+    Algorithm("tpfc", "T-PFC", "MT-PFC", short_horizon=False, replan=Replan.NEVER,
               feedback="tpfc"),
-    Algorithm("tpfc2", "T-PFC2", "MT-PFC2", short_horizon=False, replan="threshold",
+    Algorithm("tpfc2", "T-PFC2", "MT-PFC2", short_horizon=False, replan=Replan.EVENT,
               feedback="tpfc"),
     # Short plans that end in the nominal's cost-to-go instead of the goal cost.
     Algorithm("mpc-sh-ctg", "MPC-SH-CTG", "MPC-SH-CTG", short_horizon=True,
-              replan="every_step", feedback=None, terminal="cost-to-go"),
+              replan=Replan.EVERY_STEP, feedback=None, terminal="cost-to-go"),
     Algorithm("tlqr2-sh-ctg", "T-LQR2-SH-CTG", "MT-LQR2-SH-CTG", short_horizon=True,
-              replan="threshold", feedback="lqr", terminal="cost-to-go"),
+              replan=Replan.EVENT, feedback="lqr", terminal="cost-to-go"),
 )}
 
 #: The paper's four algorithms, the default of examples and sweeps.
@@ -80,7 +92,7 @@ REGIME_TRACKING, REGIME_REPLANNING = "tlqr", "tlqr2"
 def tracking_only_algorithms() -> tuple[str, ...]:
     """Full-horizon algorithms that track one plan and never replan (T-LQR, T-PFC)."""
     return tuple(a.name for a in ALGORITHMS.values()
-                 if a.replan == "never" and a.feedback is not None and not a.short_horizon)
+                 if a.replan == Replan.NEVER and a.feedback is not None and not a.short_horizon)
 
 
 def get_algorithm(name: str) -> Algorithm:

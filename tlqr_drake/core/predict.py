@@ -30,7 +30,7 @@ from typing import Sequence
 
 import numpy as np
 
-from tlqr_drake.core.algorithms import ALGORITHMS, Algorithm, get_algorithm
+from tlqr_drake.core.algorithms import ALGORITHMS, Algorithm, Replan, get_algorithm
 from tlqr_drake.core.cost_to_go import LocalModel, block_diagonal, evaluate_gains, expand
 from tlqr_drake.core.gains import ACTIVE_TOLERANCE, design_gains
 from tlqr_drake.core.planner import Plan
@@ -86,7 +86,7 @@ class Prediction:
 #: The algorithms predict models: full-horizon tracking without replanning.
 TRACKING_ALGORITHMS: dict[str, Algorithm] = {
     name: a for name, a in ALGORITHMS.items()
-    if a.feedback and a.replan == "never" and not a.short_horizon}
+    if a.feedback and a.replan == Replan.NEVER and not a.short_horizon}
 
 
 def tracking_algorithm(name: str) -> Algorithm:

@@ -23,13 +23,11 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from tlqr_drake.core import yaml_checks
+from tlqr_drake.core.errors import ScenarioError
 from tlqr_drake.core.models import RobotModel, resolve_model
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
-
-
-class ScenarioError(ValueError):
-    """A scenario field is missing, malformed or out of range."""
+from tlqr_drake.core.triggers import TriggerSpec, check_trigger
 
 
 # ----------------------------------------------------------------------------
@@ -82,40 +80,6 @@ class InteragentSpec:
 
     scale: float = 0.0
     radius: float = 0.0
-
-
-@dataclass
-class TriggerSpec:
-    """When T-LQR2 replans: a rule from the trigger registry plus its threshold.
-
-    ``tlqr-drake triggers`` lists the rules (``tlqr_drake.core.triggers``
-    knows their names and checks the rule-specific ranges).
-
-    Attributes:
-        rule: ``initial``, ``spliced`` or ``current`` (relative deviation of
-            the accumulated cost from the initial nominal's, the spliced
-            plan's or the current plan's curve), ``cost-to-go`` (predicted
-            total cost), ``mahalanobis`` (state deviation against the
-            predicted closed-loop covariance) or ``state`` (position
-            deviation).
-        threshold: the rule's threshold: a relative cost deviation (0.02 is
-            2%), a chi-square level in (0, 1) or a distance [m].
-        criterion: ``two_sided`` |J - Jbar| / Jbar (the reference code) or
-            ``one_sided`` (J - Jbar) / Jbar (Algorithm 1 as printed); cost rules.
-        dwell: at least this many steps between replans (0: none).
-        scope: ``team`` (one test on the team's cost or state, which needs
-            every agent's report each step) or ``agent`` (each agent tests its
-            own share; the team replans when any fires).
-        reference: the older spelling of the rule (``initial`` or
-            ``current``), still read: it sets ``rule``.
-    """
-
-    rule: str = "spliced"
-    threshold: float = 0.02
-    criterion: str = "two_sided"
-    dwell: int = 0
-    scope: str = "team"
-    reference: str = ""
 
 
 @dataclass
@@ -275,9 +239,6 @@ class Scenario:
 SOLVERS = ("ipopt", "snopt", "sqp", "rti")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
 QP_SOLVERS = ("clarabel", "osqp")
-CRITERIA = ("two_sided", "one_sided")
-TRIGGER_SCOPES = ("team", "agent")
-LEGACY_REFERENCES = ("initial", "current")
 
 
 def list_scenarios() -> list[str]:
@@ -461,24 +422,9 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
             f"interagent: scale and radius must be >= 0 and finite, got "
             f"{spec.interagent.scale} and {spec.interagent.radius}")
 
-    trigger = spec.trigger
-    if trigger.reference:
-        if trigger.reference not in LEGACY_REFERENCES:
-            raise ScenarioError(
-                f"trigger.reference: {trigger.reference!r} not in {LEGACY_REFERENCES} "
-                f"(the older spelling of trigger.rule)")
-        trigger = dataclasses.replace(trigger, rule=trigger.reference, reference="")
-        spec.trigger = trigger  # a variant made by Scenario.replace keeps the rule
-    # Rule names and rule-specific threshold ranges are checked by the trigger
-    # registry when a loop is built (tlqr_drake.core.triggers.check_trigger).
-    if not trigger.threshold >= 0:   # +inf is allowed: a trigger that never fires
-        raise ScenarioError(f"trigger.threshold: must be >= 0, got {trigger.threshold}")
-    if trigger.criterion not in CRITERIA:
-        raise ScenarioError(f"trigger.criterion: {trigger.criterion!r} not in {CRITERIA}")
-    if trigger.scope not in TRIGGER_SCOPES:
-        raise ScenarioError(f"trigger.scope: {trigger.scope!r} not in {TRIGGER_SCOPES}")
-    if trigger.dwell < 0:
-        raise ScenarioError(f"trigger.dwell: must be an integer >= 0 steps, got {trigger.dwell}")
+    # The trigger section checks itself (tlqr_drake.core.triggers); a variant
+    # made by Scenario.replace keeps the rule an older ``reference:`` named.
+    spec.trigger = trigger = check_trigger(spec.trigger)
     for role in ("initial", "replan"):
         check_solver(f"solvers.{role}", getattr(spec.solvers, role))
 

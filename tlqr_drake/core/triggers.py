@@ -1,14 +1,23 @@
-"""The trigger registry: when T-LQR2 replans. One place knows the rule names.
+"""The trigger registry: when T-LQR2 replans. One place knows the rules and their settings.
 
-A trigger is a rule plus a threshold (``TriggerSpec``), bound to a scenario and
-a noise level. The ``ReplanTrigger`` system holds its per-run memory in the
-Context and asks it two things each step:
+A scenario's ``trigger:`` section is a ``TriggerSpec`` (a rule plus its
+threshold, criterion, dwell and scope), checked here by ``check_trigger``,
+which the scenario's validation calls. Each rule declares what its threshold
+means (``Threshold``: meaning, range, unit, example), so the scenario check,
+the command line's help and ``tlqr-drake triggers`` say the same thing.
+
+A rule is bound to a scenario and the nominal plan. The ``ReplanTrigger``
+system holds its per-run memory in the Context and asks it two things each
+step, both with the step's ``StepInputs``:
 
 - ``advance``: at step k's discrete update, with the plan in force at k
   (the new one if the team replanned at k), x_k and the applied u_k, update
   the memory (reference curves, per-agent cost shares);
 - ``exceeds``: at step k >= 1, before the coordinator's update, whether the
   rule fires on J_{0:k-1}, x_k and the current plan.
+
+A rule that needs a new input adds a field to ``StepInputs`` and fills it in
+``systems/replan_trigger.py``; no other signature changes.
 
 Plan-derived quantities (a covariance along the plan, the cost-to-go's
 gradient and Hessian) are computed once per plan (``plan_data``), which the
@@ -17,22 +26,124 @@ system keeps in a cache entry of the Context.
 Scope: ``team`` tests the team as one (it needs every agent's cost or state at
 every step: M reports a step); ``agent`` has each agent test its own share
 and the team replans when any agent fires (no per-step reports).
+
+This module imports neither Drake nor scipy at load time (the rules import
+what they compute with when they compute), so the scenario check and
+``tlqr-drake triggers`` stay fast.
 """
 
-from __future__ import annotations
-
+import dataclasses
 import math
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-from scipy.stats import chi2
 
-from tlqr_drake.core import costs
-from tlqr_drake.core.cost_to_go import plan_cost_to_go
-from tlqr_drake.core.gains import linearize
-from tlqr_drake.core.planner import Plan
-from tlqr_drake.core.scenario import Scenario, ScenarioError, TriggerSpec
+from tlqr_drake.core.errors import ScenarioError
+
+# Annotations stay evaluated (no ``from __future__ import annotations``): Drake's
+# yaml_load_typed reads TriggerSpec's field types. Plan and Scenario are quoted.
+if TYPE_CHECKING:
+    from tlqr_drake.core.planner import Plan
+    from tlqr_drake.core.scenario import Scenario
+
+#: ``two_sided`` |J - Jbar| / Jbar (the reference code) or ``one_sided`` (J - Jbar) / Jbar.
+CRITERIA: tuple[str, ...] = ("two_sided", "one_sided")
+TRIGGER_SCOPES: tuple[str, ...] = ("team", "agent")
+#: What the older ``reference:`` key may say (it sets ``rule``).
+LEGACY_REFERENCES: tuple[str, ...] = ("initial", "current")
+
+
+@dataclass
+class TriggerSpec:
+    """A scenario's ``trigger:`` section: when T-LQR2 replans.
+
+    Attributes:
+        rule: a name of ``TRIGGERS`` (``tlqr-drake triggers`` lists them).
+        threshold: the rule's threshold; its meaning and range are the rule's
+            ``threshold`` (a relative cost deviation, a chi-square level, a
+            distance).
+        criterion: ``two_sided`` |J - Jbar| / Jbar (the reference code) or
+            ``one_sided`` (J - Jbar) / Jbar (Algorithm 1 as printed); cost rules.
+        dwell: at least this many steps between replans (0: none).
+        scope: ``team`` (one test on the team's cost or state, which needs
+            every agent's report each step) or ``agent`` (each agent tests its
+            own share; the team replans when any fires).
+        reference: the older spelling of the rule (``initial`` or
+            ``current``), still read: it sets ``rule``.
+    """
+
+    rule: str = "spliced"
+    threshold: float = 0.02
+    criterion: str = "two_sided"
+    dwell: int = 0
+    scope: str = "team"
+    reference: str = ""
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """What a rule's threshold is: its meaning, the values it takes, its unit.
+
+    The range is [lower, upper] with either end open; +inf is a valid upper
+    end (a trigger that never fires) unless ``upper`` is finite.
+    """
+
+    meaning: str
+    lower: float
+    upper: float = math.inf
+    lower_open: bool = False
+    upper_open: bool = False
+    unit: str = ""
+    example: str = ""
+
+    def contains(self, value: float) -> bool:
+        value = float(value)
+        if math.isnan(value):
+            return False
+        above = value > self.lower if self.lower_open else value >= self.lower
+        below = value < self.upper if self.upper_open else value <= self.upper
+        return above and below
+
+    @property
+    def range_text(self) -> str:
+        """``>= 0`` or ``in (0, 1)``."""
+        if self.upper == math.inf and not self.upper_open:
+            return f"{'>' if self.lower_open else '>='} {self.lower:g}"
+        return (f"in {'(' if self.lower_open else '['}{self.lower:g}, "
+                f"{self.upper:g}{')' if self.upper_open else ']'}")
+
+    @property
+    def help(self) -> str:
+        """One phrase: ``a chi-square level in (0, 1), e.g. 0.99``."""
+        unit = f" [{self.unit}]" if self.unit else ""
+        example = f", {self.example}" if self.example else ""
+        return f"{self.meaning} {self.range_text}{unit}{example}"
+
+
+@dataclass(frozen=True)
+class StepInputs:
+    """What a rule sees at one step: everything ``advance`` and ``exceeds`` read.
+
+    Attributes:
+        step: the absolute step k.
+        plan: the plan in force (in ``advance``, the one adopted at step k).
+        plan_data: what the rule derived from ``plan`` (``Trigger.plan_data``).
+        states: x_k of every agent, (M, n).
+        controls: u_k of every agent, (M, m), in ``advance``; None in
+            ``exceeds`` (u_k is chosen after the test).
+        cost: J_{0:k-1}, the team's accumulated cost before step k.
+        epsilon: this run's noise level.
+    """
+
+    step: int
+    plan: "Plan"
+    plan_data: Any
+    states: np.ndarray
+    controls: np.ndarray | None
+    cost: float
+    epsilon: float
 
 
 def relative_deviation(actual: np.ndarray, reference: np.ndarray,
@@ -48,13 +159,13 @@ def relative_deviation(actual: np.ndarray, reference: np.ndarray,
     return np.abs(out) if criterion == "two_sided" else out
 
 
-def plan_index(plan: Plan, step: int) -> int:
+def plan_index(plan: "Plan", step: int) -> int:
     """Index of absolute ``step`` in ``plan``, held at its last control when it runs out."""
     return min(step - plan.start_step, plan.horizon - 1)
 
 
 class Trigger(ABC):
-    """A rule bound to a scenario and the nominal plan (eps comes with each test).
+    """A rule bound to a scenario and the nominal plan (eps comes with each step).
 
     Subclasses set the class attributes and implement ``exceeds``; rules that
     remember something between steps override ``memory_size``, ``initial_memory``
@@ -63,25 +174,17 @@ class Trigger(ABC):
 
     name: ClassVar[str]
     summary: ClassVar[str]
-    threshold_help: ClassVar[str]
+    threshold: ClassVar[Threshold]
     #: whether ``scope: agent`` is defined for this rule
     agent_form: ClassVar[bool] = True
 
-    def __init__(self, spec: TriggerSpec, scenario: Scenario, nominal: Plan):
+    def __init__(self, spec: TriggerSpec, scenario: "Scenario", nominal: "Plan"):
         self.spec = spec
         self.scenario = scenario
         self.nominal = nominal
-        self.threshold = float(spec.threshold)
+        self.limit = float(spec.threshold)
         self.per_agent = spec.scope == "agent"
         self.units = scenario.num_agents if self.per_agent else 1
-
-    @classmethod
-    def check_threshold(cls, threshold: float) -> None:
-        """Raise ScenarioError unless ``threshold`` is in this rule's range."""
-        if not threshold >= 0:
-            raise ScenarioError(
-                f"trigger.threshold: rule {cls.name!r} takes {cls.threshold_help}, "
-                f"got {threshold}")
 
     def reports_per_step(self) -> int:
         """Messages a step the rule needs: each agent's report at team scope."""
@@ -94,21 +197,19 @@ class Trigger(ABC):
     def initial_memory(self) -> np.ndarray:
         return np.zeros(self.memory_size)
 
-    def advance(self, memory: np.ndarray, step: int, plan: Plan, X: np.ndarray,
-                U: np.ndarray, cost: float) -> np.ndarray:
-        """The memory after step ``step`` (``cost`` is J_{0:step-1})."""
+    def advance(self, memory: np.ndarray, inputs: StepInputs) -> np.ndarray:
+        """The memory after step ``inputs.step``."""
         return memory
 
-    def plan_data(self, plan: Plan) -> Any:
+    def plan_data(self, plan: "Plan") -> Any:
         """What this rule derives from a plan once (None: nothing)."""
         return None
 
     @abstractmethod
-    def exceeds(self, memory: np.ndarray, step: int, plan: Plan, data: Any,
-                X: np.ndarray, cost: float, epsilon: float) -> tuple[np.ndarray, np.ndarray]:
-        """(statistic, limit) per unit at step ``step`` (``cost`` is J_{0:step-1},
-        ``epsilon`` this run's noise level); the rule fires when any statistic
-        exceeds its limit."""
+    def exceeds(self, memory: np.ndarray,
+                inputs: StepInputs) -> tuple[np.ndarray, np.ndarray]:
+        """(statistic, limit) per unit at step ``inputs.step``; the rule fires
+        when any statistic exceeds its limit."""
 
 
 class _CostCurveTrigger(Trigger):
@@ -118,14 +219,15 @@ class _CostCurveTrigger(Trigger):
     each agent's actual accumulated share.
     """
 
-    threshold_help = "a relative cost deviation >= 0 (0.02 is 2%)"
+    threshold = Threshold("a relative cost deviation", 0.0, example="e.g. 0.02 (2%)")
 
     @property
     def memory_size(self) -> int:
         return self.units + (self.scenario.num_agents if self.per_agent else 0)
 
-    def _planned(self, plan: Plan, index: int) -> np.ndarray:
+    def _planned(self, plan: "Plan", index: int) -> np.ndarray:
         if self.per_agent:
+            from tlqr_drake.core import costs
             return costs.agent_stage_costs(plan.states[index], plan.controls[index],
                                            self.scenario)
         return np.array([plan.stage_costs[index]])
@@ -134,22 +236,25 @@ class _CostCurveTrigger(Trigger):
         return memory[self.units:] if self.per_agent else np.array([cost])
 
     @abstractmethod
-    def _reference_after(self, reference: np.ndarray, step: int, plan: Plan,
+    def _reference_after(self, reference: np.ndarray, step: int, plan: "Plan",
                          actual: np.ndarray) -> np.ndarray:
         """The reference curve's value after step ``step``."""
 
-    def advance(self, memory, step, plan, X, U, cost):
-        actual = self._actual(memory, cost)
-        reference = self._reference_after(memory[:self.units], step, plan, actual)
+    def advance(self, memory, inputs):
+        actual = self._actual(memory, inputs.cost)
+        reference = self._reference_after(memory[:self.units], inputs.step, inputs.plan,
+                                          actual)
         if self.per_agent:
-            actual = actual + costs.agent_stage_costs(X, U, self.scenario)
+            from tlqr_drake.core import costs
+            actual = actual + costs.agent_stage_costs(inputs.states, inputs.controls,
+                                                      self.scenario)
             return np.concatenate([reference, actual])
         return reference
 
-    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
-        deviation = relative_deviation(self._actual(memory, cost), memory[:self.units],
-                                       self.spec.criterion)
-        return deviation, np.full(self.units, self.threshold)
+    def exceeds(self, memory, inputs):
+        deviation = relative_deviation(self._actual(memory, inputs.cost),
+                                       memory[:self.units], self.spec.criterion)
+        return deviation, np.full(self.units, self.limit)
 
 
 class InitialCurve(_CostCurveTrigger):
@@ -193,17 +298,20 @@ class CostToGo(Trigger):
     name = "cost-to-go"
     summary = ("predicted total cost J + V(x) (second-order cost-to-go under the tracking "
                "gains) deviating from the plan's predicted total; sees the terminal cost")
-    threshold_help = "a relative cost deviation >= 0 (0.02 is 2%)"
+    threshold = _CostCurveTrigger.threshold
     agent_form = False
 
     def plan_data(self, plan):
+        from tlqr_drake.core.cost_to_go import plan_cost_to_go
         return plan_cost_to_go(self.scenario, plan.states, plan.controls, plan.gains)
 
-    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
-        value = data(min(step - plan.start_step, plan.horizon), X)
-        predicted = relative_deviation(cost + value, plan.cost_at_start + plan.cost,
+    def exceeds(self, memory, inputs):
+        plan = inputs.plan
+        value = inputs.plan_data(min(inputs.step - plan.start_step, plan.horizon),
+                                 inputs.states)
+        predicted = relative_deviation(inputs.cost + value, plan.cost_at_start + plan.cost,
                                        self.spec.criterion)
-        return predicted, np.array([self.threshold])
+        return predicted, np.array([self.limit])
 
 
 class Mahalanobis(Trigger):
@@ -223,18 +331,13 @@ class Mahalanobis(Trigger):
     name = "mahalanobis"
     summary = ("squared Mahalanobis distance of the state deviation under the predicted "
                "closed-loop covariance, against a chi-square level")
-    threshold_help = "a chi-square level in (0, 1), e.g. 0.99"
+    threshold = Threshold("a chi-square level", 0.0, 1.0, lower_open=True, upper_open=True,
+                          example="e.g. 0.99")
     #: eigenvalues below this fraction of the largest count as zero
     RANK_TOLERANCE = 1e-9
 
-    @classmethod
-    def check_threshold(cls, threshold):
-        if not 0 < threshold < 1:
-            raise ScenarioError(
-                f"trigger.threshold: rule {cls.name!r} takes {cls.threshold_help}, "
-                f"got {threshold}")
-
     def plan_data(self, plan):
+        from tlqr_drake.core.gains import linearize
         s = self.scenario
         M, n = s.num_agents, s.model.num_states
         noise = np.diag(s.noise_scale ** 2)  # eps = 1; scaled by eps^2 in exceeds
@@ -262,15 +365,17 @@ class Mahalanobis(Trigger):
             dof[j] = int(keep.sum())
         return d2, dof
 
-    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
-        i = min(step - plan.start_step, plan.horizon)
+    def exceeds(self, memory, inputs):
+        from scipy.stats import chi2
+        plan, epsilon = inputs.plan, inputs.epsilon
+        i = min(inputs.step - plan.start_step, plan.horizon)
         if epsilon <= 0:  # no noise predicted: nothing to test against
             return np.zeros(self.units), np.full(self.units, np.inf)
-        d2, dof = self.distances(data[i], X - plan.states[i])
+        d2, dof = self.distances(inputs.plan_data[i], inputs.states - plan.states[i])
         d2 = d2 / epsilon ** 2
         if not self.per_agent:
             d2, dof = np.array([d2.sum()]), np.array([dof.sum()])
-        limit = np.array([chi2.ppf(self.threshold, k) if k > 0 else np.inf for k in dof])
+        limit = np.array([chi2.ppf(self.limit, k) if k > 0 else np.inf for k in dof])
         return d2, limit
 
 
@@ -283,15 +388,16 @@ class StateDeviation(Trigger):
 
     name = "state"
     summary = "position deviation from the current plan above a distance [m]"
-    threshold_help = "a distance >= 0 [m]"
+    threshold = Threshold("a distance", 0.0, unit="m", example="e.g. 0.2")
 
-    def exceeds(self, memory, step, plan, data, X, cost, epsilon):
-        i = min(step - plan.start_step, plan.horizon)
+    def exceeds(self, memory, inputs):
+        plan = inputs.plan
+        i = min(inputs.step - plan.start_step, plan.horizon)
         idx = list(self.scenario.model.position_indices)
-        per_agent = np.linalg.norm(X[:, idx] - plan.states[i][:, idx], axis=1)
+        per_agent = np.linalg.norm(inputs.states[:, idx] - plan.states[i][:, idx], axis=1)
         distance = per_agent if self.per_agent else np.array([math.sqrt(
             float(np.sum(per_agent ** 2)))])
-        return distance, np.full(self.units, self.threshold)
+        return distance, np.full(self.units, self.limit)
 
 
 TRIGGERS: dict[str, type[Trigger]] = {t.name: t for t in (
@@ -307,27 +413,42 @@ def get_trigger_rule(name: str) -> type[Trigger]:
             f"trigger.rule: unknown {name!r}; choose one of {list(TRIGGERS)}") from None
 
 
-def check_trigger(spec: TriggerSpec) -> None:
-    """Raise one ScenarioError naming the field unless ``spec`` is a valid trigger.
+def check_trigger(spec: TriggerSpec) -> TriggerSpec:
+    """The checked section, its older ``reference:`` read as the rule.
 
-    Checks the rule name, the threshold's range for the rule, the dwell and the
-    scope (``agent`` only for rules with a per-agent form).
+    Every check of a trigger is here: the rule name, the threshold's range for
+    the rule, the criterion, the dwell and the scope (``agent`` only for rules
+    with a per-agent form). The scenario's validation calls it.
+
+    Raises:
+        ScenarioError: one, naming the field and what it takes.
     """
+    if spec.reference:
+        if spec.reference not in LEGACY_REFERENCES:
+            raise ScenarioError(
+                f"trigger.reference: {spec.reference!r} not in {LEGACY_REFERENCES} "
+                f"(the older spelling of trigger.rule)")
+        spec = dataclasses.replace(spec, rule=spec.reference, reference="")
     rule = get_trigger_rule(spec.rule)
-    rule.check_threshold(float(spec.threshold))
+    if not rule.threshold.contains(spec.threshold):
+        raise ScenarioError(f"trigger.threshold: rule {rule.name!r} takes "
+                            f"{rule.threshold.help}, got {spec.threshold}")
+    if spec.criterion not in CRITERIA:
+        raise ScenarioError(f"trigger.criterion: {spec.criterion!r} not in {CRITERIA}")
     if int(spec.dwell) != spec.dwell or spec.dwell < 0:
         raise ScenarioError(f"trigger.dwell: must be an integer >= 0 steps, got {spec.dwell}")
-    if spec.scope not in ("team", "agent"):
-        raise ScenarioError(f"trigger.scope: {spec.scope!r} not in ('team', 'agent')")
+    if spec.scope not in TRIGGER_SCOPES:
+        raise ScenarioError(f"trigger.scope: {spec.scope!r} not in {TRIGGER_SCOPES}")
     if spec.scope == "agent" and not rule.agent_form:
         raise ScenarioError(
             f"trigger.scope: rule {spec.rule!r} has no per-agent form; use scope 'team' "
             f"or one of {[n for n, r in TRIGGERS.items() if r.agent_form]}")
+    return spec
 
 
-def make_trigger(spec: TriggerSpec, scenario: Scenario, nominal: Plan) -> Trigger:
+def make_trigger(spec: TriggerSpec, scenario: "Scenario", nominal: "Plan") -> Trigger:
     """The checked trigger of ``spec`` on ``scenario``."""
-    check_trigger(spec)
+    spec = check_trigger(spec)
     return TRIGGERS[spec.rule](spec, scenario, nominal)
 
 

@@ -30,7 +30,7 @@ from typing import Any, Callable, Sequence
 from tqdm import tqdm
 
 from tlqr_drake import diagrams, systems
-from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.algorithms import Replan, get_algorithm
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.montecarlo.executors import future_error
 from tlqr_drake.core.triggers import check_trigger
@@ -105,7 +105,7 @@ class SweepRequest:
 
 
 def _uses_threshold(algorithm: str) -> bool:
-    return get_algorithm(algorithm).replan == "threshold"
+    return get_algorithm(algorithm).replan == Replan.EVENT
 
 
 def _uses_control_horizon(algorithm: str) -> bool:

@@ -22,7 +22,7 @@ from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data, read_runs
-from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
+from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.plotting.frontier import frontier_figure
@@ -304,7 +304,7 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
 def timing_algorithms(algorithms: Sequence[str]) -> list[str]:
     """Who the planning-time figure compares: the reference and the first triggered one."""
     triggered = [a for a in algorithms
-                 if a in ALGORITHMS and ALGORITHMS[a].replan == "threshold"][:1]
+                 if a in ALGORITHMS and ALGORITHMS[a].replan == Replan.EVENT][:1]
     return [a for a in (REFERENCE_ALGORITHM, *triggered) if a in algorithms] or list(algorithms[:1])
 
 
