@@ -21,6 +21,7 @@ from tlqr_drake.core.algorithms import TERMINALS, Algorithm, get_algorithm
 from tlqr_drake.core.gains import design_gains, tpfc_cost_to_go
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlannerCache
 from tlqr_drake.core.scenario import Scenario, ScenarioError
+from tlqr_drake.core.seeds import check_seed
 from tlqr_drake.systems.noise_scale import NoiseScale
 from tlqr_drake.core.triggers import check_trigger, make_trigger
 from tlqr_drake.systems.plan_coordinator import PlanCoordinator
@@ -29,7 +30,6 @@ from tlqr_drake.systems.robot import Robot
 from tlqr_drake.systems.running_cost import RunningCost
 from tlqr_drake.systems.tracking_controller import TrackingController
 
-MAX_SEED = 2**32 - 1
 
 
 @dataclass
@@ -164,8 +164,7 @@ def _first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
 def check_run_arguments(epsilon: float, seed: int) -> None:
     if not (isinstance(epsilon, (int, float)) and math.isfinite(epsilon) and epsilon >= 0):
         raise ValueError(f"epsilon: noise level must be a finite number >= 0, got {epsilon!r}")
-    if not (isinstance(seed, (int, np.integer)) and 0 <= seed <= MAX_SEED):
-        raise ValueError(f"seed: must be an integer in [0, {MAX_SEED}], got {seed!r}")
+    check_seed(seed)
 
 
 def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: float,

@@ -129,9 +129,9 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("unknown --limit", lambda d: _sweep(d, "--limit", "memory=3"), 2,
              "unknown limit 'memory'"),
     # integer overflow (item 7)
-    BadInput("seed beyond 64 bits",
+    BadInput("seed beyond the one seed bound",
              lambda d: _sweep(d, "--seed", "99999999999999999999999999"), 2,
-             "argument --seed: must be <= 9223372036854775807"),
+             "argument --seed: must be an integer in [0, 4294967295], got 9999999999"),
     BadInput("epsilon too large for the store key",
              lambda d: _sweep(d, "--epsilons", "0.4,1e13"), 2,
              "--epsilons: 1e+13 is above the maximum 1e+09"),
@@ -211,4 +211,59 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("export over a file that is not an export", lambda d: [
         "export", str(_store(d).parent), "--csv", _file(d, "notes.csv", "my notes\n")], 2,
         "exists and is not a previous export; remove it or pass --force"),
+    # the command-line vocabulary (cli/options.py): each type, each command alike
+    BadInput("negative noise level", lambda d: ["simulate", "--epsilon", "-1"], 2,
+             "tlqr-drake simulate: error: argument --epsilon: must be a finite number >= 0 "
+             "(got -1)"),
+    BadInput("infinite noise level", lambda d: ["animate", "--epsilon", "inf", "--out",
+                                                str(d / "a.html")], 2,
+             "tlqr-drake animate: error: argument --epsilon: must be a finite number >= 0 "
+             "(got inf)"),
+    BadInput("seed one past the bound", lambda d: ["simulate", "--seed", "4294967296"], 2,
+             "tlqr-drake simulate: error: argument --seed: must be an integer in "
+             "[0, 4294967295], got 4294967296"),
+    BadInput("seed that is not an integer", lambda d: ["predict", "--seed", "1.5"], 2,
+             "tlqr-drake predict: error: argument --seed: '1.5' is not an integer"),
+    BadInput("negative stored run index", lambda d: ["animate", str(d), "--run", "-1"], 2,
+             "tlqr-drake animate: error: argument --run: must be >= 0 (got -1)"),
+    BadInput("zero runs to draw", lambda d: ["predict", "--runs", "0"], 2,
+             "tlqr-drake predict: error: argument --runs: must be >= 1 (got 0)"),
+    BadInput("negative worker count", lambda d: _sweep(d, "--workers", "-1"), 2,
+             "tlqr-drake sweep: error: argument --workers: must be >= 0 (got -1)"),
+    BadInput("unknown algorithm", lambda d: ["simulate", "--algorithm", "lqg"], 2,
+             "tlqr-drake simulate: error: argument --algorithm: algorithm: unknown 'lqg'"),
+    BadInput("repeated algorithm", lambda d: ["animate", "--algorithms", "tlqr,tlqr",
+                                              "--out", str(d / "a.html")], 2,
+             "tlqr-drake animate: error: argument --algorithms: repeated algorithm in "
+             "'tlqr,tlqr'"),
+    BadInput("empty algorithm list", lambda d: _sweep(d, "--algorithms", ""), 2,
+             "tlqr-drake sweep: error: argument --algorithms: give one or more algorithm "
+             "names, comma-separated"),
+    BadInput("unknown trigger rule", lambda d: ["simulate", "--trigger", "often"], 2,
+             "tlqr-drake simulate: error: argument --trigger: trigger.rule: unknown 'often'"),
+    BadInput("repeated trigger rule", lambda d: _sweep(d, "--triggers", "spliced,spliced"), 2,
+             "tlqr-drake sweep: error: argument --triggers: repeated trigger in "
+             "'spliced,spliced'"),
+    BadInput("threshold that is not a number", lambda d: ["simulate", "--threshold", "2%"], 2,
+             "tlqr-drake simulate: error: argument --threshold: '2%' is not a number"),
+    BadInput("threshold outside its rule's range",
+             lambda d: ["simulate", "--trigger", "mahalanobis", "--threshold", "1"], 2,
+             "tlqr-drake simulate: error: trigger.threshold: rule 'mahalanobis' takes a "
+             "chi-square level in (0, 1), e.g. 0.99, got 1.0"),
+    BadInput("negative threshold in a study",
+             lambda d: _sweep(d, "--algorithms", "tlqr2", "--thresholds", "0.02,-0.1"), 2,
+             "trigger.threshold: rule 'spliced' takes a relative cost deviation >= 0, e.g. "
+             "0.02 (2%), got -0.1"),
+    BadInput("negative noise level in a list", lambda d: ["predict", "--epsilons", "0.1,-0.2"],
+             2, "tlqr-drake predict: error: argument --epsilons: -0.2 is below the minimum 0"),
+    BadInput("unknown --limit of simulate", lambda d: ["simulate", "--limit", "memory=3"], 2,
+             "tlqr-drake simulate: error: argument --limit: unknown limit 'memory'"),
+    BadInput("non-positive scheduler timeout",
+             lambda d: _sweep(d, "--scheduler", "tcp://127.0.0.1:9",
+                              "--scheduler-timeout", "0"), 2,
+             "tlqr-drake sweep: error: argument --scheduler-timeout: must be > 0 seconds and "
+             "finite (got 0)"),
+    BadInput("predict --plot neither a folder nor a figure file",
+             lambda d: ["predict", "--plot", str(d / "tubes")], 2,
+             "tlqr-drake predict: error: --plot"),
 )

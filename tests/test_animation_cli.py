@@ -32,11 +32,14 @@ def sweep_dir(tmp_path_factory, car):
 
 
 def _error(capsys, argv):
-    with pytest.raises(SystemExit) as stop:
-        main(argv)
-    code = stop.value.code
-    err = capsys.readouterr().err + (code if isinstance(code, str) else "")
-    return code, err.strip()
+    """(exit status, the one stderr line) of a refused command: status 2, as every command."""
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argparse's, in the same one-line form
+        code = stop.code
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, (code, err)
+    return code, err
 
 
 def _root_positions(page, path, frames):

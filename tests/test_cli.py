@@ -38,21 +38,30 @@ def test_human_readable_output(tmp_path, capsys):
     assert "J/Jbar            1.0000" in out and "replans           0 at steps []" in out
 
 
+def _refused(argv, capsys):
+    """The exit status and the one stderr line of a refused ``simulate``."""
+    try:
+        status = main(["simulate", *argv])
+    except SystemExit as stop:  # argparse's, in the same one-line form
+        status = stop.code
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tlqr-drake simulate: error: "), lines
+    return status, lines[0]
+
+
 @pytest.mark.parametrize("argv, message", [
-    (["--epsilon", "-1"], "epsilon: noise level must be a finite number >= 0"),
+    (["--epsilon", "-1"], "argument --epsilon: must be a finite number >= 0 (got -1)"),
     (["--scenario", "nowhere"], "unknown scenario 'nowhere'"),
     (["--horizon", "0"], "control_horizon: H_c must be an integer >= 1"),
+    (["--algorithm", "lqg"], "argument --algorithm: algorithm: unknown 'lqg'; choose one of"),
+    (["--seed", "4294967296"],
+     "argument --seed: must be an integer in [0, 4294967295], got 4294967296"),
 ])
 def test_bad_input_exits_with_one_message(argv, message, capsys):
-    assert main(["simulate", *argv]) == 2
-    assert message in capsys.readouterr().err
-
-
-def test_unknown_algorithm_is_an_argparse_error(capsys):
-    with pytest.raises(SystemExit) as exit_:
-        main(["simulate", "--algorithm", "lqg"])
-    assert exit_.value.code == 2
-    assert "invalid choice: 'lqg'" in capsys.readouterr().err
+    status, line = _refused(argv, capsys)
+    assert status == 2 and message in line
 
 
 def test_scenarios_lists_the_car(capsys):
@@ -74,13 +83,15 @@ def test_simulate_takes_a_trigger_and_reports_it_with_messages(tmp_path, capsys)
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--trigger", "often"], "trigger.rule: unknown 'often'"),
-    (["--trigger", "mahalanobis", "--threshold", "1"], "chi-square level in (0, 1)"),
+    (["--trigger", "often"], "argument --trigger: trigger.rule: unknown 'often'"),
+    (["--trigger", "mahalanobis", "--threshold", "1"],
+     "trigger.threshold: rule 'mahalanobis' takes a chi-square level in (0, 1), e.g. 0.99, "
+     "got 1.0"),
     (["--trigger", "cost-to-go", "--trigger-scope", "agent"], "has no per-agent form"),
 ])
 def test_bad_trigger_exits_with_one_message(argv, message, capsys):
-    assert main(["simulate", *argv]) == 2
-    assert message in capsys.readouterr().err
+    status, line = _refused(argv, capsys)
+    assert status == 2 and message in line
 
 
 def test_triggers_lists_every_rule_with_its_threshold_and_scopes(capsys):

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from tlqr_drake.core.seeds import MAX_SEED
 from tlqr_drake.montecarlo.grid import build_grid, canonical, parse_float_list, parse_int_list, run_seed
 
 
@@ -16,7 +17,12 @@ def _grid(**overrides):
 def test_seed_follows_the_documented_seedsequence_rule():
     expected = np.random.SeedSequence([7, 400_000, 2]).generate_state(1, dtype=np.uint32)[0]
     assert run_seed(7, 0.4, 2) == int(expected)
-    assert 0 <= run_seed(2**40, 1.0, 10**6) <= 2**32 - 1
+    assert 0 <= run_seed(MAX_SEED, 1.0, 10**6) <= MAX_SEED == 2**32 - 1
+
+
+def test_a_base_seed_beyond_the_one_bound_is_refused_naming_it():
+    with pytest.raises(ValueError, match=r"base seed: must be an integer in \[0, 4294967295\]"):
+        run_seed(MAX_SEED + 1, 0.4, 0)
 
 
 def test_every_algorithm_gets_the_same_seed_for_the_same_epsilon_and_run():

@@ -209,3 +209,24 @@ def test_the_older_reference_key_still_reads_as_the_rule(car):
     assert parse_scenario(text, name="old_current").trigger.rule == "current"
     with pytest.raises(ScenarioError, match="trigger.reference: 'spliced' not in"):
         parse_scenario(car.text.replace("rule: spliced", "reference: spliced"), name="old")
+
+
+@pytest.mark.parametrize("rule, inside, outside, help_text", [
+    ("spliced", [0.0, 0.02, np.inf], [-1e-12, np.nan],
+     "a relative cost deviation >= 0, e.g. 0.02 (2%)"),
+    ("mahalanobis", [1e-9, 0.99], [0.0, 1.0, np.inf, np.nan],
+     "a chi-square level in (0, 1), e.g. 0.99"),
+    ("state", [0.0, 3.5], [-0.1, np.nan], "a distance >= 0 [m], e.g. 0.2"),
+])
+def test_each_rule_declares_its_threshold_range_which_the_scenario_check_applies(
+        linear, rule, inside, outside, help_text):
+    threshold = TRIGGERS[rule].threshold
+    assert threshold.help == help_text
+    for value in inside:
+        assert threshold.contains(value)
+        assert linear.replace(trigger={"rule": rule, "threshold": float(value)}
+                              ).trigger.threshold == value
+    for value in outside:
+        assert not threshold.contains(value)
+        with pytest.raises(ScenarioError, match=rf"trigger.threshold: rule '{rule}' takes"):
+            linear.replace(trigger={"rule": rule, "threshold": float(value)})

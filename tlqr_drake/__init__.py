@@ -25,32 +25,51 @@ Monte Carlo sweeps. Each name is documented where it is defined:
 - ``TRIGGERS``: the replan trigger registry (``initial``, ``spliced``, ``current``,
   ``cost-to-go``, ``mahalanobis``, ``state``); ``TriggerSpec`` is a rule plus
   its threshold, dwell and scope (``simulate(..., trigger=, threshold=,
-  trigger_scope=)`` overrides the scenario's).
+  trigger_scope=)`` overrides the scenario's); each rule's ``threshold`` says
+  what its number means and which values it takes.
 - ``compare_algorithms`` / ``run_example``: every algorithm on the same noise, the
   examples' one command line.
+
+Each name is imported from its module on first use (``td.simulate`` loads
+Drake then), so importing the package, or running ``tlqr-drake --help``, is
+quick.
 """
 
-from tlqr_drake.core.algorithms import ALGORITHMS, PAPER_ALGORITHMS, Algorithm, get_algorithm
-from tlqr_drake.core.cost_to_go import CostToGo, plan_cost_to_go
-from tlqr_drake.core.models import RobotModel, get_model, register_model
-from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
-from tlqr_drake.core.predict import Prediction, predict
-from tlqr_drake.core.scenario import Scenario, ScenarioError, TriggerSpec, list_scenarios, load_scenario, parse_scenario
-from tlqr_drake.core.triggers import TRIGGERS, Trigger, make_trigger
-from tlqr_drake.cli.compare import compare_algorithms, run_example
-from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
-from tlqr_drake.diagrams.simulate import SimulationResult, simulate
-from tlqr_drake.montecarlo.executors import InlineExecutor, make_executor
-from tlqr_drake.montecarlo.sweep import SweepOutcome, SweepRequest, run_sweep
+import importlib
+from typing import Any
 
-__all__ = [
-    "ALGORITHMS", "PAPER_ALGORITHMS", "Algorithm", "get_algorithm",
-    "CostToGo", "plan_cost_to_go", "Prediction", "predict",
-    "RobotModel", "get_model", "register_model",
-    "NominalPlanner", "Plan", "PlanningError",
-    "Scenario", "ScenarioError", "list_scenarios", "load_scenario", "parse_scenario",
-    "TRIGGERS", "Trigger", "TriggerSpec", "make_trigger",
-    "compare_algorithms", "run_example",
-    "ClosedLoop", "build_closed_loop", "SimulationResult", "simulate",
-    "InlineExecutor", "make_executor", "SweepOutcome", "SweepRequest", "run_sweep",
-]
+#: Public name -> the module that defines it.
+_EXPORTS: dict[str, str] = {
+    **dict.fromkeys(["ALGORITHMS", "PAPER_ALGORITHMS", "Algorithm", "Replan", "get_algorithm"],
+                    "tlqr_drake.core.algorithms"),
+    **dict.fromkeys(["CostToGo", "plan_cost_to_go"], "tlqr_drake.core.cost_to_go"),
+    **dict.fromkeys(["RobotModel", "get_model", "register_model"], "tlqr_drake.core.models"),
+    **dict.fromkeys(["NominalPlanner", "Plan", "PlanningError"], "tlqr_drake.core.planner"),
+    **dict.fromkeys(["Prediction", "predict"], "tlqr_drake.core.predict"),
+    **dict.fromkeys(["Scenario", "ScenarioError", "list_scenarios", "load_scenario",
+                     "parse_scenario"], "tlqr_drake.core.scenario"),
+    **dict.fromkeys(["TRIGGERS", "Trigger", "TriggerSpec", "make_trigger"],
+                    "tlqr_drake.core.triggers"),
+    **dict.fromkeys(["compare_algorithms", "run_example"], "tlqr_drake.cli.compare"),
+    **dict.fromkeys(["ClosedLoop", "build_closed_loop"], "tlqr_drake.diagrams.closed_loop"),
+    **dict.fromkeys(["SimulationResult", "simulate"], "tlqr_drake.diagrams.simulate"),
+    **dict.fromkeys(["InlineExecutor", "make_executor"], "tlqr_drake.montecarlo.executors"),
+    **dict.fromkeys(["SweepOutcome", "SweepRequest", "run_sweep"],
+                    "tlqr_drake.montecarlo.sweep"),
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'tlqr_drake' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -12,6 +12,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from tlqr_drake.cli import options
+from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
@@ -21,12 +23,6 @@ from tlqr_drake.montecarlo.sweep import RESULTS_FILE
 from tlqr_drake.plotting.animation import AnimatedRun, AnimationError, animation_html
 from tlqr_drake.plotting.animation_gif import save_animation_gif
 from tlqr_drake.plotting.stored_runs import SelectionError, load_stored_runs
-
-SEED_MAX = 2**32 - 1
-
-
-def _fail(message: str, command: str = "animate") -> SystemExit:
-    return SystemExit(f"tlqr-drake {command}: error: {message}")
 
 
 def probe_writable(path: Path, option: str) -> Path:
@@ -62,47 +58,6 @@ def write_outputs(scenario: Scenario, runs: Sequence[AnimatedRun], title: str,
     return written
 
 
-def _algorithm_list(text: str) -> list[str]:
-    names = [name.strip() for name in text.split(",") if name.strip()]
-    if not names:
-        raise argparse.ArgumentTypeError("give one or more algorithm names, comma-separated")
-    if len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(f"repeated algorithm in {text!r}")
-    for name in names:
-        try:
-            get_algorithm(name)
-        except ValueError as error:
-            raise argparse.ArgumentTypeError(str(error)) from None
-    return names
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0 (got {text})")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= value <= SEED_MAX:
-        raise argparse.ArgumentTypeError(f"must be in [0, {SEED_MAX}] (got {value})")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    value = _count(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1 (got {value})")
-    return value
-
-
 def simulated_runs(scenario: Scenario, algorithms: Sequence[str], epsilon: float, seed: int,
                    threshold: float | None = None,
                    control_horizon: int | None = None) -> list[AnimatedRun]:
@@ -119,17 +74,17 @@ def simulated_runs(scenario: Scenario, algorithms: Sequence[str], epsilon: float
 def animate_command(args: argparse.Namespace) -> int:
     """Check everything, get the runs (simulate or read the store), write the files."""
     if args.out is None and args.gif is None:
-        raise _fail("give --out FILE.html and/or --gif FILE.gif")
+        raise CommandError("animate", "give --out FILE.html and/or --gif FILE.gif")
     algorithms = args.algorithms or [args.algorithm]
     try:
         html_path = probe_writable(args.out, "--out") if args.out is not None else None
         gif_path = probe_writable(args.gif, "--gif") if args.gif is not None else None
     except ValueError as error:
-        raise _fail(str(error)) from None
+        raise CommandError("animate", str(error)) from None
     if args.dir is not None:
         if args.scenario is not None or args.seed is not None:
-            raise _fail("with a results folder give --run K (its noise), not --scenario "
-                        "or --seed: the store names both")
+            raise CommandError("animate", "with a results folder give --run K (its noise), "
+                                          "not --scenario or --seed: the store names both")
         store_path = args.dir / RESULTS_FILE
         try:
             check_store(store_path)
@@ -139,26 +94,27 @@ def animate_command(args: argparse.Namespace) -> int:
                                               args.run or 0, args.threshold,
                                               args.control_horizon)
         except (StoreError, SelectionError, ValueError) as error:
-            raise _fail(str(error)) from None
+            raise CommandError("animate", str(error)) from None
         noise = f"run {args.run or 0}"
     else:
         if args.run is not None:
-            raise _fail("--run K selects a stored run: give the results folder (or --seed)")
+            raise CommandError("animate", "--run K selects a stored run: give the results "
+                                          "folder (or --seed)")
         try:
             scenario = load_scenario(args.scenario or "car")
             runs = simulated_runs(scenario, algorithms, args.epsilon, args.seed or 0,
                                   args.threshold, args.control_horizon)
         except PlanningError as error:
-            raise _fail(f"the nominal plan failed: {error}") from None
+            raise CommandError("animate", f"the nominal plan failed: {error}") from None
         except (ValueError, OSError) as error:
-            raise _fail(str(error)) from None
+            raise CommandError("animate", str(error)) from None
         noise = f"seed {args.seed or 0}"
     title = (f"{scenario.name}: {' vs '.join(r.label for r in runs)}, "
              f"eps = {args.epsilon:g}, {noise}")
     try:
         written = write_outputs(scenario, runs, title, html_path, gif_path)
     except AnimationError as error:
-        raise _fail(str(error)) from None
+        raise CommandError("animate", str(error)) from None
     for run in runs:
         print(f"{run.label:<8} {run.summary}", file=sys.stderr)
     for path in written:
@@ -166,30 +122,32 @@ def animate_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``animate`` to the tlqr-drake command line."""
-    parser = subparsers.add_parser(
-        "animate", help="a Meshcat page (HTML) or GIF of one run, simulated or stored",
-        description="Animate one run, or several algorithms on the same noise side by "
-                    "side, as a self-contained Meshcat page (--out) and/or a GIF (--gif). "
-                    "Without DIR the runs are simulated from --scenario and --seed; with "
-                    "DIR they are read from its sweep store (--run K).")
+def configure(command: str, parser: argparse.ArgumentParser) -> None:
+    """The options of ``animate``."""
+    parser.description = (
+        "Animate one run, or several algorithms on the same noise side by side, as a "
+        "self-contained Meshcat page (--out) and/or a GIF (--gif). Without DIR the runs are "
+        "simulated from --scenario and --seed; with DIR they are read from its sweep store "
+        "(--run K).")
     parser.add_argument("dir", type=Path, nargs="?", default=None,
                         help="a sweep's results folder (holds results.sqlite)")
-    parser.add_argument("--scenario", default=None, help="shipped name or YAML path (car)")
+    parser.add_argument("--scenario", default=None,
+                        help="shipped scenario name or YAML path of a simulated run "
+                             "(default: car)")
     which = parser.add_mutually_exclusive_group()
-    which.add_argument("--algorithm", default="tlqr2", type=lambda t: _algorithm_list(t)[0],
-                       help="one algorithm (tlqr2)")
-    which.add_argument("--algorithms", default=None, type=_algorithm_list,
+    which.add_argument("--algorithm", default="tlqr2", type=options.algorithm,
+                       help="one algorithm")
+    which.add_argument("--algorithms", default=None, type=options.algorithm_list,
                        help="several, comma-separated, side by side on the same noise")
-    parser.add_argument("--epsilon", type=_non_negative_float, default=0.4,
-                        help="noise level (0.4)")
-    parser.add_argument("--seed", type=_count, default=None,
-                        help="noise seed of a simulated run (0)")
-    parser.add_argument("--run", type=_count, default=None, help="stored run index k (0)")
-    parser.add_argument("--threshold", type=_non_negative_float, default=None,
-                        help="J_thresh (the scenario's, or the sweep's default)")
-    parser.add_argument("--control-horizon", type=_positive_int, default=None,
+    parser.add_argument("--epsilon", type=options.non_negative_float, default=0.4,
+                        help="noise level")
+    options.add_seed_option(parser, "noise seed of a simulated run (default: 0)", default=None)
+    parser.add_argument("--run", type=options.non_negative_int, default=None,
+                        help="stored run index k (default: 0)")
+    parser.add_argument("--threshold", type=options.threshold, default=None,
+                        help="the trigger's threshold (the scenario's, or the sweep's "
+                             "default)")
+    parser.add_argument("--control-horizon", type=options.positive_int, default=None,
                         help="H_c of MPC-SH (the scenario's, or the sweep's default)")
     parser.add_argument("--out", type=Path, default=None, help="the HTML page to write")
     parser.add_argument("--gif", type=Path, default=None, help="a GIF to write (matplotlib)")
@@ -203,5 +161,5 @@ def animate_simulation(result: SimulationResult, scenario: Scenario, label: str,
     try:
         write_outputs(scenario, [AnimatedRun.from_result(result, label)], title, out, None)
     except AnimationError as error:
-        raise _fail(str(error), "simulate") from None
+        raise CommandError("simulate", str(error)) from None
     return out

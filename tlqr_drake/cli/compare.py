@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
+from tlqr_drake.cli import options
 from tlqr_drake.core.algorithms import ALGORITHMS, PAPER_ALGORITHMS
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
 from tlqr_drake.plotting.noise_paths import save_noise_paths_figure
@@ -58,9 +58,10 @@ def run_example(scenario: str, description: str, argv: Sequence[str] | None = No
         description: the example's docstring, for --help.
         argv: arguments (default: sys.argv).
     """
-    parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--epsilon", type=float, default=0.4, help="noise level")
-    parser.add_argument("--seed", type=int, default=0, help="noise seed")
+    parser = options.Parser(description=description)
+    parser.add_argument("--epsilon", type=options.non_negative_float, default=0.4,
+                        help="noise level")
+    options.add_seed_option(parser, "noise seed")
     parser.add_argument("--out", type=Path,
                         default=Path(f"results/examples/{Path(scenario).stem}-paths.png"),
                         help="PNG of the paths of all algorithms at --epsilon")

@@ -1,177 +1,60 @@
-"""The ``tlqr-drake`` command line."""
+"""The ``tlqr-drake`` command line: its commands and the module of each.
+
+A command's module is imported only when that command is run (or its
+``--help`` asked for), so ``tlqr-drake --help``, ``scenarios`` and
+``triggers`` start without loading Drake, pandas or matplotlib. Each module
+has ``configure(command, parser)``, which adds the command's options and its
+function (``parser.set_defaults(func=...)``).
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
 import sys
-from pathlib import Path
 
-from tlqr_drake.cli import animate as animate_command
-from tlqr_drake.cli import predict as predict_command
-from tlqr_drake.cli import sweep as sweep_commands
-from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
-from tlqr_drake.core.algorithms import ALGORITHMS
-from tlqr_drake.core.planner import PlanningError
-from tlqr_drake.core.predict import predict, tracking_algorithm
-from tlqr_drake.core.scenario import list_scenarios, load_scenario, with_solvers
-from tlqr_drake.diagrams.closed_loop import nominal_plan
-from tlqr_drake.core.triggers import TRIGGERS
-from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.plotting.paths import save_paths_figure
+from tlqr_drake.cli.errors import run_command
+from tlqr_drake.cli.options import Parser
+
+#: command -> (module that configures and runs it, one-line summary)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("tlqr_drake.cli.simulate", "run one closed loop and print its metrics"),
+    "sweep": ("tlqr_drake.cli.sweep", "Monte Carlo sweep over algorithm x epsilon x run"),
+    "plot": ("tlqr_drake.cli.sweep", "write the figures of a results folder"),
+    "report": ("tlqr_drake.cli.sweep",
+               "one Markdown page with the summary table, claims and figures"),
+    "export": ("tlqr_drake.cli.sweep", "one row a run as CSV / Parquet"),
+    "animate": ("tlqr_drake.cli.animate",
+                "a Meshcat page (HTML) or GIF of one run, simulated or stored"),
+    "predict": ("tlqr_drake.cli.predict",
+                "predicted mean and std of J/Jbar and the state covariances of a tracking "
+                "policy, from the linearized closed loop"),
+    "scenarios": ("tlqr_drake.cli.listings", "list the shipped scenarios"),
+    "triggers": ("tlqr_drake.cli.listings", "list the replan trigger rules"),
+}
 
 
-#: What --plot may end in (matplotlib writes these without extra packages).
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; every command's options, or with ``command`` only that one's.
 
-
-def figure_path(plot: str | None, default_name: str) -> Path:
-    """Where simulate writes its figure: the file named, or inside a folder named.
-
-    Raises:
-        CommandError: a path that is neither an existing folder nor a file
-            with a figure suffix in an existing, writable folder.
+    Args:
+        command: the command whose module is loaded ("" for none, None for all).
     """
-    if plot is None:
-        return Path("results/simulate") / default_name
-    path = Path(plot)
-    if path.is_dir():
-        path = path / default_name
-    elif path.suffix.lower() not in FIGURE_SUFFIXES:
-        raise CommandError("simulate", f"--plot {plot}: neither an existing folder nor a "
-                                       f"file ending in {', '.join(FIGURE_SUFFIXES)}")
-    elif not path.parent.is_dir():
-        raise CommandError("simulate", f"--plot {plot}: folder {path.parent} does not exist")
-    problem = check_writable_folder(path.parent)
-    if problem:
-        raise CommandError("simulate", f"--plot {plot}: {problem}")
-    return path
-
-
-def _simulate(args: argparse.Namespace) -> int:
-    try:
-        if args.animate is not None:
-            animate_command.probe_writable(args.animate, "--animate")
-        limits = sweep_commands.limits_of(args)
-        scenario = with_solvers(load_scenario(args.scenario, limits=limits),
-                                args.initial_solver, args.replan_solver)
-        figure = figure_path(args.plot, f"{scenario.name}-{args.algorithm}-"
-                                        f"eps{args.epsilon:g}-seed{args.seed}.png")
-        if args.tube:
-            tracking_algorithm(args.algorithm)
-        result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
-                          threshold=args.threshold,
-                          control_horizon=args.control_horizon, trigger=args.trigger,
-                          trigger_scope=args.trigger_scope)
-    except PlanningError as error:
-        print(f"tlqr-drake simulate: the nominal plan failed: {error}", file=sys.stderr)
-        return 1
-    except ValueError as error:
-        raise CommandError("simulate", str(error), EXIT_INPUT) from None
-    metrics = result.metrics()
-    label = ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
-    tubes = ([predict(scenario, args.algorithm, [args.epsilon], nominal_plan(scenario))[0]]
-             if args.tube else [])
-    save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
-                      f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}",
-                      tubes=tubes)
-    metrics["figure"] = str(figure)
-    if args.animate is not None:
-        metrics["animation"] = str(animate_command.animate_simulation(
-            result, scenario, label, args.animate))
-    if args.json:
-        metrics.pop("planning_time_per_step")
-        print(json.dumps(metrics))
-        return 0
-    print(f"{scenario.name} / {label} / eps = {args.epsilon:g} / seed {args.seed}")
-    rows = [("J", f"{metrics['J']:.2f}"), ("Jbar", f"{metrics['Jbar']:.2f}"),
-            ("J/Jbar", f"{metrics['cost_ratio']:.4f}"),
-            ("replans", f"{metrics['replans']} at steps {metrics['replan_steps']}"),
-            ("planning time", f"{metrics['planning_time_s'] * 1e3:.1f} ms in the loop, "
-                              f"{metrics['initial_plan_time_s'] * 1e3:.1f} ms before it"),
-            ("final goal error", f"{metrics['final_goal_error']:.3f} m"),
-            ("solver failures", str(metrics["solver_failures"]))]
-    rows.insert(3, ("trigger", f"{metrics['trigger']}, threshold "
-                               f"{metrics['trigger_threshold']:g}, {metrics['trigger_scope']} "
-                               f"scope"))
-    for key in ("min_interagent_distance", "close_steps", "communication_rounds", "messages"):
-        if key in metrics:
-            rows.append((key.replace("_", " "), f"{metrics[key]:.3g}"))
-    rows.append(("figure", str(figure)))
-    if "animation" in metrics:
-        rows.append(("animation", metrics["animation"]))
-    width = max(len(k) for k, _ in rows)
-    for key, value in rows:
-        print(f"  {key:<{width}}  {value}")
-    return 0
-
-
-def _scenarios(args: argparse.Namespace) -> int:
-    for name in list_scenarios():
-        s = load_scenario(name)
-        print(f"{name:<16} {s.model.name:<13} M={s.num_agents}  T={s.horizon}  "
-              f"dt={s.dt:g}  {s.description}")
-    return 0
-
-
-def _triggers(args: argparse.Namespace) -> int:
-    for name, rule in TRIGGERS.items():
-        scopes = "team, agent" if rule.agent_form else "team"
-        print(f"{name:<12} {rule.summary}\n{'':<12} threshold: {rule.threshold.help}; "
-              f"scope: {scopes}")
-    return 0
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="tlqr-drake",
-        description="Decoupled feedback (T-LQR, T-LQR2, MT-LQR) against MPC under "
-                    "actuator noise, on Drake.")
-    commands = parser.add_subparsers(dest="command", required=True)
-
-    sim = commands.add_parser("simulate", help="run one closed loop and print its metrics")
-    sim.add_argument("--scenario", default="car", help="shipped name or YAML path")
-    sim.add_argument("--algorithm", default="tlqr2", choices=list(ALGORITHMS),
-                     help="tlqr, tlqr2, mpc, mpc-sh (MT-LQR etc. on a team)")
-    sim.add_argument("--epsilon", type=float, default=0.4, help="noise level (>= 0)")
-    sim.add_argument("--seed", type=int, default=0, help="noise seed in [0, 2^32 - 1]")
-    sim.add_argument("--trigger", default=None, metavar="NAME",
-                     help="trigger rule (see `tlqr-drake triggers`; default: the scenario's)")
-    sim.add_argument("--threshold", type=float, default=None,
-                     help="the trigger's threshold (J_thresh for the cost rules, e.g. 0.02)")
-    sim.add_argument("--trigger-scope", default=None, choices=("team", "agent"),
-                     help="team: one test on the team (M reports a step); agent: each "
-                          "agent tests its own share, the team replans when any fires")
-    sim.add_argument("--control-horizon", "--horizon", dest="control_horizon", type=int,
-                     default=None, help="override H_c, the plan length of MPC-SH "
-                                        "(--horizon is the old name)")
-    sweep_commands.add_solver_arguments(sim)
-    sim.add_argument("--json", action="store_true", help="print one JSON object")
-    sim.add_argument("--plot", default=None,
-                     help="the path figure: a .png/.pdf/.svg file, or an existing folder "
-                          "to write it in (default results/simulate/)")
-    sim.add_argument("--animate", type=Path, default=None, metavar="FILE.html",
-                     help="also write a Meshcat page of the run")
-    sweep_commands.add_limit_option(sim)
-    sim.add_argument("--tube", action="store_true",
-                     help="draw the predicted 2-sigma position ellipses (tracking "
-                          "algorithms without replanning: see `predict`)")
-    sim.set_defaults(func=_simulate)
-
-    listing = commands.add_parser("scenarios", help="list the shipped scenarios")
-    listing.set_defaults(func=_scenarios)
-
-    rules = commands.add_parser("triggers", help="list the replan trigger rules")
-    rules.set_defaults(func=_triggers)
-
-    sweep_commands.register(commands)
-    animate_command.register(commands)
-    predict_command.register(commands)
+    parser = Parser(prog="tlqr-drake",
+                    description="Decoupled feedback (T-LQR, T-LQR2, MT-LQR) against MPC "
+                                "under actuator noise, on Drake.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, summary) in COMMANDS.items():
+        sub = commands.add_parser(name, help=summary, description=summary)
+        if command is None or command == name:
+            importlib.import_module(module).configure(name, sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    named = next((word for word in argv if not word.startswith("-")), "")
+    args = build_parser(named if named in COMMANDS else "").parse_args(argv)
     return run_command(args)
 
 

@@ -4,73 +4,59 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 
+from tlqr_drake.cli import options
+from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, predict
 from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.montecarlo.grid import parse_float_list
+from tlqr_drake.montecarlo.grid import run_seed
 from tlqr_drake.plotting.paths import save_tube_figure
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``predict`` subcommand."""
-    parser = subparsers.add_parser(
-        "predict", help="predicted mean and std of J/Jbar and the state covariances of a "
-                        "tracking policy, from the linearized closed loop")
-    parser.add_argument("--scenario", default="car", help="shipped name or YAML path")
+def configure(command: str, parser: argparse.ArgumentParser) -> None:
+    """The options of ``predict``."""
+    parser.description = (
+        "Predict, without simulating, the mean and std of J/Jbar and the state covariances "
+        "of a full-horizon tracking policy from the closed loop linearized about the "
+        "nominal plan; --plot draws them over simulated runs.")
+    options.add_scenario_option(parser)
     parser.add_argument("--algorithm", default="tlqr", choices=list(TRACKING_ALGORITHMS),
                         help="a full-horizon tracking policy without replanning")
-    parser.add_argument("--epsilons", type=_epsilons, default=[0.01, 0.03, 0.1, 0.3],
-                        help="comma-separated noise levels (>= 0)")
+    parser.add_argument("--epsilons", type=options.epsilon_list, default="0.01,0.03,0.1,0.3",
+                        help="noise levels: start:stop:step (stop included) or a list")
     parser.add_argument("--json", action="store_true",
                         help="print a JSON list, one object per epsilon")
-    parser.add_argument("--plot", type=Path, default=None,
-                        help="also write a PNG: per epsilon, --runs simulated paths and "
-                             "the predicted 2-sigma position ellipses")
-    parser.add_argument("--runs", type=_runs, default=20,
-                        help="Monte Carlo runs drawn per epsilon with --plot (default 20)")
-    parser.add_argument("--seed", type=_runs, default=0, help="seed of the first run")
+    options.add_plot_option(parser, "also write a figure: per epsilon, --runs simulated "
+                                    "paths and the predicted 2-sigma position ellipses")
+    parser.add_argument("--runs", type=options.positive_int, default=20,
+                        help="Monte Carlo runs drawn per epsilon with --plot")
+    options.add_seed_option(parser, "base seed of the --plot runs (run k at eps draws the "
+                                    "seed sweep --seed gives it)")
     parser.set_defaults(func=predict_command)
 
 
-def _epsilons(text: str) -> list[float]:
-    try:
-        return parse_float_list(text, option="--epsilons", minimum=0.0)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error).removeprefix("--epsilons: ")) from None
-
-
-def _runs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
-
-
 def predict_command(args: argparse.Namespace) -> int:
+    """Check, predict, print (and draw with --plot)."""
     try:
         scenario = load_scenario(args.scenario)
+        figure = options.figure_path("predict", args.plot,
+                                     f"{scenario.name}-{args.algorithm}-tubes.png")
         predictions = predict(scenario, args.algorithm, args.epsilons, nominal_plan(scenario))
     except PlanningError as error:
-        print(f"tlqr-drake predict: the nominal plan failed: {error}", file=sys.stderr)
-        return 1
+        raise CommandError("predict", f"the nominal plan failed: {error}") from None
     except ValueError as error:
-        print(f"tlqr-drake predict: error: {error}", file=sys.stderr)
-        return 2
-    if args.plot is not None:
-        panels = [(p, [simulate(scenario, args.algorithm, p.epsilon, args.seed + k).states
+        raise CommandError("predict", str(error)) from None
+    if figure is not None:
+        panels = [(p, [simulate(scenario, args.algorithm, p.epsilon,
+                                run_seed(args.seed, p.epsilon, k)).states
                        for k in range(args.runs)]) for p in predictions]
         label = TRACKING_ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
-        save_tube_figure(args.plot, scenario, label, panels, nominal_plan(scenario).states)
+        save_tube_figure(figure, scenario, label, panels, nominal_plan(scenario).states)
     if args.json:
         print(json.dumps([p.to_json() for p in predictions]))
         return 0
@@ -84,6 +70,6 @@ def predict_command(args: argparse.Namespace) -> int:
                   for j in range(scenario.num_agents)]
         print(f"  {p.epsilon:>6g}  {p.expected_cost_ratio:>10.5f}  {p.cost_ratio_std:>9.5f}  "
               + ", ".join(f"{s:.3f}" for s in spread))
-    if args.plot is not None:
-        print(f"  figure: {args.plot}")
+    if figure is not None:
+        print(f"  figure: {figure}")
     return 0

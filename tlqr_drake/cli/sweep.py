@@ -19,16 +19,17 @@ from tlqr_drake.analysis import export
 from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
 from tlqr_drake.analysis.report import (
     solver_failure_warning, write_report, write_results_page, write_summary)
+from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import (
     EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
-    check_writable_folder, run_command)
-from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
-from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
+    check_writable_folder)
+from tlqr_drake.core.algorithms import PAPER_ALGORITHMS
+from tlqr_drake.core.scenario import load_scenario, with_solvers
 from tlqr_drake.core.size_limits import SizeLimits
-from tlqr_drake.core.triggers import get_trigger_rule
+from tlqr_drake.core.triggers import TRIGGER_SCOPES
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
-from tlqr_drake.montecarlo.grid import MAX_SEED, parse_float_list, parse_int_list
+from tlqr_drake.montecarlo.grid import parse_float_list, parse_int_list
 from tlqr_drake.montecarlo.store import (
     ResultsStore, StoreBusy, StoreError, check_store, store_lock)
 from tlqr_drake.montecarlo.sweep import (
@@ -38,58 +39,47 @@ from tlqr_drake.plotting.figures import write_figures
 DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
 
 
-def add_solver_arguments(parser: argparse.ArgumentParser) -> None:
-    """--initial-solver and --replan-solver, overriding the scenario's ``solvers:``."""
-    parser.add_argument("--initial-solver", choices=SOLVERS, default=None,
-                        help="solver of the first nominal plan (default: the scenario's)")
-    parser.add_argument("--replan-solver", choices=SOLVERS, default=None,
-                        help="solver of every replan: snopt|ipopt (nonlinear), sqp "
-                             "(QP iterations to convergence) or rti (one QP from the "
-                             "shifted plan); default: the scenario's")
+def configure(command: str, parser: argparse.ArgumentParser) -> None:
+    """The options of ``sweep``, ``plot``, ``report`` or ``export``."""
+    {"sweep": _configure_sweep, "plot": _configure_plot, "report": _configure_report,
+     "export": _configure_export}[command](parser)
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the sweep, plot, report and export commands to ``tlqr-drake``."""
-    sweep = subparsers.add_parser(
-        "sweep", help="Monte Carlo sweep over algorithm x epsilon x run",
-        description="Run a Monte Carlo sweep, store every run in OUT/results.sqlite "
-                    "(rerunning skips finished runs), then print and save the summary "
-                    "table and write the figures.")
-    sweep.add_argument("--scenario", required=True,
-                       help="shipped scenario name (see `tlqr-drake scenarios`) or YAML path")
+def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
+    sweep.description = ("Run a Monte Carlo sweep, store every run in OUT/results.sqlite "
+                         "(rerunning skips finished runs), then print and save the summary "
+                         "table and write the figures.")
+    options.add_scenario_option(sweep, default=None)
     sweep.add_argument("--epsilons", default="0:1:0.1",
                        help="noise levels: start:stop:step (stop included) or a list "
-                            "0.05,0.4,1 (default 0:1:0.1)")
-    sweep.add_argument("--runs", type=_option_type(_positive_int, "--runs"), default=100,
-                       help="Monte Carlo runs per algorithm and epsilon (default 100)")
+                            "0.05,0.4,1")
+    sweep.add_argument("--runs", type=options.positive_int, default=100,
+                       help="Monte Carlo runs per algorithm and epsilon")
     sweep.add_argument("--out", type=Path, required=True, help="results folder")
-    sweep.add_argument("--algorithms", type=_option_type(_algorithms, "--algorithms"),
-                       default=",".join(DEFAULT_ALGORITHMS),
-                       help="comma-separated (default tlqr,tlqr2,mpc,mpc-sh)")
-    sweep.add_argument("--workers", type=_option_type(_non_negative_int, "--workers"),
-                       default=None,
+    sweep.add_argument("--algorithms", type=options.algorithm_list,
+                       default=",".join(DEFAULT_ALGORITHMS), help="comma-separated")
+    sweep.add_argument("--workers", type=options.non_negative_int, default=None,
                        help=f"local worker processes (default: one per core, here "
                             f"{default_workers()}; 0 runs in this process)")
     sweep.add_argument("--scheduler", default=None,
                        help="Dask scheduler address tcp://HOST:PORT (replaces --workers)")
-    sweep.add_argument("--scheduler-timeout",
-                       type=_option_type(_positive_seconds, "--scheduler-timeout"),
-                       default=5.0, help="seconds to wait for the scheduler (default 5)")
-    sweep.add_argument("--seed", type=_option_type(_seed, "--seed"), default=0,
-                       help="base seed in [0, 2^63 - 1]; a run's seed derives from "
-                            "(seed, epsilon, run); one seed a results folder")
-    add_solver_arguments(sweep)
+    sweep.add_argument("--scheduler-timeout", type=options.positive_seconds, default=5.0,
+                       help="seconds to wait for the scheduler")
+    options.add_seed_option(sweep, "base seed; a run's seed derives from (seed, epsilon, "
+                                   "run); one seed a results folder")
+    options.add_solver_options(sweep)
     sweep.add_argument("--thresholds", default=None,
-                       help="J_thresh values for a study, e.g. 0,0.02,0.05")
-    sweep.add_argument("--triggers", type=_option_type(_triggers, "--triggers"), default=None,
+                       help="trigger thresholds for a study, e.g. 0,0.02,0.05 (each in the "
+                            "rule's range: `tlqr-drake triggers`)")
+    sweep.add_argument("--triggers", type=options.trigger_list, default=None,
                        help="trigger rules for a study, e.g. initial,spliced,current "
                             "(`tlqr-drake triggers`; default: the scenario's)")
-    sweep.add_argument("--trigger-scope", choices=("team", "agent"), default=None,
+    sweep.add_argument("--trigger-scope", choices=TRIGGER_SCOPES, default=None,
                        help="scope of every trigger of this sweep (default: the scenario's)")
     sweep.add_argument("--control-horizons", "--horizons", dest="control_horizons",
                        default=None, help="H_c values for a study, e.g. 3,7,35 "
                                           "(--horizons is the old name)")
-    add_limit_option(sweep)
+    options.add_limit_option(sweep)
     sweep.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed (default: skip them)")
     sweep.add_argument("--start-method", choices=START_METHODS, default="spawn",
@@ -98,14 +88,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=sweep_command, parser=sweep)
 
-    plot = subparsers.add_parser("plot", help="write the figures of a results folder")
+
+def _configure_plot(plot: argparse.ArgumentParser) -> None:
+    plot.description = ("Write the summary table and every figure a results folder's "
+                        "store supports, into that folder.")
     plot.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
     plot.set_defaults(func=plot_command)
 
-    report = subparsers.add_parser(
-        "report", help="one Markdown page with the summary table, claims and figures",
-        description="Write DIR/report.md: the summary table, the scenario's claims "
-                    "(its .report.yaml) measured, and the figures.")
+
+def _configure_report(report: argparse.ArgumentParser) -> None:
+    report.description = ("Write DIR/report.md: the summary table, the scenario's claims "
+                          "(its .report.yaml) measured, and the figures.")
     report.add_argument("dir", type=Path, help="results folder")
     report.add_argument("--markdown", type=Path, default=None,
                         help="also write the report as a results page here (e.g. "
@@ -117,61 +110,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="a line for the results page's top, e.g. 'Partial: 10 runs'")
     report.set_defaults(func=report_command)
 
-    export = subparsers.add_parser("export", help="one row a run as CSV / Parquet")
-    export.add_argument("dir", type=Path, help="results folder")
-    export.add_argument("--csv", type=Path, default=None, help="CSV file to write")
-    export.add_argument("--parquet", type=Path, default=None,
-                        help="Parquet file to write (needs pyarrow)")
-    export.add_argument("--force", action="store_true",
-                        help="overwrite an existing file that is not a previous export")
-    export.set_defaults(func=export_command)
 
-
-def _option_type(parse, option: str):
-    """An argparse type that turns ValueError into argparse's one-line error."""
-    def convert(text: str):
-        try:
-            return parse(text, option)
-        except ValueError as error:
-            message = str(error)
-            prefix = f"{option}: "
-            raise argparse.ArgumentTypeError(
-                message[len(prefix):] if message.startswith(prefix) else message) from None
-    convert.__name__ = option.lstrip("-")
-    return convert
-
-
-def add_limit_option(parser: argparse.ArgumentParser) -> None:
-    """``--limit NAME=N`` (repeatable): raise one of the SizeLimits."""
-    parser.add_argument("--limit", action="append", default=[], metavar="NAME=N",
-                        type=_option_type(_limit, "--limit"),
-                        help="raise a size limit, e.g. --limit runs=5000000; names: "
-                             + ", ".join(f"{n}={v}" for n, v in _limit_defaults()))
-
-
-def _limit_defaults() -> list[tuple[str, int]]:
-    return [(name.replace("_", "-"), value) for name, value in vars(SizeLimits()).items()]
-
-
-def _limit(text: str, option: str) -> str:
-    SizeLimits().raised(text)
-    return text
-
-
-def limits_of(args: argparse.Namespace) -> SizeLimits:
-    limits = SizeLimits()
-    for assignment in args.limit:
-        limits = limits.raised(assignment)
-    return limits
+def _configure_export(export_parser: argparse.ArgumentParser) -> None:
+    export_parser.description = ("Write one row a run (its grid cell, seed, status and "
+                                 "metrics) to a CSV and/or Parquet file.")
+    export_parser.add_argument("dir", type=Path, help="results folder")
+    export_parser.add_argument("--csv", type=Path, default=None, help="CSV file to write")
+    export_parser.add_argument("--parquet", type=Path, default=None,
+                               help="Parquet file to write (needs pyarrow)")
+    export_parser.add_argument("--force", action="store_true",
+                               help="overwrite an existing file that is not a previous export")
+    export_parser.set_defaults(func=export_command)
 
 
 def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
     """Parse the list options with the limits known (argparse's one-line error)."""
     parsers = {
-        "epsilons": lambda text, option: parse_float_list(
-            text, option=option, minimum=0.0, max_count=limits.grid_values),
+        "epsilons": lambda text, option: options.parse_epsilons(text, limits),
+        # Any number here: the range is the rule's, checked with the trigger.
         "thresholds": lambda text, option: parse_float_list(
-            text, option=option, minimum=0.0, max_count=limits.grid_values),
+            text, option=option, minimum=-math.inf, max_count=limits.grid_values),
         "control_horizons": lambda text, option: parse_int_list(
             text, option=option, minimum=1, maximum=limits.horizon,
             max_count=limits.grid_values),
@@ -187,59 +145,6 @@ def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
             message = str(error).removeprefix(f"{option}: ")
             shown = option + ("/--horizons" if name == "control_horizons" else "")
             args.parser.error(f"argument {shown}: {message}")
-
-
-def _positive_seconds(text: str, option: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ValueError(f"{text!r} is not a number") from None
-    if not 0 < value < math.inf:
-        raise ValueError(f"must be > 0 seconds and finite (got {text})")
-    return value
-
-
-def _seed(text: str, option: str) -> int:
-    value = _int_at_least(text, option, 0)
-    if value > MAX_SEED:
-        raise ValueError(f"must be <= {MAX_SEED} (got {value})")
-    return value
-
-
-def _registry_names(text: str, lookup, what: str) -> list[str]:
-    """``a,b,c`` as registry names, each checked by ``lookup``, none repeated."""
-    names = [name.strip() for name in text.split(",")]
-    for name in names:
-        lookup(name)
-    if len(set(names)) != len(names):
-        raise ValueError(f"repeated {what} in {text!r}")
-    return names
-
-
-def _triggers(text: str, option: str) -> list[str]:
-    return _registry_names(text, get_trigger_rule, "trigger")
-
-
-def _positive_int(text: str, option: str) -> int:
-    return _int_at_least(text, option, 1)
-
-
-def _non_negative_int(text: str, option: str) -> int:
-    return _int_at_least(text, option, 0)
-
-
-def _int_at_least(text: str, option: str, minimum: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise ValueError(f"{text!r} is not an integer") from None
-    if value < minimum:
-        raise ValueError(f"must be >= {minimum} (got {value})")
-    return value
-
-
-def _algorithms(text: str, option: str) -> list[str]:
-    return _registry_names(text, get_algorithm, "algorithm")
 
 
 def _fail(command: str, message: str, status: int = EXIT_INPUT) -> CommandError:
@@ -260,7 +165,7 @@ def _store_path(directory: Path, command: str) -> Path:
 def sweep_command(args: argparse.Namespace) -> int:
     """Validate everything, connect the executor, run, then table and figures."""
     try:
-        limits = limits_of(args)
+        limits = options.limits_of(args)
     except ValueError as error:
         raise _fail("sweep", f"--limit: {error}") from None
     _grid_options(args, limits)
@@ -410,11 +315,9 @@ def export_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """These commands alone (``python -m tlqr_drake.cli.sweep``), as in tlqr-drake."""
-    parser = argparse.ArgumentParser(prog="tlqr-drake", description=__doc__)
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return run_command(args)
+    """``tlqr-drake`` (tests call these commands through here)."""
+    from tlqr_drake.cli.main import main as tlqr_drake_main
+    return tlqr_drake_main(argv)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from tlqr_drake.core.seeds import check_seed
 from tlqr_drake.core.size_limits import LimitExceeded
 
 #: Epsilons, thresholds are keyed in millionths so that 0.1 typed twice (or
@@ -22,8 +23,6 @@ from tlqr_drake.core.size_limits import LimitExceeded
 KEY_SCALE = 1_000_000
 #: Largest grid value: its key must fit SQLite's 64-bit INTEGER with room to spare.
 MAX_GRID_VALUE = 1e9
-#: Base seeds are stored as SQLite INTEGER (64-bit signed).
-MAX_SEED = 2**63 - 1
 
 
 def value_key(value: float) -> int:
@@ -52,16 +51,16 @@ def run_seed(base_seed: int, epsilon: float, run: int) -> int:
     correlated the way base_seed + run would be.
 
     Args:
-        base_seed: the sweep's ``--seed``, >= 0.
+        base_seed: the sweep's ``--seed``, in [0, MAX_SEED] (``core/seeds.py``).
         epsilon: noise level (only its key, in millionths, matters).
         run: run index, >= 0.
 
     Returns:
-        An int in [0, 2**32 - 1], what ``simulate`` feeds Drake's RandomGenerator.
+        An int in [0, MAX_SEED], what ``simulate`` feeds Drake's RandomGenerator.
     """
-    if not 0 <= base_seed <= MAX_SEED or run < 0:
-        raise ValueError(f"base seed must be in [0, {MAX_SEED}] and run >= 0 "
-                         f"(got {base_seed}, {run})")
+    check_seed(base_seed, "base seed")
+    if run < 0:
+        raise ValueError(f"run: must be >= 0 (got {run})")
     sequence = np.random.SeedSequence([int(base_seed), value_key(epsilon), int(run)])
     return int(sequence.generate_state(1, dtype=np.uint32)[0])
 
@@ -143,8 +142,7 @@ def build_grid(
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1 (got {runs})")
-    if not 0 <= base_seed <= MAX_SEED:
-        raise ValueError(f"base seed: must be in [0, {MAX_SEED}] (got {base_seed})")
+    check_seed(base_seed, "base seed")
     threshold_values = _unique(canonical(t) for t in thresholds)
     control_horizon_values = _unique(int(h) for h in control_horizons)
     blind_threshold = [canonical(threshold_values[0] if default_threshold is None

@@ -1,0 +1,106 @@
+"""``tlqr-drake simulate``: one closed loop, its metrics, its path figure."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from tlqr_drake.cli import animate as animate_command
+from tlqr_drake.cli import options
+from tlqr_drake.cli.errors import CommandError
+from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.planner import PlanningError
+from tlqr_drake.core.predict import predict, tracking_algorithm
+from tlqr_drake.core.scenario import load_scenario, with_solvers
+from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.diagrams.simulate import simulate
+from tlqr_drake.plotting.paths import save_paths_figure
+
+#: Where the figure goes without --plot.
+DEFAULT_FIGURE_FOLDER = Path("results/simulate")
+
+
+def configure(command: str, parser: argparse.ArgumentParser) -> None:
+    """The options of ``simulate``."""
+    parser.description = ("Run one closed loop (one algorithm, one noise level, one seed), "
+                          "print its metrics and write its path figure.")
+    options.add_scenario_option(parser)
+    parser.add_argument("--algorithm", default="tlqr2", type=options.algorithm,
+                        help=f"one of {', '.join(ALGORITHMS)} (MT-LQR etc. on a team)")
+    parser.add_argument("--epsilon", type=options.non_negative_float, default=0.4,
+                        help="noise level")
+    options.add_seed_option(parser, "noise seed")
+    options.add_trigger_options(parser)
+    parser.add_argument("--control-horizon", "--horizon", dest="control_horizon", type=int,
+                        default=None, help="override H_c, the plan length of MPC-SH "
+                                           "(--horizon is the old name)")
+    options.add_solver_options(parser)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    options.add_plot_option(parser, f"the path figure (default: in {DEFAULT_FIGURE_FOLDER}/)")
+    parser.add_argument("--animate", type=Path, default=None, metavar="FILE.html",
+                        help="also write a Meshcat page of the run")
+    options.add_limit_option(parser)
+    parser.add_argument("--tube", action="store_true",
+                        help="draw the predicted 2-sigma position ellipses (tracking "
+                             "algorithms without replanning: see `predict`)")
+    parser.set_defaults(func=simulate_command)
+
+
+def simulate_command(args: argparse.Namespace) -> int:
+    """Check everything, run the loop, print the metrics, write the figure(s)."""
+    try:
+        if args.animate is not None:
+            animate_command.probe_writable(args.animate, "--animate")
+        scenario = with_solvers(load_scenario(args.scenario, limits=options.limits_of(args)),
+                                args.initial_solver, args.replan_solver)
+        figure = options.figure_path(
+            "simulate", args.plot, f"{scenario.name}-{args.algorithm}-"
+                                   f"eps{args.epsilon:g}-seed{args.seed}.png",
+            DEFAULT_FIGURE_FOLDER)
+        if args.tube:
+            tracking_algorithm(args.algorithm)
+        result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
+                          threshold=args.threshold,
+                          control_horizon=args.control_horizon, trigger=args.trigger,
+                          trigger_scope=args.trigger_scope)
+    except PlanningError as error:
+        raise CommandError("simulate", f"the nominal plan failed: {error}") from None
+    except ValueError as error:
+        raise CommandError("simulate", str(error)) from None
+    metrics = result.metrics()
+    label = ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
+    tubes = ([predict(scenario, args.algorithm, [args.epsilon], nominal_plan(scenario))[0]]
+             if args.tube else [])
+    save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
+                      f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}",
+                      tubes=tubes)
+    metrics["figure"] = str(figure)
+    if args.animate is not None:
+        metrics["animation"] = str(animate_command.animate_simulation(
+            result, scenario, label, args.animate))
+    if args.json:
+        metrics.pop("planning_time_per_step")
+        print(json.dumps(metrics))
+        return 0
+    print(f"{scenario.name} / {label} / eps = {args.epsilon:g} / seed {args.seed}")
+    rows = [("J", f"{metrics['J']:.2f}"), ("Jbar", f"{metrics['Jbar']:.2f}"),
+            ("J/Jbar", f"{metrics['cost_ratio']:.4f}"),
+            ("replans", f"{metrics['replans']} at steps {metrics['replan_steps']}"),
+            ("planning time", f"{metrics['planning_time_s'] * 1e3:.1f} ms in the loop, "
+                              f"{metrics['initial_plan_time_s'] * 1e3:.1f} ms before it"),
+            ("final goal error", f"{metrics['final_goal_error']:.3f} m"),
+            ("solver failures", str(metrics["solver_failures"]))]
+    rows.insert(3, ("trigger", f"{metrics['trigger']}, threshold "
+                               f"{metrics['trigger_threshold']:g}, {metrics['trigger_scope']} "
+                               f"scope"))
+    for key in ("min_interagent_distance", "close_steps", "communication_rounds", "messages"):
+        if key in metrics:
+            rows.append((key.replace("_", " "), f"{metrics[key]:.3g}"))
+    rows.append(("figure", str(figure)))
+    if "animation" in metrics:
+        rows.append(("animation", metrics["animation"]))
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"  {key:<{width}}  {value}")
+    return 0
