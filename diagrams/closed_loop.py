@@ -157,8 +157,8 @@ def _first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
                                                           horizon=horizon_cap)
     nominal = nominal_plan(scenario)
     M, m = scenario.num_agents, scenario.model.num_inputs
-    return dataclasses.replace(nominal, gains=design_gains(
-        feedback, scenario, nominal.states, nominal.controls, np.zeros((M, m))))
+    law = design_gains(feedback, scenario, nominal.states, nominal.controls, np.zeros((M, m)))
+    return dataclasses.replace(nominal, gains=law.gains, previous_gains=law.previous_gains)
 
 
 def check_run_arguments(epsilon: float, seed: int) -> None:

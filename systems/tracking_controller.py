@@ -1,4 +1,4 @@
-"""The T-LQR law as a system: u = Constrain(ubar_k - L_k (x - xbar_k))."""
+"""The tracking law as a system: u = Constrain(ubar_k - L_k dx_k - K_k du_{k-1})."""
 
 from __future__ import annotations
 
@@ -66,6 +66,9 @@ class TrackingController(LeafSystem):
         x = self._state_port.Eval(context)
         u = plan.controls[k] - plan.gains[k] @ (x - plan.states[k])
         previous = context.get_discrete_state_vector().value()
+        if plan.previous_gains is not None and k > 0:
+            # At k = 0 the previous control is the one the plan was made from.
+            u = u - plan.previous_gains[k] @ (previous - plan.controls[k - 1])
         output.SetFromVector(constrain(u, previous, self._lower, self._upper,
                                        self._rate_limit))
 

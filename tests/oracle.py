@@ -56,12 +56,14 @@ def _lqr_gains(scenario, plan: Plan) -> np.ndarray:
     return L
 
 
-def _gains(scenario, algorithm, plan: Plan, previous: np.ndarray) -> np.ndarray:
-    """LQR gains by this file's own recursion; other designs (T-PFC, checked
-    against closed forms in test_tpfc.py) from the library."""
+def _with_gains(scenario, algorithm, plan: Plan, previous: np.ndarray) -> Plan:
+    """The plan with its tracking law: LQR gains by this file's own recursion;
+    other designs (T-PFC, checked against re-solved optima in test_tpfc.py)
+    from the library."""
     if algorithm.feedback == "lqr":
-        return _lqr_gains(scenario, plan)
-    return design_gains(algorithm.feedback, scenario, plan.states, plan.controls, previous)
+        return dataclasses.replace(plan, gains=_lqr_gains(scenario, plan), previous_gains=None)
+    law = design_gains(algorithm.feedback, scenario, plan.states, plan.controls, previous)
+    return dataclasses.replace(plan, gains=law.gains, previous_gains=law.previous_gains)
 
 
 def _cost(scenario, X, U=None):
@@ -245,7 +247,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     Jbar = sum(nominal_running) + _cost(scenario, nominal.states[T])
     cap = scenario.control_horizon if algorithm.short_horizon else T
     plan = nominal if cap >= T else planner.nominal(feedback=False, horizon=cap)
-    plan = dataclasses.replace(plan, gains=_gains(scenario, algorithm, plan, zero))
+    plan = _with_gains(scenario, algorithm, plan, zero)
 
     x = np.empty((T + 1, M, scenario.model.num_states))
     u = np.empty((T, M, m))
@@ -256,14 +258,15 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
         if algorithm.replan == "every_step" or replan_now:
             try:
                 new = planner.replan(plan, t, x[t], previous, min(cap, T - t), False, J)
-                plan = dataclasses.replace(
-                    new, gains=_gains(scenario, algorithm, new, previous))
+                plan = _with_gains(scenario, algorithm, new, previous)
                 replans.append(t)
             except PlanningError:
                 pass
         k = min(t - plan.start_step, plan.horizon - 1)
         for j in range(M):
             raw = plan.controls[k, j] - plan.gains[k, j] @ (x[t, j] - plan.states[k, j])
+            if plan.previous_gains is not None and k > 0:
+                raw = raw - plan.previous_gains[k, j] @ (previous[j] - plan.controls[k - 1, j])
             u[t, j] = _clip(raw, previous[j], scenario)
             x[t + 1, j] = scenario.model.step(x[t, j], u[t, j] + noise[t, j],
                                               scenario.parameters, scenario.dt)

@@ -26,7 +26,8 @@ def test_linear_quadratic_tpfc_is_lqr_with_the_costs_own_weights():
     local = expand_functions(lambda x, u: A @ x + B @ u,
                              lambda x, u: (x - goal) @ W @ (x - goal) + u @ R @ u,
                              lambda x: (x - goal) @ Wf @ (x - goal), states, controls)
-    gains, ctg = tpfc_gains(local)
+    law = tpfc_gains(local)
+    gains, ctg = law.gains, law.cost_to_go
     # c = x'Wx + u'Ru is 1/2 x'(2W)x + 1/2 u'(2R)u.
     np.testing.assert_allclose(gains, riccati_gains(np.repeat(A[None], H, 0),
                                                     np.repeat(B[None], H, 0),
@@ -75,7 +76,8 @@ def test_constrained_scalar_tpfc_is_the_derivative_of_the_resolved_optimum():
     at_bound = ((controls <= LOWER + 1e-7) | (controls >= UPPER - 1e-7))[:, None]
     assert at_bound[:3].all() and not at_bound[3:].any()
     local = expand_functions(_step, _stage, _terminal, np.array(states), controls[:, None])
-    gains, ctg = tpfc_gains(local, at_bound)
+    law = tpfc_gains(local, at_bound)
+    gains, ctg = law.gains, law.cost_to_go
     h = 1e-4
     for t in range(1, H):
         x, tail = states[t][0], controls[t:]
@@ -91,14 +93,67 @@ def test_constrained_scalar_tpfc_is_the_derivative_of_the_resolved_optimum():
     assert np.all(gains[:3] == 0.0)
 
 
+# The same system under a rate limit |u_t - u_{t-1}| <= RATE from u_{-1} = 0: its optimum
+# ramps up on the limit, turns freely at step 3, then ramps down on the limit.
+RATE = 0.3
+
+
+def _rate_limited_optimal(x0: float, previous: float, steps: int, guess: np.ndarray):
+    """The rate-limited optimum from (x0, u_{-1}) by L-BFGS-B on the steps d_t = u_t - u_{t-1}."""
+
+    def cost(d):
+        x, total = np.array([x0]), 0.0
+        for u in previous + np.cumsum(d):
+            total += _stage(x, [u])
+            x = _step(x, [u])
+        return total + _terminal(x)
+
+    result = minimize(cost, guess, method="L-BFGS-B", bounds=[(-RATE, RATE)] * steps,
+                      options=dict(ftol=1e-15, gtol=1e-12, maxiter=20000))
+    return previous + np.cumsum(result.x), result.fun
+
+
+def test_tpfc_at_a_binding_rate_limit_is_the_derivative_of_the_resolved_optimum():
+    H, x0 = 8, 0.1
+    controls, _ = _rate_limited_optimal(x0, 0.0, H, np.zeros(H))
+    steps = np.diff(np.r_[0.0, controls])
+    tied = np.abs(steps) >= RATE - 1e-7
+    assert tied[[0, 1, 2, 4, 5, 6]].all() and not tied[[3, 7]].any()
+    states = [np.array([x0])]
+    for u in controls:
+        states.append(_step(states[-1], [u]))
+    local = expand_functions(_step, _stage, _terminal, np.array(states), controls[:, None])
+    law = tpfc_gains(local, np.zeros((H, 1), bool), tied[:, None])
+    h = 1e-4
+    for t in range(H):
+        x, previous, tail = states[t][0], (controls[t - 1] if t else 0.0), steps[t:]
+        u_plus, J_plus = _rate_limited_optimal(x + h, previous, H - t, tail)
+        u_minus, J_minus = _rate_limited_optimal(x - h, previous, H - t, tail)
+        _, J_zero = _rate_limited_optimal(x, previous, H - t, tail)
+        p_plus, _ = _rate_limited_optimal(x, previous + h, H - t, tail)
+        p_minus, _ = _rate_limited_optimal(x, previous - h, H - t, tail)
+        # du_t* = -L_t dx_t - K_t du_{t-1}: on the limit du_t = du_{t-1} (L = 0, K = -1).
+        assert law.gains[t, 0, 0] == pytest.approx(-(u_plus[0] - u_minus[0]) / (2 * h),
+                                                   rel=1e-3, abs=1e-6)
+        assert law.previous_gains[t, 0, 0] == pytest.approx(
+            -(p_plus[0] - p_minus[0]) / (2 * h), rel=1e-6, abs=1e-4)
+        assert law.cost_to_go.hessian[t, 0, 0] == pytest.approx(
+            (J_plus - 2 * J_zero + J_minus) / h ** 2, rel=1e-4)
+    assert np.all(law.previous_gains[tied, 0, 0] == -1.0)
+    # The free turn at step 3 pays for the tied ramp after it: holding the ramp
+    # (the bounds' rule, du = 0) gives another gain there.
+    held = tpfc_gains(local, tied[:, None])
+    assert abs(held.gains[3, 0, 0] - law.gains[3, 0, 0]) > 0.05 * abs(law.gains[3, 0, 0])
+
+
 @pytest.mark.parametrize("name", ["car", "car_obstacles", "car_trailers"])
 def test_costate_is_the_gradient_of_the_nominal_cost(name):
     scenario = load_scenario(name)
     plan = nominal_plan(scenario)
     previous = np.zeros_like(plan.controls[0])
     at_bound, at_rate = active_controls(scenario, plan.controls, previous)
-    _, ctg = tpfc_gains(expand(scenario, plan.states, plan.controls), at_bound[:, 0],
-                        at_rate[:, 0])
+    ctg = tpfc_gains(expand(scenario, plan.states, plan.controls), at_bound[:, 0],
+                     at_rate[:, 0]).cost_to_go
 
     def nominal_cost_from(t, x):
         total = 0.0
@@ -116,14 +171,25 @@ def test_costate_is_the_gradient_of_the_nominal_cost(name):
                                    atol=1e-6 * np.abs(numeric).max())
 
 
-def test_gains_vanish_on_controls_held_at_a_bound(car):
+def test_state_gains_vanish_on_controls_held_at_a_bound_or_rate_limit(car):
     plan = nominal_plan(car)
-    gains = plan_tpfc_gains(car, plan.states, plan.controls, np.zeros((1, 2)))
+    gains = plan_tpfc_gains(car, plan.states, plan.controls, np.zeros((1, 2))).gains
     at_bound, at_rate = active_controls(car, plan.controls, np.zeros((1, 2)))
     held = at_bound | at_rate
     assert held.any() and (~held).any()
     assert np.all(gains[held] == 0.0)
     assert np.all(np.abs(gains[~held]).max(axis=-1) > 0)
+
+
+def test_a_rate_tied_control_follows_the_previous_one(car):
+    plan = nominal_plan(car)
+    law = plan_tpfc_gains(car, plan.states, plan.controls, np.zeros((1, 2)))
+    at_bound, at_rate = active_controls(car, plan.controls, np.zeros((1, 2)))
+    tied = at_rate & ~at_bound
+    assert tied[1:].any()  # the car's steering ramps on its rate limit after free steps
+    t, j, i = np.argwhere(tied)[-1]
+    np.testing.assert_array_equal(law.previous_gains[t, j, i], -np.eye(2)[i])
+    assert np.all(law.previous_gains[at_bound] == 0.0)
 
 
 @pytest.mark.parametrize("name", ["tpfc", "tpfc2"])

@@ -8,13 +8,13 @@ the derivative of the deterministic optimal feedback law at the nominal.
 
 from __future__ import annotations
 
-import dataclasses
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
-from tlqr_drake.core.cost_to_go import CostToGo, LocalModel, backward_pass, expand
+from tlqr_drake.core.cost_to_go import CostToGo, LocalModel, expand
 from tlqr_drake.core.scenario import Scenario
 
 #: A control component within this of a bound or rate limit counts as active
@@ -72,59 +72,116 @@ def plan_gains(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> 
     return gains
 
 
+@dataclass(frozen=True)
+class Feedback:
+    """A plan's tracking law, du_t = -gains_t dx_t - previous_gains_t du_{t-1}.
+
+    du_{t-1} is the previous applied (constrained, pre-noise) control's
+    deviation from the plan: T-PFC needs it where a rate limit binds, since
+    the constrained optimal law then moves u_t with u_{t-1}.
+
+    Attributes:
+        gains: (H, M, m, n) per-agent state feedback.
+        previous_gains: (H, M, m, m) per-agent feedback on the previous
+            control (zeros for designs that do not use it).
+    """
+
+    gains: np.ndarray
+    previous_gains: np.ndarray
+
+
+@dataclass(frozen=True)
+class TpfcLaw:
+    """The derivative of the constrained optimal law at the nominal, and its cost-to-go.
+
+    du_t = -gains_t dx_t - previous_gains_t du_{t-1}.
+
+    Attributes:
+        gains: (H, U, N); previous_gains: (H, U, U).
+        cost_to_go: the optimal cost-to-go about the nominal (x part; the
+            previous control enters to first order through its multipliers).
+    """
+
+    gains: np.ndarray
+    previous_gains: np.ndarray
+    cost_to_go: CostToGo
+
+
 def tpfc_gains(local: LocalModel, at_bound: np.ndarray | None = None,
-               at_rate_limit: np.ndarray | None = None) -> tuple[np.ndarray, CostToGo]:
-    """T-PFC gains L_t (du = -L_t dx) and the optimal cost-to-go, on a local model.
+               at_rate_limit: np.ndarray | None = None) -> TpfcLaw:
+    """T-PFC: the supplement's recursion, exact where bounds and rate limits bind.
 
     At each step, with Q_t the second-order expansion of c_t + V_{t+1}
-    (dynamics curvature weighted by the costate G_{t+1}), the free controls get
-    L_t = Q_uu^-1 Q_ux, P_t = Q_xx - Q_xu L_t, and G_t = c_x + G_{t+1} f_x is
-    the costate. This is the supplement's recursion, for a cost that may
-    couple x and u and dynamics that need not be affine in u.
+    (dynamics curvature weighted by the costate G_{t+1}), the free controls
+    minimize Q_t and G_t = c_x + G_{t+1} f_x is the costate. This is the
+    supplement's recursion for a cost that may couple x and u and dynamics
+    that need not be affine in u.
 
-    Controls held by a constraint on the nominal (``at_bound``,
-    ``at_rate_limit``) get zero gain rows and are left out of Q_uu, as in
-    box-constrained DDP: a bound that binds with a positive multiplier keeps
-    binding near the nominal, so the optimal law does not move that control.
-    For bounds this is the exact derivative of the constrained optimal law;
-    for a rate limit it ignores that the limit moves with the previous
-    control (an approximation along chains of rate-limited steps). The rate
-    limits' multipliers give the cost-to-go's gradient in the previous
-    control, which a plan that ends at step t needs to keep the nominal
-    stationary (its last control is tied to the next one).
+    Constraints that bind on the nominal with a positive multiplier keep
+    binding near it, so the optimal law moves along them:
+
+    - a control on a bound (``at_bound``) does not move: du_t = 0, a zero
+      gain row (the box-constrained DDP rule);
+    - a control on a rate limit (``at_rate_limit``, not on a bound) moves
+      with the previous one: du_t = du_{t-1}.
+
+    The second makes the previous control part of the state: V_t is
+    expanded in (dx_t, du_{t-1}), and a free control pays for the rate-tied
+    controls after it. Where no rate limit binds the recursion is the plain
+    one (the du_{t-1} block stays zero). The rate limits' multipliers give
+    the cost-to-go's gradient in the previous control, which a plan that
+    ends at step t needs to keep the nominal stationary.
 
     Args:
         local: the expansion along the nominal (one agent, or any joint system).
         at_bound, at_rate_limit: (H, U) booleans, True where that constraint
             binds on the nominal.
-    Returns:
-        (gains (H, U, N), the cost-to-go under them).
     """
     H, U, N = local.horizon, local.controls.shape[1], local.num_states
     at_bound = np.zeros((H, U), bool) if at_bound is None else np.asarray(at_bound, bool)
     at_rate_limit = (np.zeros((H, U), bool) if at_rate_limit is None
                      else np.asarray(at_rate_limit, bool))
-    held = at_bound | at_rate_limit
+    tied = at_rate_limit & ~at_bound
+    free = ~(at_bound | at_rate_limit)
+    G = np.empty((H + 1, N))
+    P = np.zeros((H + 1, N + U, N + U))  # over (dx_t, du_{t-1})
+    G[H], P[H, :N, :N] = local.terminal_x, local.terminal_xx
+    gains = np.empty((H, U, N))
+    previous_gains = np.empty((H, U, U))
     control_gradients = np.empty((H, U))
-
-    def rule(t: int, Q_z: np.ndarray, Q_zz: np.ndarray) -> np.ndarray:
+    # (dx, du) -> (dx_{t+1}, du_t)
+    next_rows = np.hstack([np.zeros((U, N)), np.eye(U)])
+    for t in reversed(range(H)):
+        F = local.f_z[t]
+        Q_z = local.c_z[t] + G[t + 1] @ F
+        advance = np.vstack([F, next_rows])
+        Q_zz = (local.c_zz[t] + np.einsum("i,ijk->jk", G[t + 1], local.f_zz[t])
+                + advance.T @ P[t + 1] @ advance)
+        # (dx, du) = W (dx, du_{t-1}, v), v the free controls' deviations.
+        chosen = np.flatnonzero(free[t])
+        W = np.zeros((N + U, N + U + len(chosen)))
+        W[:N, :N] = np.eye(N)
+        W[N:, N:N + U] = np.diag(tied[t].astype(float))
+        W[N + chosen, N + U + np.arange(len(chosen))] = 1.0
+        Q_yy = W.T @ Q_zz @ W
+        s, v = slice(0, N + U), slice(N + U, None)
+        K = (np.linalg.solve(Q_yy[v, v], Q_yy[v, s]) if len(chosen)
+             else np.zeros((0, N + U)))
+        law = W[N:, s] - W[N:, v] @ K  # du = law (dx, du_{t-1})
+        gains[t], previous_gains[t] = -law[:, :N], -law[:, N:]
+        P[t] = Q_yy[s, s] - Q_yy[s, v] @ K
+        P[t] = 0.5 * (P[t] + P[t].T)
+        G[t] = Q_z[:N]
         control_gradients[t] = Q_z[N:]
-        gains = np.zeros((U, N))
-        free = ~held[t]
-        if free.any():
-            Q_uu = Q_zz[N:, N:][np.ix_(free, free)]
-            gains[free] = np.linalg.solve(Q_uu, Q_zz[N:, :N][free])
-        return gains
-
-    gains, ctg = backward_pass(local, rule, optimal=True)
     # KKT in u_t: Q_u + mu_t + nu_t - nu_{t+1} = 0, mu for the bound, nu for
     # the rate limit between u_{t-1} and u_t; dV_t/du_{t-1} = -nu_t. Where
     # both bind, the bound takes the multiplier (either split is a KKT point).
     nu = np.zeros((H + 1, U))
     for t in reversed(range(H)):
-        rate_only = at_rate_limit[t] & ~at_bound[t]
-        nu[t] = np.where(rate_only, nu[t + 1] - control_gradients[t], 0.0)
-    return gains, dataclasses.replace(ctg, previous_control_gradient=-nu)
+        nu[t] = np.where(tied[t], nu[t + 1] - control_gradients[t], 0.0)
+    value = np.cumsum(local.c[::-1])[::-1]
+    ctg = CostToGo(local.states, value, G, P[:, :N, :N], previous_control_gradient=-nu)
+    return TpfcLaw(gains, previous_gains, ctg)
 
 
 def active_controls(scenario: Scenario, controls: np.ndarray,
@@ -143,27 +200,28 @@ def active_controls(scenario: Scenario, controls: np.ndarray,
 
 
 def plan_tpfc_gains(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
-                    previous: np.ndarray) -> np.ndarray:
-    """Each agent's T-PFC gains on a team plan, the other agents on their plans.
+                    previous: np.ndarray) -> Feedback:
+    """Each agent's T-PFC law on a team plan, the other agents on their plans.
 
     Each agent's recursion uses its own block of the team cost's derivatives
     (penalties with the others at their planned positions), so an agent's
-    gains read only its own state, as the tracking controller does.
+    law reads only its own state and previous control, as the tracking
+    controller does.
 
     Args:
         states: (H + 1, M, n), controls: (H, M, m), previous: (M, m).
-    Returns:
-        (H, M, m, n).
     """
     H, M, m = controls.shape
     n = states.shape[2]
     local = expand(scenario, states, controls)
     at_bound, at_rate_limit = active_controls(scenario, controls, previous)
     gains = np.empty((H, M, m, n))
+    previous_gains = np.empty((H, M, m, m))
     for j in range(M):
         agent = local.restricted(np.arange(j * n, (j + 1) * n), np.arange(j * m, (j + 1) * m))
-        gains[:, j] = tpfc_gains(agent, at_bound[:, j], at_rate_limit[:, j])[0]
-    return gains
+        law = tpfc_gains(agent, at_bound[:, j], at_rate_limit[:, j])
+        gains[:, j], previous_gains[:, j] = law.gains, law.previous_gains
+    return Feedback(gains, previous_gains)
 
 
 def tpfc_cost_to_go(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
@@ -179,23 +237,28 @@ def tpfc_cost_to_go(scenario: Scenario, states: np.ndarray, controls: np.ndarray
     H = len(controls)
     at_bound, at_rate_limit = active_controls(scenario, controls, previous)
     return tpfc_gains(expand(scenario, states, controls), at_bound.reshape(H, -1),
-                      at_rate_limit.reshape(H, -1))[1]
+                      at_rate_limit.reshape(H, -1)).cost_to_go
 
 
-GainDesign = Callable[[Scenario, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+def lqr_feedback(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
+                 previous: np.ndarray) -> Feedback:
+    """T-LQR's gains; no feedback on the previous control."""
+    gains = plan_gains(scenario, states, controls)
+    return Feedback(gains, np.zeros(gains.shape[:3] + (gains.shape[2],)))
+
+
+GainDesign = Callable[[Scenario, np.ndarray, np.ndarray, np.ndarray], Feedback]
 
 #: Gain designs by the name an algorithm's ``feedback`` gives.
-GAIN_DESIGNS: dict[str, GainDesign] = {
-    "lqr": lambda scenario, states, controls, previous: plan_gains(scenario, states, controls),
-    "tpfc": plan_tpfc_gains,
-}
+GAIN_DESIGNS: dict[str, GainDesign] = {"lqr": lqr_feedback, "tpfc": plan_tpfc_gains}
 
 
 def design_gains(feedback: str | None, scenario: Scenario, states: np.ndarray,
-                 controls: np.ndarray, previous: np.ndarray) -> np.ndarray:
-    """The gains (H, M, m, n) of a plan under design ``feedback`` (None or False: open loop)."""
+                 controls: np.ndarray, previous: np.ndarray) -> Feedback:
+    """The tracking law of a plan under design ``feedback`` (None or False: open loop)."""
     if not feedback:
-        return np.zeros(controls.shape + (states.shape[2],))
+        H, M, m = controls.shape
+        return Feedback(np.zeros((H, M, m, states.shape[2])), np.zeros((H, M, m, m)))
     try:
         design = GAIN_DESIGNS[feedback]
     except KeyError:

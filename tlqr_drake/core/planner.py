@@ -47,6 +47,7 @@ class AgentPlan:
     states: np.ndarray  # (H + 1, n)
     controls: np.ndarray  # (H, m)
     gains: np.ndarray  # (H, m, n)
+    previous_gains: np.ndarray | None = None  # (H, m, m) on du_{t-1}; None: none
 
     def __deepcopy__(self, memo) -> "AgentPlan":
         return self  # immutable: Drake's copies of abstract values need not copy it
@@ -66,6 +67,8 @@ class Plan:
         cost_at_start: actual cost accumulated before start_step.
         solve_time_s: wall time of the solve (and gain design).
         solver: the solver's name.
+        previous_gains: (H, M, m, m) per-agent feedback on the previous
+            control's deviation (T-PFC at rate limits); None: no such term.
     """
 
     start_step: int
@@ -76,6 +79,7 @@ class Plan:
     cost_at_start: float
     solve_time_s: float
     solver: str
+    previous_gains: np.ndarray | None = None
 
     def __deepcopy__(self, memo) -> "Plan":
         # Immutable once made. Drake copies abstract values (the coordinator's
@@ -94,7 +98,8 @@ class Plan:
     def agent(self, j: int) -> AgentPlan:
         """Agent j's own slice."""
         return AgentPlan(self.start_step, self.states[:, j], self.controls[:, j],
-                         self.gains[:, j])
+                         self.gains[:, j],
+                         None if self.previous_gains is None else self.previous_gains[:, j])
 
 
 def rollout(scenario: Scenario, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
@@ -269,8 +274,9 @@ class NominalPlanner:
         controls = constrain_sequence(controls, u_prev, s.control_lower, s.control_upper,
                                       s.rate_limit)
         states = rollout(s, x0, controls)
-        gains = design_gains(feedback, s, states, controls, u_prev)
-        return Plan(start_step=start_step, states=states, controls=controls, gains=gains,
+        law = design_gains(feedback, s, states, controls, u_prev)
+        return Plan(start_step=start_step, states=states, controls=controls, gains=law.gains,
+                    previous_gains=law.previous_gains,
                     stage_costs=costs.trajectory_stage_costs(states, controls, self.scenario),
                     cost_at_start=float(cost_at_start),
                     solve_time_s=time.perf_counter() - start, solver=name)

@@ -171,7 +171,7 @@ def predict(scenario: Scenario, algorithm: str, epsilons: Sequence[float],
                 f"epsilon: noise level must be a finite number >= 0, got {epsilon!r}")
     M, m = scenario.num_agents, scenario.model.num_inputs
     gains = design_gains(entry.feedback, scenario, nominal.states, nominal.controls,
-                         np.zeros((M, m)))
+                         np.zeros((M, m))).gains
     local = expand(scenario, nominal.states, nominal.controls)
     H = nominal.horizon
     controls = nominal.controls
