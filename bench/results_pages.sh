@@ -22,7 +22,8 @@ page() {  # scenario runs epsilons note
     "$TD" sweep --scenario "$name" --epsilons "$epsilons" --runs "$runs" --out "$out" \
         --no-progress --no-figures
     echo "$name: sweep $((SECONDS - start)) s wall, load: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
-    "$TD" report "$out" --markdown "docs/results/$name.md" --note "$note"
+    # --force: the tracked pages were written by an earlier clone (no record of them here).
+    "$TD" report "$out" --markdown "docs/results/$name.md" --note "$note" --force
 }
 
 declare -A RUNS=([car]=100 [car_trailers]=50 [car_obstacles]=50 [three_cars]=50 [quadrotor]=20)

@@ -201,14 +201,14 @@ CATALOGUE: tuple[BadInput, ...] = (
         "holds runs of scenario 'car'"),
     BadInput("export --csv onto the store", lambda d: [
         "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite")], 2,
-        "is the results store (or one of its files)"),
+        "is a results store (or one of its files)"),
     BadInput("export --csv onto the store's -wal", lambda d: [
         "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite-wal")], 2,
-        "is the results store (or one of its files)"),
+        "is a results store (or one of its files)"),
     BadInput("export into a place that cannot be written", lambda d: [
         "export", str(_store(d).parent), "--csv", "/proc/runs.csv"], 2,
         "--csv /proc/runs.csv: /proc is not writable"),
     BadInput("export over a file that is not an export", lambda d: [
         "export", str(_store(d).parent), "--csv", _file(d, "notes.csv", "my notes\n")], 2,
-        "exists and is not a previous export; remove it or pass --force"),
+        "exists and was not written by tlqr-drake; remove it or pass --force"),
 )

@@ -32,11 +32,13 @@ def sweep_dir(tmp_path_factory, car):
 
 
 def _error(capsys, argv):
-    with pytest.raises(SystemExit) as stop:
-        main(argv)
-    code = stop.value.code
-    err = capsys.readouterr().err + (code if isinstance(code, str) else "")
-    return code, err.strip()
+    """The exit status (2: input refused) and the one line on stderr."""
+    try:
+        code = main(argv)
+    except SystemExit as stop:      # argparse's own usage errors
+        code = stop.code
+    assert code == 2
+    return code, capsys.readouterr().err.strip()
 
 
 def _root_positions(page, path, frames):
@@ -125,8 +127,8 @@ def test_unwritable_output_stops_before_any_simulation(tmp_path, capsys, monkeyp
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     code, err = _error(capsys, ["animate", "--out", str(blocker / "page.html")])
-    assert err == (f"tlqr-drake animate: error: --out {blocker / 'page.html'}: cannot write "
-                   f"there ({blocker} is a file, not a folder)")
+    assert err == (f"tlqr-drake animate: error: --out {blocker / 'page.html'}: "
+                   f"{blocker} is a file, not a folder")
     code, err = _error(capsys, ["animate", "--gif", str(tmp_path)])
     assert err == f"tlqr-drake animate: error: --gif {tmp_path}: is a folder, give a file name"
     with pytest.raises(AssertionError, match="simulated"):
@@ -138,8 +140,8 @@ def test_simulate_animate_unwritable_is_one_line_before_the_run(tmp_path, capsys
     blocker.write_text("x")
     assert main(["simulate", "--animate", str(blocker / "a.html")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == (f"tlqr-drake simulate: error: --animate {blocker / 'a.html'}: cannot write "
-                   f"there ({blocker} is a file, not a folder)")
+    assert err == (f"tlqr-drake simulate: error: --animate {blocker / 'a.html'}: "
+                   f"{blocker} is a file, not a folder")
     assert not (tmp_path / "results").exists()
 
 

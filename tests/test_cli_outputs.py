@@ -16,7 +16,8 @@ def test_simulate_plot_into_a_folder_writes_inside_it_and_prints_that_path(tmp_p
     figure = tmp_path / "car-tlqr-eps0.2-seed4.png"
     assert json.loads(capsys.readouterr().out)["figure"] == str(figure)
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == [figure.name]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".tlqr-drake-outputs.json",
+                                                          figure.name]
     assert not tmp_path.with_suffix(".png").exists()
 
 
@@ -35,7 +36,8 @@ def test_export_overwrites_its_own_previous_export_but_nothing_else(car, tmp_pat
     assert notes.read_text() == "my notes\n"
     assert main(["export", str(out), "--csv", str(notes), "--force"]) == 0
     assert notes.read_text().startswith("algorithm,epsilon,run,seed,")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.csv", "out", "runs.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        ".tlqr-drake-outputs.json", "notes.csv", "out", "runs.csv"]
     capsys.readouterr()
 
 
@@ -44,9 +46,11 @@ def test_a_report_that_cannot_be_written_is_one_line_naming_the_file(car, tmp_pa
     run_sweep(car, SweepRequest(["tlqr"], [0.2], 1), out / "results.sqlite", InlineExecutor(),
               progress=False)
     (out / "report.md").mkdir()       # something in the way that cannot be written over
-    assert main(["report", str(out)]) == 1
+    assert main(["report", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err == f"tlqr-drake report: error: {out / 'report.md'}: Is a directory\n"
+    assert err == f"tlqr-drake report: error: DIR: {out / 'report.md'} is a folder\n"
+    assert sorted(p.name for p in out.iterdir()) == ["report.md", "results.sqlite",
+                                                     "results.sqlite.lock"]
 
 
 def test_a_raised_limit_lets_the_same_input_through(tmp_path, capsys):

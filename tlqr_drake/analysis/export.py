@@ -30,49 +30,6 @@ def export_frame(store_path: Path | str) -> pd.DataFrame:
     return frame[columns].reset_index(drop=True)
 
 
-def target_problem(path: Path | str, store_path: Path | str, kind: str, *,
-                   force: bool = False) -> str:
-    """Why ``path`` must not be written ('' if it may).
-
-    Never the store or its -wal/-shm/-journal/.lock companions, and never an
-    existing file that is not a previous export (by its header) unless forced.
-
-    Args:
-        path: the output file.
-        store_path: the results store being exported.
-        kind: "csv" or "parquet".
-        force: overwrite a file that is not a previous export.
-    """
-    path, store_path = Path(path), Path(store_path)
-    protected = [store_path] + [Path(f"{store_path}{suffix}")
-                                for suffix in ("-wal", "-shm", "-journal", ".lock")]
-    resolved = path.resolve()
-    if any(resolved == p.resolve() for p in protected):
-        return "is the results store (or one of its files); choose another file"
-    if path.is_dir():
-        return "is a folder; give a file name"
-    if path.exists() and not force and not _is_previous_export(path, kind):
-        return "exists and is not a previous export; remove it or pass --force"
-    return ""
-
-
-def _is_previous_export(path: Path, kind: str) -> bool:
-    """Whether ``path`` starts the way an export of this package does."""
-    header = ",".join(BASE_COLUMNS[:4]).encode()
-    with open(path, "rb") as handle:
-        head = handle.read(len(header))
-    if kind == "csv":
-        return head == header
-    if not head.startswith(b"PAR1"):
-        return False
-    import pyarrow.parquet as pq
-    try:
-        names = pq.read_schema(path).names
-    except Exception:  # noqa: BLE001 - not a readable Parquet file: not ours
-        return False
-    return names[:len(BASE_COLUMNS)] == list(BASE_COLUMNS)
-
-
 def write_table(path: Path | str, kind: str, frame: pd.DataFrame) -> None:
     """Write CSV or Parquet through a temporary file renamed into place.
 

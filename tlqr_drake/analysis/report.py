@@ -49,6 +49,8 @@ _FIGURE_CAPTIONS = {
                     "line per trigger rule through its thresholds; MPC and T-LQR as points; "
                     "grey: MPC's J/J̄ to +2%.",
 }
+#: Every figure a report may show, by file name (what plot/report may overwrite).
+FIGURE_NAMES = tuple(_FIGURE_CAPTIONS)
 
 
 def summary_cells(store_path: Path | str) -> tuple[list[CellSummary], dict[str, str]]:
@@ -227,7 +229,7 @@ def write_results_page(store_path: Path | str, page: Path | str, figures: Sequen
     works wherever it is committed; its first line names ``command``.
     """
     page = Path(page)
-    folder = page.parent / "img" / page.stem
+    folder = page_figures_folder(page)
     folder.mkdir(parents=True, exist_ok=True)
     copies = []
     for path in figures:
@@ -237,6 +239,12 @@ def write_results_page(store_path: Path | str, page: Path | str, figures: Sequen
               "do not edit.*", ""] + ([f"**{note}**", ""] if note else [])
     page.write_text(report_markdown(store_path, page.parent, copies, report_spec, header))
     return page
+
+
+def page_figures_folder(page: Path | str) -> Path:
+    """Where a results page's figures are copied: ``<page folder>/img/<page name>/``."""
+    page = Path(page)
+    return page.parent / "img" / page.stem
 
 
 def _scenario_horizon(manifest: Mapping[str, Any]) -> int:

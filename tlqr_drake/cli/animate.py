@@ -12,6 +12,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from tlqr_drake.cli.errors import CommandError
+from tlqr_drake.cli.output_paths import check_target, record_written
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
@@ -25,40 +27,30 @@ from tlqr_drake.plotting.stored_runs import SelectionError, load_stored_runs
 SEED_MAX = 2**32 - 1
 
 
-def _fail(message: str, command: str = "animate") -> SystemExit:
-    return SystemExit(f"tlqr-drake {command}: error: {message}")
+#: What the page and the GIF may be called.
+HTML_SUFFIXES = (".html", ".htm")
+GIF_SUFFIXES = (".gif",)
 
 
-def probe_writable(path: Path, option: str) -> Path:
-    """Make the folder and open the file for writing once; ValueError naming ``option``."""
-    path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"{option} {path}: is a folder, give a file name")
-    existed = path.exists()
-    ancestor = next(a for a in path.parents if a.exists())
-    if not ancestor.is_dir():
-        raise ValueError(f"{option} {path}: cannot write there ({ancestor} is a file, "
-                         "not a folder)")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("ab"):
-            pass
-    except OSError as error:
-        raise ValueError(f"{option} {path}: cannot write there ({error.strerror})") from None
-    if not existed:
-        path.unlink()
-    return path
+def _fail(message: str, command: str = "animate") -> CommandError:
+    return CommandError(command, message)
 
 
 def write_outputs(scenario: Scenario, runs: Sequence[AnimatedRun], title: str,
                   html_path: Path | None, gif_path: Path | None) -> list[Path]:
-    """The page and/or the GIF; AnimationError if Meshcat cannot start."""
+    """The page and/or the GIF (folders made); AnimationError if Meshcat cannot start.
+
+    Each written file is recorded as this package's (``output_paths``).
+    """
     written = []
     if html_path is not None:
+        html_path.parent.mkdir(parents=True, exist_ok=True)
         html_path.write_text(animation_html(scenario, runs, title), encoding="utf-8")
         written.append(html_path)
     if gif_path is not None:
+        gif_path.parent.mkdir(parents=True, exist_ok=True)
         written.append(save_animation_gif(gif_path, scenario, runs, title))
+    record_written(written)
     return written
 
 
@@ -121,11 +113,8 @@ def animate_command(args: argparse.Namespace) -> int:
     if args.out is None and args.gif is None:
         raise _fail("give --out FILE.html and/or --gif FILE.gif")
     algorithms = args.algorithms or [args.algorithm]
-    try:
-        html_path = probe_writable(args.out, "--out") if args.out is not None else None
-        gif_path = probe_writable(args.gif, "--gif") if args.gif is not None else None
-    except ValueError as error:
-        raise _fail(str(error)) from None
+    html_path = check_target("animate", "--out", args.out, HTML_SUFFIXES, force=args.force)
+    gif_path = check_target("animate", "--gif", args.gif, GIF_SUFFIXES, force=args.force)
     if args.dir is not None:
         if args.scenario is not None or args.seed is not None:
             raise _fail("with a results folder give --run K (its noise), not --scenario "
@@ -193,6 +182,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="H_c of MPC-SH (the scenario's, or the sweep's default)")
     parser.add_argument("--out", type=Path, default=None, help="the HTML page to write")
     parser.add_argument("--gif", type=Path, default=None, help="a GIF to write (matplotlib)")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite an existing file that tlqr-drake did not write")
     parser.set_defaults(func=animate_command)
 
 

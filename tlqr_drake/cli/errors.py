@@ -70,7 +70,7 @@ def check_writable_folder(folder: Path) -> str:
     """
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
-        return "exists and is not a folder"
+        return f"{folder} is a file, not a folder"
     probe = folder
     while not probe.exists():
         if probe.parent == probe:

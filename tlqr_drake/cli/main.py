@@ -10,7 +10,8 @@ from pathlib import Path
 from tlqr_drake.cli import animate as animate_command
 from tlqr_drake.cli import predict as predict_command
 from tlqr_drake.cli import sweep as sweep_commands
-from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
+from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, run_command
+from tlqr_drake.cli.output_paths import check_target, is_store_file, record_written
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import predict, tracking_algorithm
@@ -25,38 +26,36 @@ from tlqr_drake.plotting.paths import save_paths_figure
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def figure_path(plot: str | None, default_name: str) -> Path:
+def figure_path(plot: str | None, default_name: str, force: bool = False) -> Path:
     """Where simulate writes its figure: the file named, or inside a folder named.
 
     Raises:
         CommandError: a path that is neither an existing folder nor a file
-            with a figure suffix in an existing, writable folder.
+            with a figure suffix in an existing, writable folder, or one the
+            overwrite rule refuses (``output_paths``).
     """
     if plot is None:
-        return Path("results/simulate") / default_name
-    path = Path(plot)
-    if path.is_dir():
-        path = path / default_name
-    elif path.suffix.lower() not in FIGURE_SUFFIXES:
-        raise CommandError("simulate", f"--plot {plot}: neither an existing folder nor a "
-                                       f"file ending in {', '.join(FIGURE_SUFFIXES)}")
-    elif not path.parent.is_dir():
-        raise CommandError("simulate", f"--plot {plot}: folder {path.parent} does not exist")
-    problem = check_writable_folder(path.parent)
-    if problem:
-        raise CommandError("simulate", f"--plot {plot}: {problem}")
-    return path
+        path = Path("results/simulate") / default_name
+    else:
+        path = Path(plot)
+        if plot and path.is_dir():
+            path = path / default_name
+        elif plot and path.suffix.lower() not in FIGURE_SUFFIXES and not is_store_file(path):
+            raise CommandError("simulate", f"--plot {plot}: neither an existing folder nor a "
+                                           f"file ending in {', '.join(FIGURE_SUFFIXES)}")
+    return check_target("simulate", "--plot", path, FIGURE_SUFFIXES, force=force,
+                        folder_must_exist=plot is not None)
 
 
 def _simulate(args: argparse.Namespace) -> int:
     try:
-        if args.animate is not None:
-            animate_command.probe_writable(args.animate, "--animate")
+        check_target("simulate", "--animate", args.animate, animate_command.HTML_SUFFIXES,
+                     force=args.force)
         limits = sweep_commands.limits_of(args)
         scenario = with_solvers(load_scenario(args.scenario, limits=limits),
                                 args.initial_solver, args.replan_solver)
         figure = figure_path(args.plot, f"{scenario.name}-{args.algorithm}-"
-                                        f"eps{args.epsilon:g}-seed{args.seed}.png")
+                                        f"eps{args.epsilon:g}-seed{args.seed}.png", args.force)
         if args.tube:
             tracking_algorithm(args.algorithm)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
@@ -75,6 +74,7 @@ def _simulate(args: argparse.Namespace) -> int:
     save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
                       f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}",
                       tubes=tubes)
+    record_written([figure])
     metrics["figure"] = str(figure)
     if args.animate is not None:
         metrics["animation"] = str(animate_command.animate_simulation(
@@ -152,6 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "to write it in (default results/simulate/)")
     sim.add_argument("--animate", type=Path, default=None, metavar="FILE.html",
                      help="also write a Meshcat page of the run")
+    sim.add_argument("--force", action="store_true",
+                     help="overwrite an existing file that tlqr-drake did not write")
     sweep_commands.add_limit_option(sim)
     sim.add_argument("--tube", action="store_true",
                      help="draw the predicted 2-sigma position ellipses (tracking "

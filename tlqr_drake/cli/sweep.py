@@ -18,10 +18,13 @@ from pathlib import Path
 from tlqr_drake.analysis import export
 from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
 from tlqr_drake.analysis.report import (
-    solver_failure_warning, write_report, write_results_page, write_summary)
+    FIGURE_NAMES, REPORT_MD, SUMMARY_CSV, SUMMARY_MD, page_figures_folder, solver_failure_warning,
+    write_report, write_results_page, write_summary)
 from tlqr_drake.cli.errors import (
     EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
     check_writable_folder, run_command)
+from tlqr_drake.cli.output_paths import (
+    check_folder_targets, check_target, record_written)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
 from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
 from tlqr_drake.core.size_limits import SizeLimits
@@ -36,6 +39,11 @@ from tlqr_drake.montecarlo.sweep import (
 from tlqr_drake.plotting.figures import write_figures
 
 DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
+FORCE_HELP = "overwrite existing files that tlqr-drake did not write (never a store)"
+#: What plot and report may write into a results folder (figures by name).
+FOLDER_OUTPUTS = (SUMMARY_CSV, SUMMARY_MD, *FIGURE_NAMES)
+#: What export may write, by format.
+EXPORT_SUFFIXES = {"csv": (".csv",), "parquet": (".parquet", ".pq")}
 
 
 def add_solver_arguments(parser: argparse.ArgumentParser) -> None:
@@ -100,6 +108,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     plot = subparsers.add_parser("plot", help="write the figures of a results folder")
     plot.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
+    plot.add_argument("--force", action="store_true", help=FORCE_HELP)
     plot.set_defaults(func=plot_command)
 
     report = subparsers.add_parser(
@@ -115,6 +124,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="claims file (default: the .report.yaml beside the scenario)")
     report.add_argument("--note", default=None,
                         help="a line for the results page's top, e.g. 'Partial: 10 runs'")
+    report.add_argument("--force", action="store_true", help=FORCE_HELP)
     report.set_defaults(func=report_command)
 
     export = subparsers.add_parser("export", help="one row a run as CSV / Parquet")
@@ -122,8 +132,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     export.add_argument("--csv", type=Path, default=None, help="CSV file to write")
     export.add_argument("--parquet", type=Path, default=None,
                         help="Parquet file to write (needs pyarrow)")
-    export.add_argument("--force", action="store_true",
-                        help="overwrite an existing file that is not a previous export")
+    export.add_argument("--force", action="store_true", help=FORCE_HELP)
     export.set_defaults(func=export_command)
 
 
@@ -332,10 +341,12 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         print(f"note: {outcome.retried} run(s) were lost with their worker and run again",
               file=sys.stderr)
     print(write_summary(store_path, args.out))
+    record_written([args.out / SUMMARY_CSV, args.out / SUMMARY_MD])
     if not args.no_figures:
         spec = _report_spec(store_path, None, "sweep")
-        for path in write_figures(store_path, args.out,
-                                  settings=spec.figures if spec else None):
+        figures = write_figures(store_path, args.out, settings=spec.figures if spec else None)
+        record_written(figures)
+        for path in figures:
             print(f"wrote {path}", file=sys.stderr)
     if outcome.reused_from_other_code:
         print(f"warning: {outcome.reused_from_other_code} stored run(s) of this scenario were "
@@ -354,9 +365,12 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
 def plot_command(args: argparse.Namespace) -> int:
     """Write the summary table and every figure the store supports."""
     store_path = _store_path(args.dir, "plot")
+    check_folder_targets("plot", "DIR", args.dir, FOLDER_OUTPUTS, force=args.force)
     spec = _report_spec(store_path, None, "plot")
     write_summary(store_path, args.dir)
-    for path in write_figures(store_path, args.dir, settings=spec.figures if spec else None):
+    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None)
+    record_written([args.dir / SUMMARY_CSV, args.dir / SUMMARY_MD, *figures])
+    for path in figures:
         print(path)
     return 0
 
@@ -373,17 +387,25 @@ def _report_spec(store_path: Path, explicit: Path | None, command: str) -> Repor
 def report_command(args: argparse.Namespace) -> int:
     """Write DIR/report.md (table, claims, figures, manifest) and print its path."""
     store_path = _store_path(args.dir, "report")
-    if args.markdown is not None and args.markdown.suffix != ".md":
-        raise _fail("report", f"--markdown {args.markdown}: expected a .md file")
+    check_folder_targets("report", "DIR", args.dir, (REPORT_MD, *FOLDER_OUTPUTS),
+                         force=args.force)
+    if args.markdown is not None:
+        check_target("report", "--markdown", args.markdown, (".md",), force=args.force)
+        check_folder_targets("report", "--markdown", page_figures_folder(args.markdown),
+                             FIGURE_NAMES, force=args.force)
     spec = _report_spec(store_path, args.claims, "report")
     figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None)
-    print(write_report(store_path, args.dir, figures, spec))
+    report = write_report(store_path, args.dir, figures, spec)
+    record_written([args.dir / SUMMARY_CSV, args.dir / SUMMARY_MD, report, *figures])
+    print(report)
     if args.markdown is not None:
         words = ["tlqr-drake", "report", str(args.dir), "--markdown", str(args.markdown)]
         words += ["--claims", str(args.claims)] if args.claims is not None else []
         words += ["--note", args.note] if args.note is not None else []
         command = shlex.join(words)
-        print(write_results_page(store_path, args.markdown, figures, spec, command, args.note))
+        page = write_results_page(store_path, args.markdown, figures, spec, command, args.note)
+        record_written([page, *(page_figures_folder(page) / f.name for f in figures)])
+        print(page)
     return 0
 
 
@@ -398,13 +420,11 @@ def export_command(args: argparse.Namespace) -> int:
                (("--csv", args.csv, "csv"), ("--parquet", args.parquet, "parquet"))
                if path is not None]
     for option, path, kind in targets:
-        problem = (export.target_problem(path, store_path, kind, force=args.force)
-                   or check_writable_folder(path.parent))
-        if problem:
-            raise _fail("export", f"{option} {path}: {problem}")
+        check_target("export", option, path, EXPORT_SUFFIXES[kind], force=args.force)
     frame = export.export_frame(store_path)
     for option, path, kind in targets:
         export.write_table(path, kind, frame)
+        record_written([path])
     print(f"{len(frame)} run(s) exported", file=sys.stderr)
     return 0
 
