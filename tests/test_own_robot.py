@@ -40,8 +40,11 @@ def test_a_sweep_and_report_of_the_example_robot_run_from_outside_the_package(
     assert {status for status, _ in rows.values()} == {"ok"} and len(rows) == 4
     assert rows[("tlqr", 0.0)][1] == pytest.approx(1.0, abs=1e-9)  # no noise: J = Jbar
     assert rows[("tlqr", 0.1)][1] > 1.0
-    monkeypatch.syspath_prepend(str(EXAMPLE))     # the report re-reads the stored scenario
+    # The module is not on this process's path, and reading its store never imports
+    # it: the report draws the robot from the description the sweep stored.
+    monkeypatch.delitem(sys.modules, "planar_quadrotor", raising=False)
     assert main(["report", str(tmp_path / "out")]) == 0
+    assert "planar_quadrotor" not in sys.modules
     assert "| T-LQR | 0.1 | 1 |" in (tmp_path / "out" / "report.md").read_text()
     assert (tmp_path / "out" / "paths.png").read_bytes()[:4] == b"\x89PNG"
 

@@ -11,7 +11,6 @@ the figures show, so that no noise level is written into the code either.
 
 
 import math
-import shlex
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -24,6 +23,7 @@ from tlqr_drake.analysis.aggregate import Estimate, by_run, estimate, paired_dif
 from tlqr_drake.analysis.cells import nearest_value, value_mask
 from tlqr_drake.analysis.markdown import to_markdown
 from tlqr_drake.core.algorithms import ALGORITHMS, get_algorithm
+from tlqr_drake.core.scenario import list_scenarios
 from tlqr_drake.montecarlo.store import METRIC_COLUMNS
 
 #: Suffix of the file beside a scenario that declares its claims and figure settings.
@@ -159,28 +159,29 @@ def load_report_spec(path: Path | str) -> ReportSpec:
 
 
 def shipped_report_spec(scenario_name: str) -> Path | None:
-    """The ``.report.yaml`` shipped beside a shipped scenario, if there is one."""
+    """The ``.report.yaml`` shipped beside a shipped scenario, if there is one.
+
+    Only names of shipped scenarios are looked up, so a name read from a
+    store cannot point at another file.
+    """
+    if scenario_name not in list_scenarios():
+        return None
     candidate = resources.files("tlqr_drake.scenarios").joinpath(scenario_name + REPORT_SUFFIX)
     return Path(str(candidate)) if candidate.is_file() else None
 
 
 def find_report_spec(manifest: Mapping[str, Any],
                      explicit: Path | str | None = None) -> ReportSpec | None:
-    """The claims for a stored sweep: ``explicit``, else the file beside its scenario.
+    """The claims for a stored sweep: ``explicit`` (``--claims``), else the shipped ones.
 
-    Beside means: next to the YAML file the sweep's command named with
-    ``--scenario`` (if it still exists from here), or next to the shipped
-    scenario of the stored name. None when there is none.
+    Never a file a store field names: a store is data someone may have
+    sent, so the claims of a scenario of one's own come from ``--claims``;
+    without it, a sweep of a shipped scenario's name gets its shipped
+    claims. None when there is none.
     """
     if explicit is not None:
         return load_report_spec(explicit)
-    words = shlex.split(manifest.get("command") or "")
-    for flag, value in zip(words, words[1:]):
-        if flag == "--scenario" and value.endswith((".yaml", ".yml")):
-            beside = Path(value).with_suffix("").with_suffix(REPORT_SUFFIX)
-            if beside.is_file():
-                return load_report_spec(beside)
-    shipped = shipped_report_spec(manifest["scenario_name"])
+    shipped = shipped_report_spec(str(manifest["scenario_name"]))
     return load_report_spec(shipped) if shipped is not None else None
 
 

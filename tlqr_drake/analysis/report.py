@@ -27,8 +27,10 @@ from tlqr_drake.analysis.frontier import (MARGIN, cheapest_markdown, frontier, f
                                          is_frontier_study)
 from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
-from tlqr_drake.core.scenario import Scenario, ScenarioError, parse_scenario
-from tlqr_drake.montecarlo.store import ResultsStore
+from tlqr_drake.core.robot_description import has_dynamics
+from tlqr_drake.core.robot_description import stored_scenario as read_stored_scenario
+from tlqr_drake.core.scenario import Scenario, ScenarioError
+from tlqr_drake.montecarlo.store import ResultsStore, StoreError
 
 SUMMARY_CSV = "summary.csv"
 SUMMARY_MD = "summary.md"
@@ -167,7 +169,7 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
 def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
     """The measured noise regimes and the excess cost's log-log slopes ([] without them)."""
     lines: list[str] = []
-    regimes = measure_regimes(data.default_cells, stored_scenario(data.manifest))
+    regimes = measure_regimes(data.default_cells, steppable(stored_scenario(data.manifest)))
     if regimes is not None:
         lines += ["## Noise regimes, measured", "", regimes.markdown()]
     for cap in (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON):
@@ -179,11 +181,18 @@ def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
 
 
 def stored_scenario(manifest: Mapping[str, Any]) -> Scenario | None:
-    """The sweep's scenario as stored; None if its text no longer parses."""
+    """The sweep's scenario as stored, read without importing its robot; None if its
+    text no longer parses (``robot_description.stored_scenario``)."""
     try:
-        return parse_scenario(manifest["scenario_text"], manifest["scenario_name"])
+        return read_stored_scenario(manifest["scenario_text"], manifest["scenario_name"],
+                                    manifest.get("robot"))
     except ScenarioError:
         return None
+
+
+def steppable(scenario: Scenario | None) -> Scenario | None:
+    """The scenario if its robot can be stepped (a shipped robot): predictions need it."""
+    return scenario if scenario is not None and has_dynamics(scenario) else None
 
 
 def write_report(store_path: Path | str, out_dir: Path | str,
@@ -251,4 +260,8 @@ def _scenario_horizon(manifest: Mapping[str, Any]) -> int:
     """T of the sweep's scenario: recorded in the grid, else parsed from its text."""
     if "horizon" in manifest["grid"]:
         return int(manifest["grid"]["horizon"])
-    return int(parse_scenario(manifest["scenario_text"], name=manifest["scenario_name"]).horizon)
+    scenario = stored_scenario(manifest)
+    if scenario is None:
+        raise StoreError("sweeps.scenario_text: the stored scenario does not parse and the "
+                         "grid records no horizon")
+    return int(scenario.horizon)

@@ -7,7 +7,6 @@ the store's own column declarations, so INTEGER columns stay integers
 
 from __future__ import annotations
 
-import sqlite3
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +17,7 @@ import pandas as pd
 from tlqr_drake.analysis.aggregate import CellSummary, summarize
 from tlqr_drake.analysis.cells import DefaultCell
 from tlqr_drake.core.algorithms import ALGORITHMS
-from tlqr_drake.montecarlo.store import ResultsStore, check_store
+from tlqr_drake.montecarlo.store import ResultsStore, StoreError, check_store, connect_readonly
 
 
 def algorithm_label(name: str, num_agents: int = 1) -> str:
@@ -38,14 +37,20 @@ def read_runs(store_path: Path | str, scenario_hash: str | None = None) -> pd.Da
     query, params = "SELECT * FROM runs", ()
     if scenario_hash is not None:
         query, params = query + " WHERE scenario_hash = ?", (scenario_hash,)
-    with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as connection:
+    with closing(connect_readonly(path)) as connection:
         frame = pd.read_sql(query + " ORDER BY id", connection, params=params)
         declared = {row[1]: row[2] for row in connection.execute("PRAGMA table_info(runs)")}
     for column, kind in declared.items():
-        if kind == "INTEGER":
-            frame[column] = frame[column].astype("Int64")
-        elif kind == "REAL":
-            frame[column] = frame[column].astype("float64")
+        if kind not in ("INTEGER", "REAL"):
+            continue
+        numbers = pd.to_numeric(frame[column], errors="coerce")
+        bad = frame[column].notna() & numbers.isna()
+        if bad.any():   # text where a number belongs: an edited store, not a traceback
+            row = frame[bad].iloc[0]
+            raise StoreError(f"{path}: field runs.{column} (run id {row['id']}) is damaged: "
+                             f"expected a number, got {row[column]!r:.40}; the store was "
+                             "edited or corrupted (`tlqr-drake check-store`)")
+        frame[column] = numbers.astype("Int64" if kind == "INTEGER" else "float64")
     return frame
 
 

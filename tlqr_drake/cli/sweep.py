@@ -114,14 +114,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     report = subparsers.add_parser(
         "report", help="one Markdown page with the summary table, claims and figures",
         description="Write DIR/report.md: the summary table, the scenario's claims "
-                    "(its .report.yaml) measured, and the figures.")
+                    "(--claims, or a shipped scenario's .report.yaml) measured, and the figures.")
     report.add_argument("dir", type=Path, help="results folder")
     report.add_argument("--markdown", type=Path, default=None,
                         help="also write the report as a results page here (e.g. "
                              "docs/results/car.md), figures copied beside it and the "
                              "command on its first line")
     report.add_argument("--claims", type=Path, default=None,
-                        help="claims file (default: the .report.yaml beside the scenario)")
+                        help="claims file (default: the shipped claims of a shipped "
+                             "scenario's name; never a file the store names)")
     report.add_argument("--note", default=None,
                         help="a line for the results page's top, e.g. 'Partial: 10 runs'")
     report.add_argument("--force", action="store_true", help=FORCE_HELP)

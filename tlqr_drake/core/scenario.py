@@ -203,6 +203,9 @@ class Scenario:
 
     name: str
     text: str
+    #: Where the model comes from given the ``robot`` field (None: the registry or
+    #: an import of module:attribute); a store's reader passes one that never imports.
+    resolve: Any = field(default=None, repr=False)
     hash: str = field(init=False)
     #: The parsed file (read-only: change a scenario with ``replace``).
     spec: "ScenarioSpec" = field(init=False, repr=False)
@@ -242,7 +245,7 @@ class Scenario:
         except (RuntimeError, ValueError, TypeError) as error:
             raise ScenarioError(
                 f"scenario {self.name}: {' '.join(str(error).split())}") from None
-        derived = _validate(spec, self.name)
+        derived = _validate(spec, self.name, self.resolve or resolve_model)
         derived.update(hash=hashlib.sha256(self.text.encode()).hexdigest(), spec=spec)
         for key, value in derived.items():
             object.__setattr__(self, key, value)
@@ -260,7 +263,8 @@ class Scenario:
             changes: field -> new value.
         """
         spec = _changed(copy.deepcopy(self.spec), changes, prefix="")
-        return parse_scenario(yaml_dump_typed(spec), name=self.name if name is None else name)
+        return parse_scenario(yaml_dump_typed(spec), name=self.name if name is None else name,
+                              resolve=self.resolve)
 
     @property
     def num_agents(self) -> int:
@@ -316,7 +320,7 @@ def load_scenario(name_or_path: str | Path, *,
 
 
 def parse_scenario(text: str, name: str = "scenario", *,
-                   limits: SizeLimits | None = None) -> Scenario:
+                   limits: SizeLimits | None = None, resolve: Any = None) -> Scenario:
     """Parse and validate scenario YAML text (the same object for the same text).
 
     Args:
@@ -324,12 +328,14 @@ def parse_scenario(text: str, name: str = "scenario", *,
         name: what error messages and the store call it.
         limits: size bounds (T, agents, YAML values); None checks none, which
             is what workers do with a scenario the parent already accepted.
+        resolve: ``robot`` field -> RobotModel (None: ``resolve_model``, which
+            imports a module:attribute); such a scenario is not cached.
     """
     try:
         if limits is not None:
             limits.check("yaml_values", f"scenario {name}",
                          _yaml(yaml_checks.expanded_size, text, name), " YAML values")
-        scenario = _parse(text, name)
+        scenario = _parse(text, name) if resolve is None else Scenario(name, text, resolve)
         if limits is not None:
             limits.check("horizon", "horizon", scenario.horizon, " steps")
             limits.check("horizon", "control_horizon", scenario.control_horizon, " steps")
@@ -375,9 +381,9 @@ def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
     return dataclasses.replace(spec, **updates)
 
 
-def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
+def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str, Any]:
     try:
-        model = resolve_model(spec.robot)
+        model = resolve(spec.robot)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     n, m = model.num_states, model.num_inputs

@@ -42,6 +42,11 @@ SERIES_COLUMNS = ("planning_time_per_step", "replan_steps", "path", "nominal_pat
 #: Added to schema 3 later (full states, for animations); older files get them on open.
 _LATER_SERIES_COLUMNS = ("states", "nominal_states")
 
+#: The robot each sweep described (``core/robot_description.py``), so that reading a
+#: store never imports its robot; created on open where missing (no schema bump).
+_ROBOTS_TABLE = ("CREATE TABLE IF NOT EXISTS robots (sweep_id INTEGER PRIMARY KEY "
+                 "REFERENCES sweeps(id), description TEXT NOT NULL)")
+
 _SCHEMA = f"""
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE sweeps (
@@ -132,6 +137,8 @@ class Manifest:
     command: str
     #: sha256 of the package's source files: runs made by other code are flagged.
     code_digest: str = "unknown"
+    #: the robot's description (``robot_description.describe``), for the readers.
+    robot: Mapping[str, Any] | None = None
 
 
 def check_store(path: Path) -> None:
@@ -150,14 +157,14 @@ def check_store(path: Path) -> None:
         raise StoreError(f"{path} is not an SQLite file; refusing to touch it")
     if not header:
         raise StoreError(f"{path} is empty and not a tlqr-drake results file")
-    connection = _connect_readonly(path)
+    connection = connect_readonly(path)
     try:
         _check_meta(connection, path)
     finally:
         connection.close()
 
 
-def _connect_readonly(path: Path) -> sqlite3.Connection:
+def connect_readonly(path: Path) -> sqlite3.Connection:
     """Open without writing anything beside the file.
 
     Plain ``mode=ro`` on a WAL database still creates -wal and -shm files,
@@ -208,7 +215,7 @@ class ResultsStore:
         if readonly:
             if not self.path.exists():
                 raise StoreError(f"{self.path}: no results file")
-            self._db = _connect_readonly(self.path)
+            self._db = connect_readonly(self.path)
         else:
             fresh = not self.path.exists()
             if fresh:
@@ -218,6 +225,8 @@ class ResultsStore:
             self._db.execute("PRAGMA synchronous=NORMAL")
             if not fresh:
                 self._add_later_series_columns()
+            with self._db:
+                self._db.execute(_ROBOTS_TABLE)
         self._db.row_factory = sqlite3.Row
 
     def _add_later_series_columns(self) -> None:
@@ -277,6 +286,9 @@ class ResultsStore:
                  manifest.drake_version, manifest.code_digest,
                  _dumps(manifest.solver_options),
                  int(manifest.base_seed), _dumps(manifest.grid), manifest.command))
+            if manifest.robot is not None:
+                self._db.execute("INSERT INTO robots VALUES (?, ?)",
+                                 (cursor.lastrowid, _dumps(manifest.robot)))
         return int(cursor.lastrowid)
 
     def runs_by_code_digest(self, scenario_hash: str) -> dict[str, int]:
@@ -346,11 +358,46 @@ class ResultsStore:
         """The most recent sweep's manifest (solver options and grid decoded)."""
         row = self._db.execute("SELECT * FROM sweeps ORDER BY id DESC LIMIT 1").fetchone()
         if row is None:
-            raise StoreError(f"{self.path}: no sweep recorded")
+            raise StoreError(f"{self.path}: no sweep recorded (the sweeps table is empty)")
         manifest = dict(row)
-        manifest["solver_options"] = json.loads(manifest["solver_options"])
-        manifest["grid"] = json.loads(manifest["grid"])
+        for column in ("scenario_name", "scenario_hash", "scenario_text", "command"):
+            if not isinstance(manifest[column], str):
+                raise self._tampered(f"sweeps.{column}", "expected text")
+        for column, kind in (("default_threshold", (int, float)),
+                             ("default_control_horizon", int), ("base_seed", int)):
+            if not isinstance(manifest[column], kind) or isinstance(manifest[column], bool):
+                raise self._tampered(f"sweeps.{column}", f"expected a number, got "
+                                                          f"{manifest[column]!r:.40}")
+        for column in ("solver_options", "grid"):
+            manifest[column] = self._decoded(f"sweeps.{column}", manifest[column], dict)
+        manifest["robot"] = self._robot_description(int(manifest["id"]))
         return manifest
+
+    def _robot_description(self, sweep_id: int) -> dict[str, Any] | None:
+        """The robot the sweep described; None for stores made before descriptions."""
+        try:
+            row = self._db.execute("SELECT description FROM robots WHERE sweep_id = ?",
+                                   (sweep_id,)).fetchone()
+        except sqlite3.OperationalError as error:
+            if "no such table" in str(error):
+                return None
+            raise
+        return None if row is None else self._decoded("robots.description", row[0], dict)
+
+    def _decoded(self, field: str, text: Any, kind: type) -> Any:
+        """JSON ``text`` of a store field as ``kind``; StoreError naming the field."""
+        try:
+            value = json.loads(text)
+        except (TypeError, ValueError) as error:
+            raise self._tampered(field, f"not JSON ({error})") from None
+        if not isinstance(value, kind):
+            raise self._tampered(field, f"expected a JSON {kind.__name__}, got "
+                                        f"{type(value).__name__}")
+        return value
+
+    def _tampered(self, field: str, detail: str) -> StoreError:
+        return StoreError(f"{self.path}: field {field} is damaged: {detail}; the store was "
+                          "edited or corrupted (`tlqr-drake check-store`)")
 
     def runs(self, scenario_hash: str | None = None) -> list[dict[str, Any]]:
         """Every run row (as dicts, ordered by id), optionally of one scenario."""
@@ -361,7 +408,12 @@ class ResultsStore:
             args = (scenario_hash,)
         rows = [dict(r) for r in self._db.execute(query + " ORDER BY id", args)]
         for row in rows:
-            row["metrics"] = json.loads(row["metrics"]) if row["metrics"] else {}
+            row["metrics"] = (self._decoded(f"runs.metrics (run id {row['id']})",
+                                            row["metrics"], dict) if row["metrics"] else {})
+            for column in METRIC_COLUMNS:
+                if isinstance(row[column], (str, bytes)):
+                    raise self._tampered(f"runs.{column} (run id {row['id']})",
+                                         f"expected a number, got {row[column]!r:.40}")
         return rows
 
     def series(self, run_id: int) -> dict[str, Any]:
@@ -370,8 +422,8 @@ class ResultsStore:
         if row is None:
             return {c: None for c in SERIES_COLUMNS}
         present = row.keys()  # a read-only older store may lack the later columns
-        return {c: json.loads(row[c]) if c in present and row[c] is not None else None
-                for c in SERIES_COLUMNS}
+        return {c: self._decoded(f"series.{c} (run id {run_id})", row[c], object)
+                if c in present and row[c] is not None else None for c in SERIES_COLUMNS}
 
     def iter_series(self, run_ids: Sequence[int]) -> Iterator[tuple[int, dict[str, Any]]]:
         for run_id in run_ids:

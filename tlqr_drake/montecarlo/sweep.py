@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from tlqr_drake import diagrams, systems
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.robot_description import describe
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.montecarlo.executors import future_error
 from tlqr_drake.core.triggers import check_trigger
@@ -157,7 +158,7 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
         default_control_horizon=int(scenario.control_horizon),
         package_version=_version("tlqr-drake"), drake_version=_version("drake"),
         solver_options=solver_options, base_seed=request.base_seed, grid=grid,
-        command=command, code_digest=code_digest())
+        command=command, code_digest=code_digest(), robot=describe(scenario.model))
 
 
 def code_digest() -> str:

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from tlqr_drake.analysis.aggregate import CellSummary
 from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
 from tlqr_drake.analysis.regimes import Regimes, measure_regimes
+from tlqr_drake.analysis.report import steppable, stored_scenario
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
@@ -27,7 +28,6 @@ from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.plotting.frontier import frontier_figure
 from tlqr_drake.plotting.paths import draw_obstacles
-from tlqr_drake.core.scenario import ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
 
 EPSILON_LABEL = "noise level ε"
@@ -349,7 +349,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         median = _quantile_value(stored, 0.5)
         if inputs.default_cells:
             detail = settings.detail_max_epsilon
-            scenario = _stored_scenario(manifest)
+            scenario = steppable(stored_scenario(manifest))
             save(cost_ratio_figure(inputs.default_cells, m,
                                    median if math.isnan(detail) else detail,
                                    measure_regimes(inputs.default_cells, scenario)),
@@ -379,7 +379,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             save(planning_time_figure(times, epsilon, m), "planning_time.png")
         paths, nominal = _paths(store, default_rows, inputs.algorithms, path_epsilons)
         if paths:
-            save(paths_figure(paths, nominal, m, _stored_scenario(manifest)), "paths.png")
+            save(paths_figure(paths, nominal, m, stored_scenario(manifest)), "paths.png")
         if inputs.study:
             available = [c.epsilon for c in inputs.summaries]
             targets = settings.study_epsilons or [
@@ -417,14 +417,6 @@ def _predictions(summaries: Sequence[CellSummary],
 
 def _labels(algorithms: Sequence[str], num_agents: int) -> dict[str, str]:
     return {a: algorithm_label(a, num_agents) for a in algorithms}
-
-
-def _stored_scenario(manifest: Mapping[str, Any]) -> Any:
-    """The sweep's scenario, for its obstacles; None if the stored text no longer parses."""
-    try:
-        return parse_scenario(manifest["scenario_text"], manifest["scenario_name"])
-    except ScenarioError:
-        return None
 
 
 def _paths(store: ResultsStore, rows: Sequence[Mapping[str, Any]],

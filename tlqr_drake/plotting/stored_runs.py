@@ -14,7 +14,8 @@ import numpy as np
 
 from tlqr_drake.analysis.cells import DefaultCell, same_value
 from tlqr_drake.analysis.sweep_data import algorithm_label
-from tlqr_drake.core.scenario import Scenario, parse_scenario
+from tlqr_drake.core.robot_description import stored_scenario
+from tlqr_drake.core.scenario import Scenario, ScenarioError
 from tlqr_drake.montecarlo.store import ResultsStore
 from tlqr_drake.plotting.animation import AnimatedRun
 
@@ -32,6 +33,9 @@ def load_stored_runs(store_path: Path, algorithms: Sequence[str], epsilon: float
                      control_horizon: int | None = None) -> tuple[Scenario, list[AnimatedRun]]:
     """The latest sweep's scenario and the chosen run of each algorithm.
 
+    The scenario is read from the store without importing its robot (a
+    ``module:attribute`` robot is drawn from the stored description).
+
     Args:
         store_path: the sweep's ``results.sqlite``.
         algorithms: registry names, one pane each.
@@ -44,7 +48,11 @@ def load_stored_runs(store_path: Path, algorithms: Sequence[str], epsilon: float
     """
     with ResultsStore(store_path, readonly=True) as store:
         manifest = store.latest_manifest()
-        scenario = parse_scenario(manifest["scenario_text"], name=manifest["scenario_name"])
+        try:
+            scenario = stored_scenario(manifest["scenario_text"], manifest["scenario_name"],
+                                       manifest.get("robot"))
+        except ScenarioError as error:
+            raise SelectionError(f"{store_path}: the stored scenario: {error}") from None
         default = DefaultCell.of(manifest)
         cell = DefaultCell(default.threshold if threshold is None else float(threshold),
                            default.control_horizon if control_horizon is None
