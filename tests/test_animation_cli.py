@@ -128,8 +128,8 @@ def test_unwritable_output_stops_before_any_simulation(tmp_path, capsys, monkeyp
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     code, err = _error(capsys, ["animate", "--out", str(blocker / "page.html")])
-    assert err == (f"tlqr-drake animate: error: --out {blocker / 'page.html'}: cannot write "
-                   f"there ({blocker} is a file, not a folder)")
+    assert err == (f"tlqr-drake animate: error: --out {blocker / 'page.html'}: "
+                   f"{blocker} is a file, not a folder")
     code, err = _error(capsys, ["animate", "--gif", str(tmp_path)])
     assert err == f"tlqr-drake animate: error: --gif {tmp_path}: is a folder, give a file name"
     with pytest.raises(AssertionError, match="simulated"):
@@ -141,8 +141,8 @@ def test_simulate_animate_unwritable_is_one_line_before_the_run(tmp_path, capsys
     blocker.write_text("x")
     assert main(["simulate", "--animate", str(blocker / "a.html")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == (f"tlqr-drake simulate: error: --animate {blocker / 'a.html'}: cannot write "
-                   f"there ({blocker} is a file, not a folder)")
+    assert err == (f"tlqr-drake simulate: error: --animate {blocker / 'a.html'}: "
+                   f"{blocker} is a file, not a folder")
     assert not (tmp_path / "results").exists()
 
 

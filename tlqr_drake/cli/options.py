@@ -18,7 +18,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder
+from tlqr_drake.cli.errors import EXIT_INPUT, CommandError
+from tlqr_drake.cli.output_paths import check_target, is_store_file
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.seeds import MAX_SEED, check_seed
 from tlqr_drake.core.size_limits import SizeLimits
@@ -222,28 +223,35 @@ def add_plot_option(parser: argparse.ArgumentParser, what: str) -> None:
                              f"folder to write it in")
 
 
+def add_force_option(parser: argparse.ArgumentParser) -> None:
+    """``--force``: overwrite a file tlqr-drake did not write (``output_paths``)."""
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite an existing file that tlqr-drake did not write "
+                             "(never a store)")
+
+
 def figure_path(command: str, plot: str | None, default_name: str,
-                default_folder: Path | None = None) -> Path | None:
+                default_folder: Path | None = None, force: bool = False) -> Path | None:
     """Where ``--plot`` writes: the file named, or ``default_name`` inside a folder named.
 
-    Without ``--plot``: ``default_folder / default_name``, or None (no figure)
-    when there is no default folder.
+    Without ``--plot``: ``default_folder / default_name`` (the folder made when
+    written), or None (no figure) when there is no default folder.
 
     Raises:
         CommandError: a path that is neither an existing folder nor a file
-            with a figure suffix in an existing, writable folder.
+            with a figure suffix in an existing, writable folder, or one the
+            overwrite rule refuses (``output_paths``).
     """
     if plot is None:
-        return None if default_folder is None else default_folder / default_name
-    path = Path(plot)
-    if path.is_dir():
-        path = path / default_name
-    elif path.suffix.lower() not in FIGURE_SUFFIXES:
-        raise CommandError(command, f"--plot {plot}: neither an existing folder nor a "
-                                    f"file ending in {', '.join(FIGURE_SUFFIXES)}")
-    elif not path.parent.is_dir():
-        raise CommandError(command, f"--plot {plot}: folder {path.parent} does not exist")
-    problem = check_writable_folder(path.parent)
-    if problem:
-        raise CommandError(command, f"--plot {plot}: {problem}")
-    return path
+        if default_folder is None:
+            return None
+        path = default_folder / default_name
+    else:
+        path = Path(plot)
+        if plot and path.is_dir():
+            path = path / default_name
+        elif plot and path.suffix.lower() not in FIGURE_SUFFIXES and not is_store_file(path):
+            raise CommandError(command, f"--plot {plot}: neither an existing folder nor a "
+                                        f"file ending in {', '.join(FIGURE_SUFFIXES)}")
+    return check_target(command, "--plot", path, FIGURE_SUFFIXES, force=force,
+                        folder_must_exist=plot is not None)

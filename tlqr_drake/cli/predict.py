@@ -9,6 +9,7 @@ import numpy as np
 
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import CommandError
+from tlqr_drake.cli.output_paths import record_written
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, predict
 from tlqr_drake.core.scenario import load_scenario
@@ -33,6 +34,7 @@ def configure(command: str, parser: argparse.ArgumentParser) -> None:
                         help="print a JSON list, one object per epsilon")
     options.add_plot_option(parser, "also write a figure: per epsilon, --runs simulated "
                                     "paths and the predicted 2-sigma position ellipses")
+    options.add_force_option(parser)
     parser.add_argument("--runs", type=options.positive_int, default=20,
                         help="Monte Carlo runs drawn per epsilon with --plot")
     options.add_seed_option(parser, "base seed of the --plot runs (run k at eps draws the "
@@ -45,7 +47,8 @@ def predict_command(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(args.scenario)
         figure = options.figure_path("predict", args.plot,
-                                     f"{scenario.name}-{args.algorithm}-tubes.png")
+                                     f"{scenario.name}-{args.algorithm}-tubes.png",
+                                     force=args.force)
         predictions = predict(scenario, args.algorithm, args.epsilons, nominal_plan(scenario))
     except PlanningError as error:
         raise CommandError("predict", f"the nominal plan failed: {error}") from None
@@ -57,6 +60,7 @@ def predict_command(args: argparse.Namespace) -> int:
                        for k in range(args.runs)]) for p in predictions]
         label = TRACKING_ALGORITHMS[args.algorithm].display_name(scenario.num_agents)
         save_tube_figure(figure, scenario, label, panels, nominal_plan(scenario).states)
+        record_written([figure])
     if args.json:
         print(json.dumps([p.to_json() for p in predictions]))
         return 0

@@ -9,6 +9,7 @@ from pathlib import Path
 from tlqr_drake.cli import animate as animate_command
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import CommandError
+from tlqr_drake.cli.output_paths import check_target, record_written
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import predict, tracking_algorithm
@@ -40,6 +41,7 @@ def configure(command: str, parser: argparse.ArgumentParser) -> None:
     options.add_plot_option(parser, f"the path figure (default: in {DEFAULT_FIGURE_FOLDER}/)")
     parser.add_argument("--animate", type=Path, default=None, metavar="FILE.html",
                         help="also write a Meshcat page of the run")
+    options.add_force_option(parser)
     options.add_limit_option(parser)
     parser.add_argument("--tube", action="store_true",
                         help="draw the predicted 2-sigma position ellipses (tracking "
@@ -50,14 +52,14 @@ def configure(command: str, parser: argparse.ArgumentParser) -> None:
 def simulate_command(args: argparse.Namespace) -> int:
     """Check everything, run the loop, print the metrics, write the figure(s)."""
     try:
-        if args.animate is not None:
-            animate_command.probe_writable(args.animate, "--animate")
+        check_target("simulate", "--animate", args.animate, animate_command.HTML_SUFFIXES,
+                     force=args.force)
         scenario = with_solvers(load_scenario(args.scenario, limits=options.limits_of(args)),
                                 args.initial_solver, args.replan_solver)
         figure = options.figure_path(
             "simulate", args.plot, f"{scenario.name}-{args.algorithm}-"
                                    f"eps{args.epsilon:g}-seed{args.seed}.png",
-            DEFAULT_FIGURE_FOLDER)
+            DEFAULT_FIGURE_FOLDER, args.force)
         if args.tube:
             tracking_algorithm(args.algorithm)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
@@ -75,6 +77,7 @@ def simulate_command(args: argparse.Namespace) -> int:
     save_paths_figure(figure, scenario, [(label, result.states)], result.nominal_states,
                       f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}",
                       tubes=tubes)
+    record_written([figure])
     metrics["figure"] = str(figure)
     if args.animate is not None:
         metrics["animation"] = str(animate_command.animate_simulation(
