@@ -14,8 +14,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-#: Success.
-EXIT_OK = 0
 #: A file could not be read or written while the command ran.
 EXIT_IO = 1
 #: The input was refused before anything ran or was written (argparse's too).

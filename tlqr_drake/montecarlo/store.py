@@ -19,7 +19,7 @@ import sqlite3
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Iterator, Mapping
 from urllib.parse import quote
 
 from tlqr_drake.montecarlo.grid import RunSpec, value_key
@@ -424,10 +424,6 @@ class ResultsStore:
         present = row.keys()  # a read-only older store may lack the later columns
         return {c: self._decoded(f"series.{c} (run id {run_id})", row[c], object)
                 if c in present and row[c] is not None else None for c in SERIES_COLUMNS}
-
-    def iter_series(self, run_ids: Sequence[int]) -> Iterator[tuple[int, dict[str, Any]]]:
-        for run_id in run_ids:
-            yield run_id, self.series(run_id)
 
 
 def _create(path: Path) -> None:

@@ -31,8 +31,6 @@ from tlqr_drake.montecarlo.store import RunRecord
 
 #: Metrics that are per-step series; they go to the store's side table.
 SERIES_METRICS = ("planning_time_per_step", "replan_steps")
-#: The path stored for the figures: the first two state components (x, y).
-PATH_DIMENSIONS = 2
 
 
 @dataclass(frozen=True)
@@ -82,8 +80,8 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
                           trigger=spec.trigger, trigger_scope=spec.trigger_scope)
         metrics = dict(result.metrics())
         series = {name: metrics.pop(name, None) for name in SERIES_METRICS}
-        series["path"] = _positions(result.states)
-        series["nominal_path"] = _positions(result.nominal_states)
+        series["path"] = _positions(result.states, result.position_indices)
+        series["nominal_path"] = _positions(result.nominal_states, result.position_indices)
         series["states"] = _rounded(result.states)  # every state, for animations
         series["nominal_states"] = _rounded(result.nominal_states)
         noise_sha256 = noise_digest(result.noise)
@@ -141,11 +139,11 @@ def noise_digest(noise: np.ndarray) -> str:
     return hashlib.sha256(array.tobytes()).hexdigest()
 
 
-def _positions(states: np.ndarray | None) -> list | None:
+def _positions(states: np.ndarray | None, indices: tuple[int, ...]) -> list | None:
+    """The model's position states (``RobotModel.position_indices``) of each agent."""
     if states is None:
         return None
-    states = np.asarray(states, dtype=float)
-    return np.round(states[..., :PATH_DIMENSIONS], 6).tolist()
+    return np.round(np.asarray(states, dtype=float)[..., list(indices)], 6).tolist()
 
 
 def _rounded(states: np.ndarray | None) -> list | None:

@@ -228,8 +228,9 @@ def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
     """Paths for several epsilons, one panel per algorithm (agents share a colour).
 
     Args:
-        paths: algorithm -> epsilon -> positions, shape (T+1, M, 2), metres.
-        nominal: the initial nominal path (T+1, M, 2), drawn dashed in every panel.
+        paths: algorithm -> epsilon -> positions, shape (T+1, M, P) (the model's
+            ``position_indices``), metres; the first two are drawn.
+        nominal: the initial nominal path (T+1, M, P), drawn dashed in every panel.
         scenario: if given, its obstacles are drawn under the paths.
     """
     figure, axes = _new_figure(columns=max(1, len(paths)), width=3.6, height=3.8)
