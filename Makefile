@@ -1,4 +1,5 @@
-# Two entry points: `make demo` (small car sweep with figures and a table) and `make test`.
+# Two entry points: `make demo` (small car sweep with figures and a table) and `make test`;
+# `make lint` checks the layers' import contract (pyproject.toml), as tests/test_layers.py does.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -9,7 +10,7 @@ $(BIN)/tlqr-drake: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $@
 
-.PHONY: demo test test-all bench
+.PHONY: demo test test-all lint bench
 demo: $(BIN)/tlqr-drake
 	$(BIN)/tlqr-drake sweep --scenario car --epsilons 0,0.1,0.2,0.4,0.7,1.0 --runs 10 --out results/car-demo
 	$(BIN)/tlqr-drake report results/car-demo
@@ -19,6 +20,9 @@ test: $(BIN)/tlqr-drake
 
 test-all: $(BIN)/tlqr-drake
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -m "slow or not slow"
+
+lint: $(BIN)/tlqr-drake
+	PYTHONPATH=. $(BIN)/lint-imports pyproject.toml --no-cache
 
 bench: $(BIN)/tlqr-drake
 	$(BIN)/python bench/bench_planner.py

@@ -1,8 +1,7 @@
 """The package's layers import one way (the import-linter contract in pyproject.toml).
 
-``systems/`` and ``diagrams/`` are top-level folders that pyproject maps into
-the package, which import-linter cannot follow in an editable install; the
-test assembles the installed layout in a temporary folder and lints that.
+``make lint`` runs the same command on the working tree; here the tree is
+copied so that one test can add an upward import and see the contract break.
 """
 
 from __future__ import annotations
@@ -17,31 +16,27 @@ ROOT = Path(__file__).resolve().parents[1]
 LINT = Path(sys.executable).with_name("lint-imports")
 
 
-def _assembled_package(where: Path) -> Path:
+def _copied_package(where: Path) -> Path:
     package = where / "tlqr_drake"
-    ignore = shutil.ignore_patterns("__pycache__")
-    shutil.copytree(ROOT / "tlqr_drake", package, ignore=ignore)
-    for folder in ("systems", "diagrams"):
-        shutil.copytree(ROOT / folder, package / folder, ignore=ignore)
+    shutil.copytree(ROOT / "tlqr_drake", package, ignore=shutil.ignore_patterns("__pycache__"))
     return package
 
 
 def _lint(where: Path) -> subprocess.CompletedProcess:
+    """``lint-imports`` of the package found first on PYTHONPATH (``where``)."""
     env = dict(os.environ, PYTHONPATH=str(where))
-    return subprocess.run([str(LINT), str(ROOT / "pyproject.toml"),
-                           "--no-cache"], cwd=where, env=env, capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run([str(LINT), str(ROOT / "pyproject.toml"), "--no-cache"],
+                          cwd=where, env=env, capture_output=True, text=True, timeout=120)
 
 
-def test_layers_contract_is_kept(tmp_path):
-    _assembled_package(tmp_path)
-    result = _lint(tmp_path)
+def test_layers_contract_is_kept():
+    result = _lint(ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "1 kept, 0 broken" in result.stdout
 
 
 def test_an_upward_import_breaks_the_contract(tmp_path):
-    package = _assembled_package(tmp_path)
+    package = _copied_package(tmp_path)
     with open(package / "core" / "limits.py", "a") as module:
         module.write("\nimport tlqr_drake.montecarlo.store  # noqa: E402,F401\n")
     result = _lint(tmp_path)

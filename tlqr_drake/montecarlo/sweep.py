@@ -29,7 +29,6 @@ from typing import Any, Callable, Sequence
 
 from tqdm import tqdm
 
-from tlqr_drake import diagrams, systems
 from tlqr_drake.core.algorithms import Replan, get_algorithm
 from tlqr_drake.core.robot_description import describe
 from tlqr_drake.core.size_limits import SizeLimits
@@ -162,17 +161,16 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
 
 
 def code_digest() -> str:
-    """sha256 over the package's Python sources (tlqr_drake, its systems and diagrams).
+    """sha256 over the package's Python sources (every module under tlqr_drake/).
 
     Recorded with every sweep, so that resuming a sweep with changed code is
     noticed instead of silently mixing runs of two versions.
     """
     package_root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    for root in (package_root, Path(systems.__file__).parent, Path(diagrams.__file__).parent):
-        for path in sorted(root.rglob("*.py")):
-            digest.update(path.relative_to(root).as_posix().encode())
-            digest.update(path.read_bytes())
+    for path in sorted(package_root.rglob("*.py")):
+        digest.update(path.relative_to(package_root).as_posix().encode())
+        digest.update(path.read_bytes())
     return digest.hexdigest()
 
 
