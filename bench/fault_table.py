@@ -10,6 +10,7 @@ run whose own computation did not raise). Then every bad input of
 tests/bad_inputs.py is run and its one-line message printed.
 
 Run: .venv/bin/python bench/fault_table.py > /tmp/tables.md   (about 5-15 min)
+     .venv/bin/python bench/fault_table.py --bad-inputs   (the bad-input table only, ~1 min)
 """
 
 from __future__ import annotations
@@ -232,12 +233,14 @@ def bad_input_table(tmp: Path) -> str:
         "\n".join(lines)
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    only_bad_inputs = (sys.argv[1:] if argv is None else argv) == ["--bad-inputs"]
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
         print(bad_input_table(tmp))
-        print()
-        print(fault_table(tmp))
+        if not only_bad_inputs:
+            print()
+            print(fault_table(tmp))
     return 0
 
 
