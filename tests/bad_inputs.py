@@ -126,6 +126,14 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("H_c study value too long",
              lambda d: _sweep(d, "--algorithms", "mpc-sh", "--control-horizons", "99999999"),
              2, "--control-horizons/--horizons: 99999999 exceeds the limit 10000"),
+    BadInput("horizon just under the limit (MPC-like memory, T^2 / 2 plan steps)",
+             lambda d: _sweep(d, "--algorithms", "tlqr2", scenario=_car(
+                 d, "horizon: 35", "horizon: 9999")), 2,
+             "horizon: T = 9999 steps: a run of tlqr2 builds programs of 49995000 plan steps "
+             "in all, about 69,512,772 MB, above the memory limit"),
+    BadInput("simulate a horizon just under the limit", lambda d: [
+        "simulate", "--scenario", _car(d, "horizon: 35", "horizon: 9999"), "--algorithm",
+        "mpc"], 2, "a run of mpc builds programs of 49995000 plan steps in all"),
     BadInput("unknown --limit", lambda d: _sweep(d, "--limit", "memory=3"), 2,
              "unknown limit 'memory'"),
     # integer overflow (item 7)

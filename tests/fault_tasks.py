@@ -38,3 +38,23 @@ def die_always(source, spec):
     if _is_victim(spec):
         os.kill(os.getpid(), signal.SIGKILL)
     return run_task(source, spec)
+
+
+def stop_once(source, spec):
+    """The victim's worker stops itself (SIGSTOP) on its first try: only a time limit
+    ends it. Later tries run."""
+    if _is_victim(spec):
+        marker = Path(os.environ[ONCE_DIR]) / "stopped"
+        try:
+            marker.touch(exist_ok=False)
+        except FileExistsError:
+            return run_task(source, spec)
+        os.kill(os.getpid(), signal.SIGSTOP)
+    return run_task(source, spec)
+
+
+def stop_always(source, spec):
+    """The victim's worker stops itself (SIGSTOP) on every try."""
+    if _is_victim(spec):
+        os.kill(os.getpid(), signal.SIGSTOP)
+    return run_task(source, spec)

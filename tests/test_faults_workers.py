@@ -12,7 +12,7 @@ import pytest
 import fault_tasks
 from tlqr_drake.montecarlo.executors import InlineExecutor, make_executor
 from tlqr_drake.montecarlo.store import ResultsStore
-from tlqr_drake.montecarlo.sweep import SOLO_LOSSES, SweepRequest, run_sweep
+from tlqr_drake.montecarlo.sweep import SOLO_LOSSES, TIMEOUT_TRIES, SweepRequest, run_sweep
 
 GRID = SweepRequest(algorithms=["tlqr", "tlqr2"], epsilons=[0.4], runs=3, base_seed=11)
 NUMBERS = ("seed", "status", "J", "Jbar", "cost_ratio", "replans", "noise_sha256")
@@ -79,3 +79,34 @@ def test_workers_send_solver_console_output_to_dev_null(car, tmp_path):
     with make_executor(workers=1, start_method="fork") as (executor, _):
         target = executor.submit(os.readlink, "/proc/self/fd/1").result()
     assert target == "/dev/null"
+
+
+def test_a_stopped_worker_is_killed_at_the_run_timeout_and_its_run_retried(
+        car, tmp_path, monkeypatch, clean):
+    """Item 4: a worker stopped with SIGSTOP used to hang the sweep forever."""
+    _victim(monkeypatch, tmp_path, "tlqr2:0.4:1")
+    with make_executor(workers=2, start_method="fork") as (executor, _):
+        outcome = run_sweep(car, GRID, tmp_path / "r.sqlite", executor, progress=False,
+                            task=fault_tasks.stop_once, run_timeout_s=8)
+        assert executor.restarts == 1
+    assert (tmp_path / "stopped").exists()
+    assert outcome.statuses == {"ok": 6} and outcome.retried >= 1
+    rows = _rows(tmp_path / "r.sqlite")
+    assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()} == clean
+
+
+@pytest.mark.slow
+def test_a_run_past_the_timeout_on_both_tries_is_stored_failed_with_the_cause(
+        car, tmp_path, monkeypatch, clean):
+    _victim(monkeypatch, tmp_path, "tlqr:0.4:2")
+    with make_executor(workers=2, start_method="fork") as (executor, _):
+        outcome = run_sweep(car, GRID, tmp_path / "r.sqlite", executor, progress=False,
+                            task=fault_tasks.stop_always, run_timeout_s=8)
+    assert outcome.statuses == {"ok": 5, "failed": 1}
+    rows = _rows(tmp_path / "r.sqlite")
+    assert rows[("tlqr", 0.4, 2)]["error"] == (
+        f"timeout: still running 8 s after it started, on each of {TIMEOUT_TRIES} tries "
+        "(--run-timeout); its worker was killed")
+    assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()
+            if k != ("tlqr", 0.4, 2)} == {k: v for k, v in clean.items()
+                                           if k != ("tlqr", 0.4, 2)}

@@ -56,6 +56,9 @@ def _simulate(args: argparse.Namespace) -> int:
                                 args.initial_solver, args.replan_solver)
         figure = figure_path(args.plot, f"{scenario.name}-{args.algorithm}-"
                                         f"eps{args.epsilon:g}-seed{args.seed}.png", args.force)
+        sweep_commands.check_run_memory(
+            "simulate", scenario, [args.algorithm],
+            [args.control_horizon or scenario.control_horizon], limits)
         if args.tube:
             tracking_algorithm(args.algorithm)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,

@@ -27,7 +27,8 @@ from tlqr_drake.cli.output_paths import (
     check_folder_targets, check_target, record_written)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
 from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
-from tlqr_drake.core.size_limits import SizeLimits
+from tlqr_drake.core.size_limits import (
+    LimitExceeded, SizeLimits, check_memory, default_run_timeout_s)
 from tlqr_drake.core.triggers import get_trigger_rule
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
@@ -98,6 +99,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        default=None, help="H_c values for a study, e.g. 3,7,35 "
                                           "(--horizons is the old name)")
     add_limit_option(sweep)
+    sweep.add_argument("--run-timeout", type=_option_type(_positive_seconds, "--run-timeout"),
+                       default=None, metavar="SECONDS",
+                       help="a run still going after this long is killed with its worker, "
+                            "tried once more, then stored failed (local workers; default "
+                            "120 s + 2 s per step and agent)")
     sweep.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed (default: skip them)")
     sweep.add_argument("--start-method", choices=START_METHODS, default="spawn",
@@ -166,6 +172,17 @@ def _limit_defaults() -> list[tuple[str, int]]:
 def _limit(text: str, option: str) -> str:
     SizeLimits().raised(text)
     return text
+
+
+def check_run_memory(command: str, scenario, algorithms, control_horizons,
+                     limits: SizeLimits, workers: int = 1) -> None:
+    """CommandError (status 2) when the runs' estimated memory is above ``limits``."""
+    model = scenario.model
+    try:
+        check_memory(limits, algorithms, scenario.horizon, control_horizons,
+                     model.num_states, model.num_inputs, scenario.num_agents, workers)
+    except LimitExceeded as error:
+        raise _fail(command, f"--scenario {scenario.name}: {error}") from None
 
 
 def limits_of(args: argparse.Namespace) -> SizeLimits:
@@ -295,6 +312,9 @@ def sweep_command(args: argparse.Namespace) -> int:
         request.check(scenario)
     except ValueError as error:
         raise _fail("sweep", f"--triggers/--thresholds/--trigger-scope: {error}") from None
+    workers = 1 if args.scheduler or args.workers == 0 else args.workers or default_workers()
+    check_run_memory("sweep", scenario, request.algorithms,
+                     request.control_horizons or [scenario.control_horizon], limits, workers)
     try:
         check_store(store_path)
         check_resumable(scenario, request, store_path)
@@ -325,7 +345,9 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         print(f"{scenario.name}: {total} runs on {what}", file=sys.stderr)
         outcome = run_sweep(scenario, request, store_path, executor, command=command,
                             executor_description=what, progress=not args.no_progress,
-                            retry_failed=args.retry_failed, lock=False)
+                            retry_failed=args.retry_failed, lock=False,
+                            run_timeout_s=args.run_timeout or default_run_timeout_s(
+                                scenario.horizon, scenario.num_agents))
     except ExecutorLost as error:
         with ResultsStore(store_path, readonly=True) as store:
             stored = len(store.finished_keys(scenario.hash))

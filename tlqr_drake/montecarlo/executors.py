@@ -28,6 +28,8 @@ from typing import Callable, Iterator
 START_METHODS = ("spawn", "forkserver", "fork")
 #: Exit status of a worker that noticed its parent is gone.
 ORPHAN_EXIT_STATUS = 70
+#: How long a pool's shutdown waits for each idle worker before killing it.
+SHUTDOWN_GRACE_S = 10.0
 
 
 class SchedulerUnreachable(ConnectionError):
@@ -137,8 +139,23 @@ class RestartingProcessPool(concurrent.futures.Executor):
         run killed it (the sweep finds out by retrying suspects alone)."""
         return not isinstance(future_error(future), concurrent.futures.process.BrokenProcessPool)
 
+    def stop_workers(self) -> None:
+        """SIGKILL the current pool's workers (a run past --run-timeout, a worker
+        stopped with SIGSTOP, which SIGKILL still ends); their futures then fail
+        with BrokenProcessPool and ``recover`` replaces the pool."""
+        with self._lock:
+            for process in list((self._pool._processes or {}).values()):
+                process.kill()
+
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+        """Shut down; a worker that does not exit (stopped, hung) is killed, not waited on."""
+        processes = list((self._pool._processes or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=cancel_futures)
+        for process in processes:
+            process.join(timeout=SHUTDOWN_GRACE_S if wait else 0)
+            if process.is_alive():
+                process.kill()
+                process.join()
 
 
 class InlineExecutor(concurrent.futures.Executor):

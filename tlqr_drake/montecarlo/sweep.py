@@ -44,6 +44,8 @@ RESULTS_FILE = "results.sqlite"
 SHARED_LOSSES = 2
 #: Losses of a run while it ran alone, before it is stored failed.
 SOLO_LOSSES = 2
+#: Tries of a run that ran past ``--run-timeout``, before it is stored failed.
+TIMEOUT_TRIES = 2
 
 
 class ExecutorLost(RuntimeError):
@@ -200,6 +202,7 @@ def run_sweep(
     retry_failed: bool = False,
     lock: bool = True,
     task: Callable[[ScenarioSource, RunSpec], RunRecord] = run_task,
+    run_timeout_s: float | None = None,
 ) -> SweepOutcome:
     """Run every run of ``request`` not yet in the store, storing each as it ends.
 
@@ -218,6 +221,10 @@ def run_sweep(
         lock: take the store's lock (False: the caller holds it).
         task: what a worker runs for one run, a picklable top-level function
             (the fault-injection tests wrap ``run_task`` with one that dies).
+        run_timeout_s: a run still in flight this long after it was submitted is
+            killed with the workers (executors that can stop them: local
+            pools), tried once more, then stored failed with the cause; None:
+            no limit.
 
     Raises:
         ExecutorLost: the executor failed for good (finished runs are stored).
@@ -250,7 +257,8 @@ def run_sweep(
                 if record.status != "ok":
                     bar.set_postfix(not_ok=outcome.completed - outcome.statuses["ok"])
 
-            _Dispatcher(executor, task, source, pending, store_record, outcome).run()
+            _Dispatcher(executor, task, source, pending, store_record, outcome,
+                        run_timeout_s).run()
     outcome.wall_time_s = time.perf_counter() - start
     return outcome
 
@@ -260,11 +268,16 @@ class _Dispatcher:
 
     Bounding the runs in flight to the executor's capacity means a broken
     pool only loses runs that were actually running, not the whole queue.
+
+    A run in flight longer than ``run_timeout_s`` (a hung solver, a worker
+    stopped with SIGSTOP) is stopped with the pool's workers
+    (``executor.stop_workers``). It is charged a timeout; the other runs
+    stopped with it are not charged anything and go back to the queue.
     """
 
     def __init__(self, executor: concurrent.futures.Executor, task: Callable,
                  source: ScenarioSource, pending: Sequence[RunSpec], store_record,
-                 outcome: SweepOutcome) -> None:
+                 outcome: SweepOutcome, run_timeout_s: float | None = None) -> None:
         self._executor = executor
         self._task = task
         self._source = source
@@ -277,12 +290,22 @@ class _Dispatcher:
         self._solo_losses: collections.Counter = collections.Counter()
         self._in_flight: dict[concurrent.futures.Future, tuple[RunSpec, bool]] = {}
         self._completed = 0
+        stoppable = getattr(executor, "stop_workers", None) is not None
+        self._timeout = run_timeout_s if stoppable else None
+        self._submitted: dict[concurrent.futures.Future, float] = {}
+        self._timeouts: collections.Counter = collections.Counter()
+        self._overdue: set[concurrent.futures.Future] = set()
+        self._stopped_by_us: set[concurrent.futures.Future] = set()
 
     def run(self) -> None:
         try:
             while self._fill():
                 done, _ = concurrent.futures.wait(
-                    self._in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
+                    self._in_flight, timeout=self._until_deadline(),
+                    return_when=concurrent.futures.FIRST_COMPLETED)
+                if not done:
+                    self._stop_overdue()
+                    continue
                 # Results first: a loss that stops the sweep must not discard them.
                 for future in sorted(done, key=lambda f: future_error(f) is not None):
                     spec, alone = self._in_flight.pop(future)
@@ -303,13 +326,36 @@ class _Dispatcher:
         return bool(self._in_flight)
 
     def _submit(self, spec: RunSpec, alone: bool) -> None:
-        self._in_flight[self._executor.submit(self._task, self._source, spec)] = (spec, alone)
+        future = self._executor.submit(self._task, self._source, spec)
+        self._in_flight[future] = (spec, alone)
+        self._submitted[future] = time.monotonic()
+
+    def _until_deadline(self) -> float | None:
+        """Seconds until the first run in flight reaches its time limit (None: no limit)."""
+        if self._timeout is None or not self._in_flight:
+            return None
+        first = min(self._submitted[f] for f in self._in_flight)
+        return max(0.0, first + self._timeout - time.monotonic())
+
+    def _stop_overdue(self) -> None:
+        """Stop the workers when a run is past its time limit; charge that run only."""
+        now = time.monotonic()
+        overdue = {f for f in self._in_flight if now - self._submitted[f] >= self._timeout}
+        if not overdue:
+            return
+        self._overdue |= overdue
+        self._stopped_by_us |= set(self._in_flight)
+        self._executor.stop_workers()
 
     def _settle(self, future: concurrent.futures.Future, spec: RunSpec, alone: bool) -> None:
+        self._submitted.pop(future, None)
         error = future_error(future)
         if error is None:
             self._store(future.result())
             self._completed += 1
+            return
+        if future in self._stopped_by_us:
+            self._settle_stopped(future, spec)
             return
         cause = _describe(error)
         is_culprit = getattr(self._executor, "is_culprit", None)
@@ -337,6 +383,25 @@ class _Dispatcher:
             self._suspects.append(spec)
         else:
             self._queue.appendleft(spec)
+
+
+    def _settle_stopped(self, future: concurrent.futures.Future, spec: RunSpec) -> None:
+        """A run whose workers this sweep stopped: retried, or failed by its own timeout."""
+        self._stopped_by_us.discard(future)
+        recover = getattr(self._executor, "recover", None)
+        if recover is not None and not recover(future):
+            raise ExecutorLost("the executor was lost after stopping a run past "
+                               "--run-timeout")
+        if future in self._overdue:
+            self._overdue.discard(future)
+            self._timeouts[spec.key] += 1
+            if self._timeouts[spec.key] >= TIMEOUT_TRIES:
+                self._store(_failed(spec, f"timeout: still running {self._timeout:g} s after "
+                                          f"it started, on each of {TIMEOUT_TRIES} tries "
+                                          "(--run-timeout); its worker was killed"))
+                return
+        self._outcome.retried += 1
+        self._queue.appendleft(spec)
 
 
 def _failed(spec: RunSpec, error: str) -> RunRecord:
