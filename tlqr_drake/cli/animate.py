@@ -18,7 +18,7 @@ from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
-from tlqr_drake.montecarlo.store import StoreError, check_store
+from tlqr_drake.montecarlo.store import StoreError, check_integrity, check_store
 from tlqr_drake.montecarlo.sweep import RESULTS_FILE
 from tlqr_drake.plotting.animation import AnimatedRun, AnimationError, animation_html
 from tlqr_drake.plotting.animation_gif import save_animation_gif
@@ -124,6 +124,7 @@ def animate_command(args: argparse.Namespace) -> int:
             check_store(store_path)
             if not store_path.exists():
                 raise StoreError(f"{args.dir}: no {RESULTS_FILE} (run `tlqr-drake sweep` first)")
+            check_integrity(store_path)
             scenario, runs = load_stored_runs(store_path, algorithms, args.epsilon,
                                               args.run or 0, args.threshold,
                                               args.control_horizon)

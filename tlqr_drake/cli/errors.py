@@ -14,6 +14,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from tlqr_drake.montecarlo.store import StoreError
+
 #: Success.
 EXIT_OK = 0
 #: A file could not be read or written while the command ran.
@@ -48,6 +50,9 @@ def run_command(args: argparse.Namespace) -> int:
     except CommandError as error:
         print(error.line(), file=sys.stderr)
         return error.status
+    except StoreError as error:     # a damaged or edited store met while reading it
+        print(f"tlqr-drake {command}: error: {' '.join(str(error).split())}", file=sys.stderr)
+        return EXIT_INPUT
     except OSError as error:
         where = f"{error.filename}: " if error.filename else ""
         reason = error.strerror or " ".join(str(error).split())

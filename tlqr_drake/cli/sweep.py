@@ -34,7 +34,7 @@ from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
 from tlqr_drake.montecarlo.grid import MAX_SEED, parse_float_list, parse_int_list
 from tlqr_drake.montecarlo.store import (
-    ResultsStore, StoreBusy, StoreError, check_store, store_lock)
+    ResultsStore, StoreBusy, StoreError, check_integrity, check_store, store_lock)
 from tlqr_drake.montecarlo.sweep import (
     RESULTS_FILE, ExecutorLost, SweepRequest, check_resumable, run_sweep)
 from tlqr_drake.plotting.figures import write_figures
@@ -133,6 +133,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="a line for the results page's top, e.g. 'Partial: 10 runs'")
     report.add_argument("--force", action="store_true", help=FORCE_HELP)
     report.set_defaults(func=report_command)
+
+    checking = subparsers.add_parser(
+        "check-store", help="check a results store for damage (SQLite's integrity check)",
+        description="Run SQLite's full integrity check on DIR/results.sqlite and decode "
+                    "every stored field; print one line: ok, or what is damaged (exit 2).")
+    checking.add_argument("dir", type=Path, help="results folder")
+    checking.set_defaults(func=check_store_command)
 
     export = subparsers.add_parser("export", help="one row a run as CSV / Parquet")
     export.add_argument("dir", type=Path, help="results folder")
@@ -273,15 +280,35 @@ def _fail(command: str, message: str, status: int = EXIT_INPUT) -> CommandError:
     return CommandError(command, message, status)
 
 
-def _store_path(directory: Path, command: str) -> Path:
+def _store_path(directory: Path, command: str, quick: bool = True) -> Path:
+    """The folder's store, checked: ours, present, and undamaged (SQLite's quick
+    check, or the full integrity check)."""
     path = directory / RESULTS_FILE
     try:
         check_store(path)
+        if not path.exists():
+            raise StoreError(f"{directory}: no {RESULTS_FILE} (run `tlqr-drake sweep` first)")
+        check_integrity(path, quick=quick)
     except StoreError as error:
         raise _fail(command, str(error)) from None
-    if not path.exists():
-        raise _fail(command, f"{directory}: no {RESULTS_FILE} (run `tlqr-drake sweep` first)")
     return path
+
+
+def check_store_command(args: argparse.Namespace) -> int:
+    """SQLite's full integrity check, then every field the readers decode; one line."""
+    path = _store_path(args.dir, "check-store", quick=False)
+    try:
+        with ResultsStore(path, readonly=True) as store:
+            manifest = store.latest_manifest()
+            runs = store.runs()
+            for row in runs:
+                store.series(row["id"])
+        export.export_frame(path)
+    except StoreError as error:
+        raise _fail("check-store", str(error)) from None
+    print(f"{path}: ok ({len(runs)} run(s); latest sweep of {manifest['scenario_name']!r}; "
+          "SQLite integrity_check passed, every field decodes)")
+    return 0
 
 
 def sweep_command(args: argparse.Namespace) -> int:
@@ -317,6 +344,8 @@ def sweep_command(args: argparse.Namespace) -> int:
                      request.control_horizons or [scenario.control_horizon], limits, workers)
     try:
         check_store(store_path)
+        if store_path.exists():
+            check_integrity(store_path)
         check_resumable(scenario, request, store_path)
         total = len(request.grid(scenario))
     except StoreError as error:

@@ -164,6 +164,34 @@ def check_store(path: Path) -> None:
         connection.close()
 
 
+def integrity_problems(path: Path, *, quick: bool = True) -> list[str]:
+    """What SQLite's quick_check (or full integrity_check) finds wrong; [] if nothing.
+
+    The quick check reads every page of the b-trees (not the index contents),
+    so damage anywhere in the file, not only the first page's header, is found.
+    """
+    connection = connect_readonly(Path(path))
+    try:
+        pragma = "quick_check" if quick else "integrity_check"
+        rows = [row[0] for row in connection.execute(f"PRAGMA {pragma}(20)")]
+    except sqlite3.DatabaseError as error:
+        return [str(error)]
+    finally:
+        connection.close()
+    return [] if rows == ["ok"] else rows
+
+
+def check_integrity(path: Path, *, quick: bool = True) -> None:
+    """StoreError naming the damage unless SQLite's check passes."""
+    problems = integrity_problems(path, quick=quick)
+    if problems:
+        shown = "; ".join(problems[:3]) + (f"; ... {len(problems) - 3} more"
+                                           if len(problems) > 3 else "")
+        raise StoreError(f"{path} is damaged (SQLite {'quick_check' if quick else 'integrity_check'}: "
+                         f"{shown}); refusing to read it (`tlqr-drake check-store "
+                         f"{Path(path).parent}` for the full check)")
+
+
 def connect_readonly(path: Path) -> sqlite3.Connection:
     """Open without writing anything beside the file.
 
