@@ -88,8 +88,8 @@ def test_store_creation_killed_at_every_step_leaves_no_store_or_a_whole_one(tmp_
             check_store(path)          # a whole store, or none at all
         with ResultsStore(path) as store:   # and the next sweep can use it
             assert store.runs() == []
-        assert sorted(p.name for p in path.parent.iterdir()
-                      if not p.name.startswith(".")) == ["results.sqlite"]
+        # dotfiles included: the next open removes the killed creator's temporary files
+        assert sorted(p.name for p in path.parent.iterdir()) == ["results.sqlite"]
 
 
 def test_a_corrupted_store_is_named_corrupted_and_left_untouched(tmp_path, car, capsys):

@@ -248,6 +248,8 @@ class ResultsStore:
             fresh = not self.path.exists()
             if fresh:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
+            _remove_stray_temporaries(self.path)
+            if fresh:
                 _create(self.path)
             self._db = sqlite3.connect(self.path)
             self._db.execute("PRAGMA synchronous=NORMAL")
@@ -456,6 +458,21 @@ class ResultsStore:
     def iter_series(self, run_ids: Sequence[int]) -> Iterator[tuple[int, dict[str, Any]]]:
         for run_id in run_ids:
             yield run_id, self.series(run_id)
+
+
+def _remove_stray_temporaries(path: Path) -> None:
+    """Delete what a creation killed half-way left (``.results.sqlite.PID.tmp``, its
+    journal files) when process PID is gone; a live creator's file is left alone."""
+    for stray in path.parent.glob(f".{path.name}.*.tmp*"):
+        pid = stray.name[len(path.name) + 2:].split(".", 1)[0]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            stray.unlink(missing_ok=True)
+        except PermissionError:
+            pass   # another user's live process
 
 
 def _create(path: Path) -> None:
