@@ -219,4 +219,35 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("export over a file that is not an export", lambda d: [
         "export", str(_store(d).parent), "--csv", _file(d, "notes.csv", "my notes\n")], 2,
         "exists and was not written by tlqr-drake; remove it or pass --force"),
+    # issue 19: outputs, stores, YAML shapes, small items
+    BadInput("animate --out onto the store", lambda d: [
+        "animate", str(_store(d).parent), "--epsilon", "0.2", "--run", "0", "--out",
+        str(d / "out" / "results.sqlite")], 2, "is a results store (or one of its files)"),
+    BadInput("animate --out with a figure suffix", lambda d: [
+        "animate", "--out", str(d / "x.png")], 2,
+        "expected a file ending in .html, .htm (got '.png')"),
+    BadInput("animate --gif with a page suffix", lambda d: [
+        "animate", "--gif", str(d / "x.html")], 2, "expected a file ending in .gif"),
+    BadInput("animate without --out or --gif", lambda d: ["animate"], 2,
+             "give --out FILE.html and/or --gif FILE.gif"),
+    BadInput("report --markdown over a file tlqr-drake did not write", lambda d: [
+        "report", str(_store(d).parent), "--markdown", _file(d, "page.md", "mine\n")], 2,
+        "page.md: exists and was not written by tlqr-drake; remove it or pass --force"),
+    BadInput("report --markdown into a place that cannot be written", lambda d: [
+        "report", str(_store(d).parent), "--markdown", "/proc/page.md"], 2,
+        "--markdown /proc/page.md: /proc is not writable"),
+    BadInput("a solvers section that is not a mapping", lambda d: _sweep(
+        d, scenario=_text(d, CAR.text + "solvers: {replan: 7}\n")), 2,
+        "solvers.replan: expected a mapping (solver, options), got '7'"),
+    BadInput("a key given twice", lambda d: _sweep(d, scenario=_car(
+        d, "dt: 0.1\n", "dt: 0.1\ndt: 0.2\n")), 2, "duplicate key 'dt' at line"),
+    BadInput("a word where dt's number goes", lambda d: _sweep(d, scenario=_car(
+        d, "dt: 0.1", "dt: fast")), 2, "dt: expected a number, got 'fast'"),
+    BadInput("an epsilon below the key resolution", lambda d: _sweep(d, "--epsilons", "1e-7"),
+             2, "--epsilons: 1e-07 is finer than the grid's resolution 1e-06"),
+    BadInput("an empty --out", lambda d: [*SWEEP, "--scenario", "car", "--out", ""], 2,
+             "argument --out: an empty folder name"),
+    BadInput("a scheduler address of an unsupported scheme", lambda d: _sweep(
+        d, "--scheduler", "inproc://x"), 2, "--scheduler inproc://x: scheme 'inproc' is not "
+                                             "supported"),
 )

@@ -71,7 +71,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                             "0.05,0.4,1 (default 0:1:0.1)")
     sweep.add_argument("--runs", type=_option_type(_positive_int, "--runs"), default=100,
                        help="Monte Carlo runs per algorithm and epsilon (default 100)")
-    sweep.add_argument("--out", type=Path, required=True, help="results folder")
+    sweep.add_argument("--out", type=_option_type(_folder, "--out"), required=True,
+                       help="results folder")
     sweep.add_argument("--algorithms", type=_option_type(_algorithms, "--algorithms"),
                        default=",".join(DEFAULT_ALGORITHMS),
                        help="comma-separated (default tlqr,tlqr2,mpc,mpc-sh)")
@@ -221,6 +222,14 @@ def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
             message = str(error).removeprefix(f"{option}: ")
             shown = option + ("/--horizons" if name == "control_horizons" else "")
             args.parser.error(f"argument {shown}: {message}")
+
+
+def _folder(text: str, option: str) -> Path:
+    """A folder name; '' is refused (it would mean the current folder)."""
+    if not text.strip():
+        raise ValueError("an empty folder name (it would mean the current folder); "
+                         "give a folder")
+    return Path(text)
 
 
 def _positive_seconds(text: str, option: str) -> float:

@@ -199,6 +199,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         _yaml(yaml_checks.check_structure, self.text, self.name)
+        _yaml(lambda text: yaml_checks.check_schema(text, ScenarioSpec), self.text, self.name)
         try:
             # A map the text gives replaces the default map (solver options
             # included), so what the text says is all there is.

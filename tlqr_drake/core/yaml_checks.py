@@ -8,6 +8,9 @@ it. Errors are one line naming the line and column.
 
 from __future__ import annotations
 
+import dataclasses
+import typing
+
 import yaml
 
 
@@ -81,4 +84,70 @@ def check_structure(text: str) -> None:
         if isinstance(node, yaml.SequenceNode):
             stack.extend(node.value)
         elif isinstance(node, yaml.MappingNode):
+            _refuse_duplicate_keys(node)
             stack.extend(item for pair in node.value for item in pair)
+
+
+def _refuse_duplicate_keys(node: yaml.MappingNode) -> None:
+    """A key given twice in one mapping (YAML keeps the last, silently) is refused."""
+    first: dict[str, int] = {}
+    for key, _ in node.value:
+        if not isinstance(key, yaml.ScalarNode) or key.value == "<<":
+            continue
+        line = key.start_mark.line + 1
+        if key.value in first:
+            raise YamlProblem(f"duplicate key {key.value!r} at line {line} (first given at "
+                              f"line {first[key.value]}); give each key once")
+        first[key.value] = line
+
+
+_NUMBER_TAGS = {int: ("tag:yaml.org,2002:int",),
+                float: ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")}
+
+
+def check_schema(text: str, schema: type) -> None:
+    """Sections that must be mappings are mappings, and numbers are numbers, naming the
+    field (``solvers.replan: expected a mapping``, ``dt: expected a number``).
+
+    ``schema`` is the dataclass of the top level; fields it does not know, and
+    values of other types (lists, matrices), are left to the typed loader.
+    """
+    root = compose(text)
+    if isinstance(root, yaml.MappingNode):
+        _check_mapping(root, schema, "")
+
+
+def _check_mapping(node: yaml.MappingNode, schema: type, prefix: str) -> None:
+    hints = typing.get_type_hints(schema)
+    for key, value in node.value:
+        kind = hints.get(getattr(key, "value", None))
+        if kind is None:
+            continue
+        where = f"{prefix}{key.value}"
+        if dataclasses.is_dataclass(kind):
+            if not isinstance(value, yaml.MappingNode):
+                fields = ", ".join(f.name for f in dataclasses.fields(kind))
+                raise YamlProblem(f"{where}: expected a mapping ({fields}), got "
+                                  f"{_shown(value)}")
+            _check_mapping(value, kind, where + ".")
+        elif kind in _NUMBER_TAGS and not _is_number(value, kind):
+            what = "an integer" if kind is int else "a number"
+            raise YamlProblem(f"{where}: expected {what}, got {_shown(value)}")
+
+
+def _is_number(node: yaml.Node, kind: type) -> bool:
+    if not isinstance(node, yaml.ScalarNode):
+        return False
+    if node.tag in _NUMBER_TAGS[kind]:
+        return True
+    try:   # e.g. 1e-1, which YAML 1.1 calls a string and the typed loader reads
+        kind(node.value)
+    except ValueError:
+        return False
+    return node.style is None
+
+
+def _shown(node: yaml.Node) -> str:
+    if isinstance(node, yaml.ScalarNode):
+        return repr(node.value)
+    return f"a YAML {node.id}"

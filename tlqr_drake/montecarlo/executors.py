@@ -47,6 +47,12 @@ def check_scheduler_address(address: str) -> None:
         SchedulerUnreachable: naming the address and the expected form.
     """
     scheme, _, rest = address.rpartition("://")
+    if scheme and scheme not in _HOST_PORT_SCHEMES:
+        # inproc:// and ucx:// would fail inside Client(), whose __del__ then prints
+        # a traceback after our one line.
+        raise SchedulerUnreachable(
+            f"--scheduler {address}: scheme {scheme!r} is not supported; expected "
+            f"{' or '.join(s + '://HOST:PORT' for s in _HOST_PORT_SCHEMES)}")
     host, _, port = rest.rpartition(":")
     if (scheme or "tcp") in _HOST_PORT_SCHEMES and not (
             host and port.isdigit() and 0 < int(port) < 65536):

@@ -217,6 +217,10 @@ def parse_float_list(text: str, *, option: str, minimum: float = 0.0,
             raise ValueError(f"{option}: {value:g} is below the minimum {minimum:g}")
         if value > maximum:
             raise ValueError(f"{option}: {value:g} is above the maximum {maximum:g}")
+        scaled = value * KEY_SCALE     # a value the key would round (1e-7 to 0) is refused
+        if abs(scaled - round(scaled)) > max(1e-6, abs(scaled) * 1e-12):
+            raise ValueError(f"{option}: {value:.12g} is finer than the grid's resolution "
+                             f"{1 / KEY_SCALE:g}")
     values = [canonical(v) for v in values]
     if len(set(values)) != len(values):
         raise ValueError(f"{option}: repeated value in {text!r}")
