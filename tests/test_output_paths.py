@@ -169,3 +169,14 @@ def test_simulate_and_export_follow_the_same_rule(store_dir, tmp_path, capsys, m
     assert _refused(capsys, ["export", str(store_dir), "--csv", str(tmp_path / "x.txt")]) \
         .endswith("expected a file ending in .csv (got '.txt')")
     assert _sha(store) == before and mine.read_bytes() == b"not from tlqr-drake"
+
+
+def test_a_full_disk_is_one_line_naming_the_file(car, tmp_path, capsys):
+    """Item 15: 'No space left on device' without the file. /dev/full is a real
+    ENOSPC from the kernel on every write."""
+    run_sweep(car, SweepRequest(["tlqr"], [0.2], 1), tmp_path / "results.sqlite",
+              InlineExecutor(), progress=False)
+    (tmp_path / "report.md").symlink_to("/dev/full")
+    assert main(["report", str(tmp_path), "--force"]) == 1
+    assert capsys.readouterr().err == (
+        f"tlqr-drake report: error: {tmp_path / 'report.md'}: No space left on device\n")

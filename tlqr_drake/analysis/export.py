@@ -12,6 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from tlqr_drake.analysis.sweep_data import read_runs
+from tlqr_drake.core.file_errors import naming
 
 BASE_COLUMNS = (
     "algorithm", "epsilon", "run", "seed", "J", "Jbar", "cost_ratio", "replans",
@@ -38,7 +39,8 @@ def write_table(path: Path | str, kind: str, frame: pd.DataFrame) -> None:
     path = Path(path)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        (write_csv if kind == "csv" else write_parquet)(temporary, frame)
+        with naming(path):
+            (write_csv if kind == "csv" else write_parquet)(temporary, frame)
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)

@@ -15,6 +15,7 @@ from pathlib import Path
 from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
@@ -45,7 +46,9 @@ def write_outputs(scenario: Scenario, runs: Sequence[AnimatedRun], title: str,
     written = []
     if html_path is not None:
         html_path.parent.mkdir(parents=True, exist_ok=True)
-        html_path.write_text(animation_html(scenario, runs, title), encoding="utf-8")
+        page = animation_html(scenario, runs, title)
+        with naming(html_path):
+            html_path.write_text(page, encoding="utf-8")
         written.append(html_path)
     if gif_path is not None:
         gif_path.parent.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,7 @@ from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
+from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.plotting.frontier import frontier_figure
@@ -335,7 +336,8 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 
     def save(figure: Figure, name: str) -> None:
         path = out_dir / name
-        figure.savefig(path, dpi=120)
+        with naming(path):
+            figure.savefig(path, dpi=120)
         written.append(path)
 
     with ResultsStore(store_path, readonly=True) as store:
