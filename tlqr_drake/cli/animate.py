@@ -16,10 +16,11 @@ from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
-from tlqr_drake.montecarlo.store import StoreError, check_store
+from tlqr_drake.montecarlo.store import StoreError, check_integrity, check_store
 from tlqr_drake.montecarlo.sweep import RESULTS_FILE
 from tlqr_drake.plotting.animation import AnimatedRun, AnimationError, animation_html
 from tlqr_drake.plotting.animation_gif import save_animation_gif
@@ -39,7 +40,9 @@ def write_outputs(scenario: Scenario, runs: Sequence[AnimatedRun], title: str,
     written = []
     if html_path is not None:
         html_path.parent.mkdir(parents=True, exist_ok=True)
-        html_path.write_text(animation_html(scenario, runs, title), encoding="utf-8")
+        page = animation_html(scenario, runs, title)
+        with naming(html_path):
+            html_path.write_text(page, encoding="utf-8")
         written.append(html_path)
     if gif_path is not None:
         gif_path.parent.mkdir(parents=True, exist_ok=True)
@@ -77,6 +80,7 @@ def animate_command(args: argparse.Namespace) -> int:
             check_store(store_path)
             if not store_path.exists():
                 raise StoreError(f"{args.dir}: no {RESULTS_FILE} (run `tlqr-drake sweep` first)")
+            check_integrity(store_path)
             scenario, runs = load_stored_runs(store_path, algorithms, args.epsilon,
                                               args.run or 0, args.threshold,
                                               args.control_horizon)

@@ -23,6 +23,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plot": ("tlqr_drake.cli.sweep", "write the figures of a results folder"),
     "report": ("tlqr_drake.cli.sweep",
                "one Markdown page with the summary table, claims and figures"),
+    "check-store": ("tlqr_drake.cli.sweep",
+                    "check a results store for damage (SQLite's integrity check)"),
     "export": ("tlqr_drake.cli.sweep", "one row a run as CSV / Parquet"),
     "animate": ("tlqr_drake.cli.animate",
                 "a Meshcat page (HTML) or GIF of one run, simulated or stored"),

@@ -122,6 +122,14 @@ def _names(lookup: Callable[[str], Any], what: str) -> Callable[[str], list[str]
     return parse
 
 
+def _folder(text: str) -> Path:
+    """A folder name; '' is refused (it would mean the current folder)."""
+    if not text.strip():
+        raise ValueError("an empty folder name (it would mean the current folder); "
+                         "give a folder")
+    return Path(text)
+
+
 def _limit(text: str) -> str:
     SizeLimits().raised(text)
     return text
@@ -146,6 +154,7 @@ trigger_rule = value_type(lambda text: get_trigger_rule(text).name, "trigger_rul
 trigger_list = value_type(_names(get_trigger_rule, "trigger"), "trigger_list")
 epsilon_list = value_type(parse_epsilons, "epsilon_list", prefix="--epsilons: ")
 limit = value_type(_limit, "limit")
+folder = value_type(_folder, "folder")
 
 
 # ----------------------------------------------------------------------------

@@ -10,6 +10,7 @@ from tlqr_drake.cli import animate as animate_command
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
+from tlqr_drake.cli.sweep import check_run_memory
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import predict, tracking_algorithm
@@ -54,12 +55,15 @@ def simulate_command(args: argparse.Namespace) -> int:
     try:
         check_target("simulate", "--animate", args.animate, animate_command.HTML_SUFFIXES,
                      force=args.force)
-        scenario = with_solvers(load_scenario(args.scenario, limits=options.limits_of(args)),
+        limits = options.limits_of(args)
+        scenario = with_solvers(load_scenario(args.scenario, limits=limits),
                                 args.initial_solver, args.replan_solver)
         figure = options.figure_path(
             "simulate", args.plot, f"{scenario.name}-{args.algorithm}-"
                                    f"eps{args.epsilon:g}-seed{args.seed}.png",
             DEFAULT_FIGURE_FOLDER, args.force)
+        check_run_memory("simulate", scenario, [args.algorithm],
+                         [args.control_horizon or scenario.control_horizon], limits)
         if args.tube:
             tracking_algorithm(args.algorithm)
         result = simulate(scenario, args.algorithm, args.epsilon, args.seed,

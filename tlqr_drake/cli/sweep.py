@@ -28,13 +28,14 @@ from tlqr_drake.cli.output_paths import (
     check_folder_targets, check_target, record_written)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS
 from tlqr_drake.core.scenario import load_scenario, with_solvers
-from tlqr_drake.core.size_limits import SizeLimits
+from tlqr_drake.core.size_limits import (
+    LimitExceeded, SizeLimits, check_memory, default_run_timeout_s)
 from tlqr_drake.core.triggers import TRIGGER_SCOPES
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
 from tlqr_drake.montecarlo.grid import parse_float_list, parse_int_list
 from tlqr_drake.montecarlo.store import (
-    ResultsStore, StoreBusy, StoreError, check_store, store_lock)
+    ResultsStore, StoreBusy, StoreError, check_integrity, check_store, store_lock)
 from tlqr_drake.montecarlo.sweep import (
     RESULTS_FILE, ExecutorLost, SweepRequest, check_resumable, run_sweep)
 from tlqr_drake.plotting.figures import write_figures
@@ -47,9 +48,9 @@ EXPORT_SUFFIXES = {"csv": (".csv",), "parquet": (".parquet", ".pq")}
 
 
 def configure(command: str, parser: argparse.ArgumentParser) -> None:
-    """The options of ``sweep``, ``plot``, ``report`` or ``export``."""
+    """The options of ``sweep``, ``plot``, ``report``, ``check-store`` or ``export``."""
     {"sweep": _configure_sweep, "plot": _configure_plot, "report": _configure_report,
-     "export": _configure_export}[command](parser)
+     "check-store": _configure_check_store, "export": _configure_export}[command](parser)
 
 
 def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
@@ -62,7 +63,7 @@ def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
                             "0.05,0.4,1")
     sweep.add_argument("--runs", type=options.positive_int, default=100,
                        help="Monte Carlo runs per algorithm and epsilon")
-    sweep.add_argument("--out", type=Path, required=True, help="results folder")
+    sweep.add_argument("--out", type=options.folder, required=True, help="results folder")
     sweep.add_argument("--algorithms", type=options.algorithm_list,
                        default=",".join(DEFAULT_ALGORITHMS), help="comma-separated")
     sweep.add_argument("--workers", type=options.non_negative_int, default=None,
@@ -87,6 +88,11 @@ def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
                        default=None, help="H_c values for a study, e.g. 3,7,35 "
                                           "(--horizons is the old name)")
     options.add_limit_option(sweep)
+    sweep.add_argument("--run-timeout", type=options.positive_seconds, default=None,
+                       metavar="SECONDS",
+                       help="a run still going after this long is killed with its worker, "
+                            "tried once more, then stored failed (local workers; default "
+                            "120 s + 2 s per step and agent)")
     sweep.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed (default: skip them)")
     sweep.add_argument("--start-method", choices=START_METHODS, default="spawn",
@@ -122,6 +128,14 @@ def _configure_report(report: argparse.ArgumentParser) -> None:
     report.set_defaults(func=report_command)
 
 
+def _configure_check_store(checking: argparse.ArgumentParser) -> None:
+    checking.description = ("Run SQLite's full integrity check on DIR/results.sqlite and "
+                            "decode every stored field; print one line: ok, or what is "
+                            "damaged (exit 2).")
+    checking.add_argument("dir", type=Path, help="results folder")
+    checking.set_defaults(func=check_store_command)
+
+
 def _configure_export(export_parser: argparse.ArgumentParser) -> None:
     export_parser.description = ("Write one row a run (its grid cell, seed, status and "
                                  "metrics) to a CSV and/or Parquet file.")
@@ -131,6 +145,17 @@ def _configure_export(export_parser: argparse.ArgumentParser) -> None:
                                help="Parquet file to write (needs pyarrow)")
     options.add_force_option(export_parser)
     export_parser.set_defaults(func=export_command)
+
+
+def check_run_memory(command: str, scenario, algorithms, control_horizons,
+                     limits: SizeLimits, workers: int = 1) -> None:
+    """CommandError (status 2) when the runs' estimated memory is above ``limits``."""
+    model = scenario.model
+    try:
+        check_memory(limits, algorithms, scenario.horizon, control_horizons,
+                     model.num_states, model.num_inputs, scenario.num_agents, workers)
+    except LimitExceeded as error:
+        raise _fail(command, f"--scenario {scenario.name}: {error}") from None
 
 
 def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
@@ -161,15 +186,35 @@ def _fail(command: str, message: str, status: int = EXIT_INPUT) -> CommandError:
     return CommandError(command, message, status)
 
 
-def _store_path(directory: Path, command: str) -> Path:
+def _store_path(directory: Path, command: str, quick: bool = True) -> Path:
+    """The folder's store, checked: ours, present, and undamaged (SQLite's quick
+    check, or the full integrity check)."""
     path = directory / RESULTS_FILE
     try:
         check_store(path)
+        if not path.exists():
+            raise StoreError(f"{directory}: no {RESULTS_FILE} (run `tlqr-drake sweep` first)")
+        check_integrity(path, quick=quick)
     except StoreError as error:
         raise _fail(command, str(error)) from None
-    if not path.exists():
-        raise _fail(command, f"{directory}: no {RESULTS_FILE} (run `tlqr-drake sweep` first)")
     return path
+
+
+def check_store_command(args: argparse.Namespace) -> int:
+    """SQLite's full integrity check, then every field the readers decode; one line."""
+    path = _store_path(args.dir, "check-store", quick=False)
+    try:
+        with ResultsStore(path, readonly=True) as store:
+            manifest = store.latest_manifest()
+            runs = store.runs()
+            for row in runs:
+                store.series(row["id"])
+        export.export_frame(path)
+    except StoreError as error:
+        raise _fail("check-store", str(error)) from None
+    print(f"{path}: ok ({len(runs)} run(s); latest sweep of {manifest['scenario_name']!r}; "
+          "SQLite integrity_check passed, every field decodes)")
+    return 0
 
 
 def sweep_command(args: argparse.Namespace) -> int:
@@ -200,8 +245,13 @@ def sweep_command(args: argparse.Namespace) -> int:
         request.check(scenario)
     except ValueError as error:
         raise _fail("sweep", f"--triggers/--thresholds/--trigger-scope: {error}") from None
+    workers = 1 if args.scheduler or args.workers == 0 else args.workers or default_workers()
+    check_run_memory("sweep", scenario, request.algorithms,
+                     request.control_horizons or [scenario.control_horizon], limits, workers)
     try:
         check_store(store_path)
+        if store_path.exists():
+            check_integrity(store_path)
         check_resumable(scenario, request, store_path)
         total = len(request.grid(scenario))
     except StoreError as error:
@@ -230,7 +280,9 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         print(f"{scenario.name}: {total} runs on {what}", file=sys.stderr)
         outcome = run_sweep(scenario, request, store_path, executor, command=command,
                             executor_description=what, progress=not args.no_progress,
-                            retry_failed=args.retry_failed, lock=False)
+                            retry_failed=args.retry_failed, lock=False,
+                            run_timeout_s=args.run_timeout or default_run_timeout_s(
+                                scenario.horizon, scenario.num_agents))
     except ExecutorLost as error:
         with ResultsStore(store_path, readonly=True) as store:
             stored = len(store.finished_keys(scenario.hash))

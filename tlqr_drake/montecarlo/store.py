@@ -164,6 +164,34 @@ def check_store(path: Path) -> None:
         connection.close()
 
 
+def integrity_problems(path: Path, *, quick: bool = True) -> list[str]:
+    """What SQLite's quick_check (or full integrity_check) finds wrong; [] if nothing.
+
+    The quick check reads every page of the b-trees (not the index contents),
+    so damage anywhere in the file, not only the first page's header, is found.
+    """
+    connection = connect_readonly(Path(path))
+    try:
+        pragma = "quick_check" if quick else "integrity_check"
+        rows = [row[0] for row in connection.execute(f"PRAGMA {pragma}(20)")]
+    except sqlite3.DatabaseError as error:
+        return [str(error)]
+    finally:
+        connection.close()
+    return [] if rows == ["ok"] else rows
+
+
+def check_integrity(path: Path, *, quick: bool = True) -> None:
+    """StoreError naming the damage unless SQLite's check passes."""
+    problems = integrity_problems(path, quick=quick)
+    if problems:
+        shown = "; ".join(problems[:3]) + (f"; ... {len(problems) - 3} more"
+                                           if len(problems) > 3 else "")
+        raise StoreError(f"{path} is damaged (SQLite {'quick_check' if quick else 'integrity_check'}: "
+                         f"{shown}); refusing to read it (`tlqr-drake check-store "
+                         f"{Path(path).parent}` for the full check)")
+
+
 def connect_readonly(path: Path) -> sqlite3.Connection:
     """Open without writing anything beside the file.
 
@@ -220,6 +248,8 @@ class ResultsStore:
             fresh = not self.path.exists()
             if fresh:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
+            _remove_stray_temporaries(self.path)
+            if fresh:
                 _create(self.path)
             self._db = sqlite3.connect(self.path)
             self._db.execute("PRAGMA synchronous=NORMAL")
@@ -424,6 +454,21 @@ class ResultsStore:
         present = row.keys()  # a read-only older store may lack the later columns
         return {c: self._decoded(f"series.{c} (run id {run_id})", row[c], object)
                 if c in present and row[c] is not None else None for c in SERIES_COLUMNS}
+
+
+def _remove_stray_temporaries(path: Path) -> None:
+    """Delete what a creation killed half-way left (``.results.sqlite.PID.tmp``, its
+    journal files) when process PID is gone; a live creator's file is left alone."""
+    for stray in path.parent.glob(f".{path.name}.*.tmp*"):
+        pid = stray.name[len(path.name) + 2:].split(".", 1)[0]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            stray.unlink(missing_ok=True)
+        except PermissionError:
+            pass   # another user's live process
 
 
 def _create(path: Path) -> None:
