@@ -58,3 +58,8 @@ def stop_always(source, spec):
     if _is_victim(spec):
         os.kill(os.getpid(), signal.SIGSTOP)
     return run_task(source, spec)
+
+
+def die_on_every_run(source, spec):
+    """Every worker is SIGKILLed by every run: a broken installation, not a bad run."""
+    os.kill(os.getpid(), signal.SIGKILL)

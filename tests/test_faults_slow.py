@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow
 GRID = ["--scenario", "car", "--algorithms", "tlqr,tlqr2", "--epsilons", "0.3,0.6",
         "--runs", "5", "--no-figures", "--no-progress"]
 TOTAL = 2 * 2 * 5
-SWEEP = [sys.executable, "-m", "tlqr_drake.cli.sweep", "sweep", *GRID]
+SWEEP = [sys.executable, "-m", "tlqr_drake.cli", "sweep", *GRID]
 
 
 def _start(out, *extra):
@@ -72,24 +72,72 @@ def test_workers_exit_when_the_parent_is_sigkilled(tmp_path):
         kill(-process.pid, signal.SIGKILL)
 
 
-def test_the_parent_sigkilled_at_random_points_then_resumed_keeps_every_run_once(tmp_path):
+@pytest.fixture(scope="module")
+def uninterrupted():
+    """The grid's numbers from one in-process sweep with no fault (the oracle)."""
+    from tlqr_drake.core.scenario import load_scenario
+    from tlqr_drake.montecarlo.executors import InlineExecutor
+    from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "results.sqlite"
+        run_sweep(load_scenario("car"), SweepRequest(["tlqr", "tlqr2"], [0.3, 0.6], 5), path,
+                  InlineExecutor(), progress=False)
+        return {r[:3]: r[3:5] for r in stored_runs(path)}
+
+
+def _started(process):
+    """Wait for the parent's first line (its imports are done, the pool starts)."""
+    line = process.stderr.readline()
+    assert " runs on process pool" in line, line
+
+
+def test_the_parent_sigkilled_at_random_points_then_resumed_keeps_every_run_once(
+        tmp_path, uninterrupted):
+    """Item 17: kills land after Drake imported (at the pool's start, while workers
+    import, and around commits), and the resumed store has the uninterrupted numbers."""
     out = tmp_path / "out"
     rng = random.Random(9)
     finished = []
-    for delay in (0.0, 0.3, *(rng.uniform(1, 12) for _ in range(4))):
+    for extra_runs in (0, 0, 1, 2, 3):
         process = _start(out, "--workers", "2")
         try:
-            wait_for(lambda: process.poll() is not None, delay)
+            _started(process)
+            target = len(finished) + extra_runs
+            wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= target
+                     or process.poll() is not None, 300)
+            wait_for(lambda: process.poll() is not None, rng.uniform(0, 1.5))
         finally:
             kill(-process.pid, signal.SIGKILL)
-            process.wait()
+            err = process.communicate()[1]
+        assert "leaked semaphore" not in err, err
         rows = stored_runs(out / "results.sqlite")
         assert rows[:len(finished)] == finished       # finished runs are never touched
         finished = rows
+    assert 0 < len(finished) < TOTAL                  # kills landed mid-sweep
     status, err = _finish(_start(out, "--workers", "2"))
     assert status == 0, err
+    assert "leaked semaphore" not in err, err
     rows = _check_complete(out / "results.sqlite")
     assert rows[:len(finished)] == finished
+    assert {r[:3]: r[3:5] for r in rows} == uninterrupted
+
+
+def test_ctrl_c_while_the_workers_import_is_one_line(tmp_path):
+    """Item 13: every worker printed a KeyboardInterrupt traceback."""
+    process = _start(tmp_path / "out", "--workers", "2")
+    try:
+        _started(process)
+        wait_for(lambda: process.poll() is not None, 1.5)
+        os.killpg(process.pid, signal.SIGINT)       # what Ctrl-C sends: the whole group
+        status, err = _finish(process, timeout=120)
+    finally:
+        kill(-process.pid, signal.SIGKILL) if process.poll() is None else None
+    assert status == 130
+    assert err == (f"interrupted: finished runs are in {tmp_path / 'out' / 'results.sqlite'}; "
+                   "rerun the same command to resume\n")
 
 
 def _dask(*args):

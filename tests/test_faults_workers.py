@@ -12,7 +12,8 @@ import pytest
 import fault_tasks
 from tlqr_drake.montecarlo.executors import InlineExecutor, make_executor
 from tlqr_drake.montecarlo.store import ResultsStore
-from tlqr_drake.montecarlo.sweep import SOLO_LOSSES, TIMEOUT_TRIES, SweepRequest, run_sweep
+from tlqr_drake.montecarlo.sweep import (
+    HELD_LOSSES, TIMEOUT_TRIES, ExecutorLost, SweepRequest, run_sweep)
 
 GRID = SweepRequest(algorithms=["tlqr", "tlqr2"], epsilons=[0.4], runs=3, base_seed=11)
 NUMBERS = ("seed", "status", "J", "Jbar", "cost_ratio", "replans", "noise_sha256")
@@ -61,8 +62,9 @@ def test_a_worker_that_dies_on_every_try_is_stored_failed_once_with_its_cause(
     rows = _rows(tmp_path / "r.sqlite")
     failed = rows[("tlqr", 0.4, 1)]
     assert failed["status"] == "failed"
-    assert failed["error"].startswith("executor: worker lost on each of ")
-    assert f"{SOLO_LOSSES} of them alone: BrokenProcessPool" in failed["error"]
+    assert failed["error"].startswith(
+        f"executor: the worker running it died on each of {HELD_LOSSES} tries (exit status -9): "
+        "BrokenProcessPool")
     # the runs that shared the pool with it are ok, with the clean numbers
     assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()
             if k != ("tlqr", 0.4, 1)} == {k: v for k, v in clean.items()
@@ -110,3 +112,12 @@ def test_a_run_past_the_timeout_on_both_tries_is_stored_failed_with_the_cause(
     assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()
             if k != ("tlqr", 0.4, 2)} == {k: v for k, v in clean.items()
                                            if k != ("tlqr", 0.4, 2)}
+
+
+def test_workers_that_die_on_every_run_stop_the_sweep_without_storing_failures(
+        car, tmp_path):
+    with make_executor(workers=2, start_method="fork") as (executor, _):
+        with pytest.raises(ExecutorLost, match="every worker died before finishing a run"):
+            run_sweep(car, GRID, tmp_path / "r.sqlite", executor, progress=False,
+                      task=fault_tasks.die_on_every_run)
+    assert _rows(tmp_path / "r.sqlite") == {}

@@ -21,6 +21,8 @@ import math
 import multiprocessing
 import multiprocessing.connection
 import os
+import signal
+import sys
 import threading
 import weakref
 from typing import Callable, Iterator
@@ -96,6 +98,45 @@ def _worker_initializer() -> None:
         os.dup2(null.fileno(), 1)
 
 
+@contextlib.contextmanager
+def _children_ignore_interrupts() -> Iterator[None]:
+    """Processes started inside ignore SIGINT (an ignored signal survives fork and exec).
+
+    The pool starts its workers on submit. Ctrl-C reaches every process of the
+    terminal's group; a worker still importing Drake would print a
+    KeyboardInterrupt traceback. Workers ignore it; the parent stops the sweep
+    (one line, status 130) and shuts the pool down.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _quiet_resource_tracker() -> None:
+    """The resource tracker, started with the first pool, inherits this -W filter.
+
+    When the parent is SIGKILLed, the tracker unlinks the pool's semaphores
+    (that is its job) and warns "There appear to be N leaked semaphore
+    objects" on the terminal; the clean-up is right and the warning noise.
+    """
+    rule = "ignore:resource_tracker:UserWarning"
+    if rule not in sys.warnoptions:
+        sys.warnoptions.append(rule)
+
+
+def _died_first(processes: dict) -> dict[int, int]:
+    """{pid: exit status} of the processes that died on their own (not the pool's SIGTERM)."""
+    for process in processes.values():
+        process.join(timeout=SHUTDOWN_GRACE_S)
+    return {pid: process.exitcode for pid, process in processes.items()
+            if process.exitcode not in (None, 0, -signal.SIGTERM)}
+
+
 class RestartingProcessPool(concurrent.futures.Executor):
     """A local process pool that a dead worker does not end.
 
@@ -115,6 +156,8 @@ class RestartingProcessPool(concurrent.futures.Executor):
         self._lock = threading.Lock()
         self._generation = 0
         self._generation_of: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._died: dict[int, dict[int, int]] = {}
+        _quiet_resource_tracker()
         self._pool = self._new_pool()
 
     def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
@@ -123,7 +166,7 @@ class RestartingProcessPool(concurrent.futures.Executor):
             initializer=_worker_initializer)
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
-        with self._lock:
+        with self._lock, _children_ignore_interrupts():
             future = self._pool.submit(fn, *args, **kwargs)
             self._generation_of[future] = self._generation
         return future
@@ -134,15 +177,24 @@ class RestartingProcessPool(concurrent.futures.Executor):
             return False
         with self._lock:
             if self._generation_of.get(future) == self._generation:
+                processes = dict(self._pool._processes or {})
                 self._pool.shutdown(wait=False, cancel_futures=True)
+                self._died[self._generation] = _died_first(processes)
                 self._pool = self._new_pool()
                 self._generation += 1
                 self.restarts += 1
         return True
 
+    def died(self, future: concurrent.futures.Future) -> dict[int, int]:
+        """{pid: exit status} of the workers whose death broke ``future``'s pool.
+
+        The pool SIGTERMs its other workers when one dies; those are not listed.
+        """
+        return self._died.get(self._generation_of.get(future, -1), {})
+
     def is_culprit(self, future: concurrent.futures.Future) -> bool:
         """True if the run's own task raised; a broken pool does not say which
-        run killed it (the sweep finds out by retrying suspects alone)."""
+        run killed it (the sweep asks ``died`` and charges the run the dead worker held)."""
         return not isinstance(future_error(future), concurrent.futures.process.BrokenProcessPool)
 
     def stop_workers(self) -> None:

@@ -5,13 +5,15 @@ return a RunRecord and the parent commits it as soon as its future completes.
 That is what makes a sweep resumable after SIGKILL (every commit is a whole
 run) and independent of the executor (workers never see the store).
 
-A run is stored 'failed' only when its own computation raised. A run lost
-with its worker (a killed process, a broken pool) is retried: first with
-the others, then, once suspected, alone, so that a run which kills its
-worker on every try is found and stored failed with that cause, once,
-while the runs that happened to share the pool with it are not. An
-executor that cannot be recovered (a lost Dask scheduler) stops the sweep
-with ExecutorLost; what finished is stored and a rerun resumes.
+A run is stored 'failed' when its own computation raised, or when the
+worker process holding it died on each of HELD_LOSSES tries. Each worker
+notes which run it holds (a file named by its pid, removed when the run
+ends), and the pool reports which worker died (not the ones it stopped
+because of that death): a run whose own worker lived is retried and never
+charged, however often the pool breaks around it. A death that holds no run
+(a worker killed while starting or idle) charges nobody. An executor that
+cannot be recovered (a lost Dask scheduler) stops the sweep with
+ExecutorLost; what finished is stored and a rerun resumes.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ import concurrent.futures
 import dataclasses
 import hashlib
 import importlib.metadata
+import json
+import os
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,10 +45,8 @@ from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord, store
 from tlqr_drake.montecarlo.worker import ScenarioSource, run_task
 
 RESULTS_FILE = "results.sqlite"
-#: Losses of a run while others shared the executor, before it is retried alone.
-SHARED_LOSSES = 2
-#: Losses of a run while it ran alone, before it is stored failed.
-SOLO_LOSSES = 2
+#: Deaths of the worker that held a run, before the run is stored failed.
+HELD_LOSSES = 3
 #: Tries of a run that ran past ``--run-timeout``, before it is stored failed.
 TIMEOUT_TRIES = 2
 
@@ -257,8 +260,9 @@ def run_sweep(
                 if record.status != "ok":
                     bar.set_postfix(not_ok=outcome.completed - outcome.statuses["ok"])
 
-            _Dispatcher(executor, task, source, pending, store_record, outcome,
-                        run_timeout_s).run()
+            with tempfile.TemporaryDirectory(prefix="tlqr-held-") as held:
+                _Dispatcher(executor, task, source, pending, store_record, outcome,
+                            run_timeout_s, Path(held)).run()
     outcome.wall_time_s = time.perf_counter() - start
     return outcome
 
@@ -269,6 +273,10 @@ class _Dispatcher:
     Bounding the runs in flight to the executor's capacity means a broken
     pool only loses runs that were actually running, not the whole queue.
 
+    A lost worker is charged to the run it held (``HeldRun`` notes it by pid;
+    the executor's ``died`` names the dead pids); runs whose workers lived
+    are retried uncharged.
+
     A run in flight longer than ``run_timeout_s`` (a hung solver, a worker
     stopped with SIGSTOP) is stopped with the pool's workers
     (``executor.stop_workers``). It is charged a timeout; the other runs
@@ -277,17 +285,20 @@ class _Dispatcher:
 
     def __init__(self, executor: concurrent.futures.Executor, task: Callable,
                  source: ScenarioSource, pending: Sequence[RunSpec], store_record,
-                 outcome: SweepOutcome, run_timeout_s: float | None = None) -> None:
+                 outcome: SweepOutcome, run_timeout_s: float | None = None,
+                 held: Path | None = None) -> None:
         self._executor = executor
-        self._task = task
+        self._died = getattr(executor, "died", None)
+        self._held = held if self._died is not None else None
+        self._task = task if self._held is None else HeldRun(task, str(held))
         self._source = source
         self._queue = collections.deque(pending)
-        self._suspects: collections.deque = collections.deque()
         self._store = store_record
         self._outcome = outcome
         self._capacity = getattr(executor, "capacity", None) or max(1, len(pending))
-        self._shared_losses: collections.Counter = collections.Counter()
-        self._solo_losses: collections.Counter = collections.Counter()
+        self._losses: collections.Counter = collections.Counter()
+        #: losses charged to no run since the last finished one (dying start-ups)
+        self._uncharged = 0
         self._in_flight: dict[concurrent.futures.Future, tuple[RunSpec, bool]] = {}
         self._completed = 0
         stoppable = getattr(executor, "stop_workers", None) is not None
@@ -308,26 +319,20 @@ class _Dispatcher:
                     continue
                 # Results first: a loss that stops the sweep must not discard them.
                 for future in sorted(done, key=lambda f: future_error(f) is not None):
-                    spec, alone = self._in_flight.pop(future)
-                    self._settle(future, spec, alone)
+                    self._settle(future, self._in_flight.pop(future))
         finally:
             for future in self._in_flight:
                 future.cancel()
 
     def _fill(self) -> bool:
         """Submit what may run now; False when nothing is left at all."""
-        alone_running = any(alone for _, alone in self._in_flight.values())
-        if not alone_running:
-            if self._suspects and not self._in_flight:
-                self._submit(self._suspects.popleft(), alone=True)
-            elif not self._suspects:
-                while self._queue and len(self._in_flight) < self._capacity:
-                    self._submit(self._queue.popleft(), alone=False)
+        while self._queue and len(self._in_flight) < self._capacity:
+            self._submit(self._queue.popleft())
         return bool(self._in_flight)
 
-    def _submit(self, spec: RunSpec, alone: bool) -> None:
+    def _submit(self, spec: RunSpec) -> None:
         future = self._executor.submit(self._task, self._source, spec)
-        self._in_flight[future] = (spec, alone)
+        self._in_flight[future] = spec
         self._submitted[future] = time.monotonic()
 
     def _until_deadline(self) -> float | None:
@@ -347,12 +352,13 @@ class _Dispatcher:
         self._stopped_by_us |= set(self._in_flight)
         self._executor.stop_workers()
 
-    def _settle(self, future: concurrent.futures.Future, spec: RunSpec, alone: bool) -> None:
+    def _settle(self, future: concurrent.futures.Future, spec: RunSpec) -> None:
         self._submitted.pop(future, None)
         error = future_error(future)
         if error is None:
             self._store(future.result())
             self._completed += 1
+            self._uncharged = 0
             return
         if future in self._stopped_by_us:
             self._settle_stopped(future, spec)
@@ -366,24 +372,31 @@ class _Dispatcher:
         if not recover(future):
             raise ExecutorLost(f"the executor was lost ({cause})")
         self._outcome.retried += 1
-        if alone:
-            self._solo_losses[spec.key] += 1
-            if self._solo_losses[spec.key] >= SOLO_LOSSES:
-                if not self._completed:
-                    # No run finished at all: the workers, not this run, are broken.
-                    raise ExecutorLost(f"every worker died before finishing a run ({cause})")
-                tries = self._solo_losses[spec.key] + self._shared_losses[spec.key]
-                self._store(_failed(spec, f"executor: worker lost on each of {tries} tries, "
-                                          f"{self._solo_losses[spec.key]} of them alone: {cause}"))
-            else:
-                self._suspects.append(spec)
-            return
-        self._shared_losses[spec.key] += 1
-        if self._shared_losses[spec.key] >= SHARED_LOSSES:
-            self._suspects.append(spec)
-        else:
+        status = self._own_worker_died(future, spec)
+        if status is None:   # its worker lived: the pool broke around it
+            self._uncharged += 1
+            if self._uncharged > 4 * self._capacity + 4:
+                raise ExecutorLost(f"workers keep dying without finishing a run ({cause})")
             self._queue.appendleft(spec)
+            return
+        self._losses[spec.key] += 1
+        if self._losses[spec.key] < HELD_LOSSES:
+            self._queue.appendleft(spec)
+            return
+        if not self._completed:
+            # No run finished at all: the workers, not this run, are broken.
+            raise ExecutorLost(f"every worker died before finishing a run ({cause})")
+        self._store(_failed(spec, f"executor: the worker running it died on each of "
+                                  f"{HELD_LOSSES} tries (exit status {status}): {cause}"))
 
+    def _own_worker_died(self, future: concurrent.futures.Future, spec: RunSpec) -> int | None:
+        """The exit status of the worker that held ``spec`` if it died; None if it lived."""
+        if self._died is None:
+            return None
+        for pid, status in self._died(future).items():
+            if HeldRun.holding(self._held, pid) == tuple(spec.key):
+                return status
+        return None
 
     def _settle_stopped(self, future: concurrent.futures.Future, spec: RunSpec) -> None:
         """A run whose workers this sweep stopped: retried, or failed by its own timeout."""
@@ -392,6 +405,7 @@ class _Dispatcher:
         if recover is not None and not recover(future):
             raise ExecutorLost("the executor was lost after stopping a run past "
                                "--run-timeout")
+        self._uncharged = 0
         if future in self._overdue:
             self._overdue.discard(future)
             self._timeouts[spec.key] += 1
@@ -402,6 +416,34 @@ class _Dispatcher:
                 return
         self._outcome.retried += 1
         self._queue.appendleft(spec)
+
+
+class HeldRun:
+    """A worker's task that notes, while it runs, which run its process holds.
+
+    The note is ``FOLDER/<pid>.json`` (the run's key), removed when the run
+    ends; a worker that dies leaves it behind, and the sweep charges the loss
+    to that run only.
+    """
+
+    def __init__(self, task: Callable, folder: str) -> None:
+        self.task, self.folder = task, folder
+
+    def __call__(self, source: ScenarioSource, spec: RunSpec) -> RunRecord:
+        note = Path(self.folder) / f"{os.getpid()}.json"
+        note.write_text(json.dumps(list(spec.key)))
+        try:
+            return self.task(source, spec)
+        finally:
+            note.unlink(missing_ok=True)
+
+    @staticmethod
+    def holding(folder: Path, pid: int) -> tuple | None:
+        """The key of the run that process ``pid`` held when it died, if any."""
+        try:
+            return tuple(json.loads((Path(folder) / f"{pid}.json").read_text()))
+        except (OSError, ValueError):
+            return None
 
 
 def _failed(spec: RunSpec, error: str) -> RunRecord:
