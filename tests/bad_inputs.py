@@ -126,12 +126,20 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("H_c study value too long",
              lambda d: _sweep(d, "--algorithms", "mpc-sh", "--control-horizons", "99999999"),
              2, "--control-horizons/--horizons: 99999999 exceeds the limit 10000"),
+    BadInput("horizon just under the limit (MPC-like memory, T^2 / 2 plan steps)",
+             lambda d: _sweep(d, "--algorithms", "tlqr2", scenario=_car(
+                 d, "horizon: 35", "horizon: 9999")), 2,
+             "horizon: T = 9999 steps: a run of tlqr2 builds programs of 49995000 plan steps "
+             "in all, about 69,512,772 MB, above the memory limit"),
+    BadInput("simulate a horizon just under the limit", lambda d: [
+        "simulate", "--scenario", _car(d, "horizon: 35", "horizon: 9999"), "--algorithm",
+        "mpc"], 2, "a run of mpc builds programs of 49995000 plan steps in all"),
     BadInput("unknown --limit", lambda d: _sweep(d, "--limit", "memory=3"), 2,
              "unknown limit 'memory'"),
     # integer overflow (item 7)
-    BadInput("seed beyond 64 bits",
+    BadInput("seed beyond the one seed bound",
              lambda d: _sweep(d, "--seed", "99999999999999999999999999"), 2,
-             "argument --seed: must be <= 9223372036854775807"),
+             "argument --seed: must be an integer in [0, 4294967295], got 9999999999"),
     BadInput("epsilon too large for the store key",
              lambda d: _sweep(d, "--epsilons", "0.4,1e13"), 2,
              "--epsilons: 1e+13 is above the maximum 1e+09"),
@@ -201,14 +209,100 @@ CATALOGUE: tuple[BadInput, ...] = (
         "holds runs of scenario 'car'"),
     BadInput("export --csv onto the store", lambda d: [
         "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite")], 2,
-        "is the results store (or one of its files)"),
+        "is a results store (or one of its files)"),
     BadInput("export --csv onto the store's -wal", lambda d: [
         "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite-wal")], 2,
-        "is the results store (or one of its files)"),
+        "is a results store (or one of its files)"),
     BadInput("export into a place that cannot be written", lambda d: [
         "export", str(_store(d).parent), "--csv", "/proc/runs.csv"], 2,
         "--csv /proc/runs.csv: /proc is not writable"),
     BadInput("export over a file that is not an export", lambda d: [
         "export", str(_store(d).parent), "--csv", _file(d, "notes.csv", "my notes\n")], 2,
-        "exists and is not a previous export; remove it or pass --force"),
+        "exists and was not written by tlqr-drake; remove it or pass --force"),
+    # the command-line vocabulary (cli/options.py): each type, each command alike
+    BadInput("negative noise level", lambda d: ["simulate", "--epsilon", "-1"], 2,
+             "tlqr-drake simulate: error: argument --epsilon: must be a finite number >= 0 "
+             "(got -1)"),
+    BadInput("infinite noise level", lambda d: ["animate", "--epsilon", "inf", "--out",
+                                                str(d / "a.html")], 2,
+             "tlqr-drake animate: error: argument --epsilon: must be a finite number >= 0 "
+             "(got inf)"),
+    BadInput("seed one past the bound", lambda d: ["simulate", "--seed", "4294967296"], 2,
+             "tlqr-drake simulate: error: argument --seed: must be an integer in "
+             "[0, 4294967295], got 4294967296"),
+    BadInput("seed that is not an integer", lambda d: ["predict", "--seed", "1.5"], 2,
+             "tlqr-drake predict: error: argument --seed: '1.5' is not an integer"),
+    BadInput("negative stored run index", lambda d: ["animate", str(d), "--run", "-1"], 2,
+             "tlqr-drake animate: error: argument --run: must be >= 0 (got -1)"),
+    BadInput("zero runs to draw", lambda d: ["predict", "--runs", "0"], 2,
+             "tlqr-drake predict: error: argument --runs: must be >= 1 (got 0)"),
+    BadInput("negative worker count", lambda d: _sweep(d, "--workers", "-1"), 2,
+             "tlqr-drake sweep: error: argument --workers: must be >= 0 (got -1)"),
+    BadInput("unknown algorithm", lambda d: ["simulate", "--algorithm", "lqg"], 2,
+             "tlqr-drake simulate: error: argument --algorithm: algorithm: unknown 'lqg'"),
+    BadInput("repeated algorithm", lambda d: ["animate", "--algorithms", "tlqr,tlqr",
+                                              "--out", str(d / "a.html")], 2,
+             "tlqr-drake animate: error: argument --algorithms: repeated algorithm in "
+             "'tlqr,tlqr'"),
+    BadInput("empty algorithm list", lambda d: _sweep(d, "--algorithms", ""), 2,
+             "tlqr-drake sweep: error: argument --algorithms: give one or more algorithm "
+             "names, comma-separated"),
+    BadInput("unknown trigger rule", lambda d: ["simulate", "--trigger", "often"], 2,
+             "tlqr-drake simulate: error: argument --trigger: trigger.rule: unknown 'often'"),
+    BadInput("repeated trigger rule", lambda d: _sweep(d, "--triggers", "spliced,spliced"), 2,
+             "tlqr-drake sweep: error: argument --triggers: repeated trigger in "
+             "'spliced,spliced'"),
+    BadInput("threshold that is not a number", lambda d: ["simulate", "--threshold", "2%"], 2,
+             "tlqr-drake simulate: error: argument --threshold: '2%' is not a number"),
+    BadInput("threshold outside its rule's range",
+             lambda d: ["simulate", "--trigger", "mahalanobis", "--threshold", "1"], 2,
+             "tlqr-drake simulate: error: trigger.threshold: rule 'mahalanobis' takes a "
+             "chi-square level in (0, 1), e.g. 0.99, got 1.0"),
+    BadInput("negative threshold in a study",
+             lambda d: _sweep(d, "--algorithms", "tlqr2", "--thresholds", "0.02,-0.1"), 2,
+             "trigger.threshold: rule 'spliced' takes a relative cost deviation >= 0, e.g. "
+             "0.02 (2%), got -0.1"),
+    BadInput("negative noise level in a list", lambda d: ["predict", "--epsilons", "0.1,-0.2"],
+             2, "tlqr-drake predict: error: argument --epsilons: -0.2 is below the minimum 0"),
+    BadInput("unknown --limit of simulate", lambda d: ["simulate", "--limit", "memory=3"], 2,
+             "tlqr-drake simulate: error: argument --limit: unknown limit 'memory'"),
+    BadInput("non-positive scheduler timeout",
+             lambda d: _sweep(d, "--scheduler", "tcp://127.0.0.1:9",
+                              "--scheduler-timeout", "0"), 2,
+             "tlqr-drake sweep: error: argument --scheduler-timeout: must be > 0 seconds and "
+             "finite (got 0)"),
+    BadInput("predict --plot neither a folder nor a figure file",
+             lambda d: ["predict", "--plot", str(d / "tubes")], 2,
+             "tlqr-drake predict: error: --plot"),
+    # issue 19: outputs, stores, YAML shapes, small items
+    BadInput("animate --out onto the store", lambda d: [
+        "animate", str(_store(d).parent), "--epsilon", "0.2", "--run", "0", "--out",
+        str(d / "out" / "results.sqlite")], 2, "is a results store (or one of its files)"),
+    BadInput("animate --out with a figure suffix", lambda d: [
+        "animate", "--out", str(d / "x.png")], 2,
+        "expected a file ending in .html, .htm (got '.png')"),
+    BadInput("animate --gif with a page suffix", lambda d: [
+        "animate", "--gif", str(d / "x.html")], 2, "expected a file ending in .gif"),
+    BadInput("animate without --out or --gif", lambda d: ["animate"], 2,
+             "give --out FILE.html and/or --gif FILE.gif"),
+    BadInput("report --markdown over a file tlqr-drake did not write", lambda d: [
+        "report", str(_store(d).parent), "--markdown", _file(d, "page.md", "mine\n")], 2,
+        "page.md: exists and was not written by tlqr-drake; remove it or pass --force"),
+    BadInput("report --markdown into a place that cannot be written", lambda d: [
+        "report", str(_store(d).parent), "--markdown", "/proc/page.md"], 2,
+        "--markdown /proc/page.md: /proc is not writable"),
+    BadInput("a solvers section that is not a mapping", lambda d: _sweep(
+        d, scenario=_text(d, CAR.text + "solvers: {replan: 7}\n")), 2,
+        "solvers.replan: expected a mapping (solver, options), got '7'"),
+    BadInput("a key given twice", lambda d: _sweep(d, scenario=_car(
+        d, "dt: 0.1\n", "dt: 0.1\ndt: 0.2\n")), 2, "duplicate key 'dt' at line"),
+    BadInput("a word where dt's number goes", lambda d: _sweep(d, scenario=_car(
+        d, "dt: 0.1", "dt: fast")), 2, "dt: expected a number, got 'fast'"),
+    BadInput("an epsilon below the key resolution", lambda d: _sweep(d, "--epsilons", "1e-7"),
+             2, "--epsilons: 1e-07 is finer than the grid's resolution 1e-06"),
+    BadInput("an empty --out", lambda d: [*SWEEP, "--scenario", "car", "--out", ""], 2,
+             "argument --out: an empty folder name"),
+    BadInput("a scheduler address of an unsupported scheme", lambda d: _sweep(
+        d, "--scheduler", "inproc://x"), 2, "--scheduler inproc://x: scheme 'inproc' is not "
+                                             "supported"),
 )

@@ -32,11 +32,14 @@ def sweep_dir(tmp_path_factory, car):
 
 
 def _error(capsys, argv):
-    with pytest.raises(SystemExit) as stop:
-        main(argv)
-    code = stop.value.code
-    err = capsys.readouterr().err + (code if isinstance(code, str) else "")
-    return code, err.strip()
+    """(exit status, the one stderr line) of a refused command: status 2, as every command."""
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argparse's, in the same one-line form
+        code = stop.code
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, (code, err)
+    return code, err
 
 
 def _root_positions(page, path, frames):
@@ -125,8 +128,8 @@ def test_unwritable_output_stops_before_any_simulation(tmp_path, capsys, monkeyp
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     code, err = _error(capsys, ["animate", "--out", str(blocker / "page.html")])
-    assert err == (f"tlqr-drake animate: error: --out {blocker / 'page.html'}: cannot write "
-                   f"there ({blocker} is a file, not a folder)")
+    assert err == (f"tlqr-drake animate: error: --out {blocker / 'page.html'}: "
+                   f"{blocker} is a file, not a folder")
     code, err = _error(capsys, ["animate", "--gif", str(tmp_path)])
     assert err == f"tlqr-drake animate: error: --gif {tmp_path}: is a folder, give a file name"
     with pytest.raises(AssertionError, match="simulated"):
@@ -138,8 +141,8 @@ def test_simulate_animate_unwritable_is_one_line_before_the_run(tmp_path, capsys
     blocker.write_text("x")
     assert main(["simulate", "--animate", str(blocker / "a.html")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == (f"tlqr-drake simulate: error: --animate {blocker / 'a.html'}: cannot write "
-                   f"there ({blocker} is a file, not a folder)")
+    assert err == (f"tlqr-drake simulate: error: --animate {blocker / 'a.html'}: "
+                   f"{blocker} is a file, not a folder")
     assert not (tmp_path / "results").exists()
 
 

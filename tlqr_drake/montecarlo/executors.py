@@ -24,6 +24,8 @@ import multiprocessing
 import multiprocessing.connection
 import multiprocessing.forkserver
 import os
+import signal
+import sys
 import tempfile
 import threading
 import weakref
@@ -37,6 +39,8 @@ START_METHODS = ("forkserver", "spawn", "fork")
 FORKSERVER_PRELOAD = ("tlqr_drake.montecarlo.worker", "tlqr_drake.montecarlo.warm_start")
 #: Exit status of a worker that noticed its parent is gone.
 ORPHAN_EXIT_STATUS = 70
+#: How long a pool's shutdown waits for each idle worker before killing it.
+SHUTDOWN_GRACE_S = 10.0
 
 
 class SchedulerUnreachable(ConnectionError):
@@ -54,6 +58,12 @@ def check_scheduler_address(address: str) -> None:
         SchedulerUnreachable: naming the address and the expected form.
     """
     scheme, _, rest = address.rpartition("://")
+    if scheme and scheme not in _HOST_PORT_SCHEMES:
+        # inproc:// and ucx:// would fail inside Client(), whose __del__ then prints
+        # a traceback after our one line.
+        raise SchedulerUnreachable(
+            f"--scheduler {address}: scheme {scheme!r} is not supported; expected "
+            f"{' or '.join(s + '://HOST:PORT' for s in _HOST_PORT_SCHEMES)}")
     host, _, port = rest.rpartition(":")
     if (scheme or "tcp") in _HOST_PORT_SCHEMES and not (
             host and port.isdigit() and 0 < int(port) < 65536):
@@ -97,6 +107,45 @@ def _worker_initializer() -> None:
         os.dup2(null.fileno(), 1)
 
 
+@contextlib.contextmanager
+def _children_ignore_interrupts() -> Iterator[None]:
+    """Processes started inside ignore SIGINT (an ignored signal survives fork and exec).
+
+    The pool starts its workers on submit. Ctrl-C reaches every process of the
+    terminal's group; a worker still importing Drake would print a
+    KeyboardInterrupt traceback. Workers ignore it; the parent stops the sweep
+    (one line, status 130) and shuts the pool down.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _quiet_resource_tracker() -> None:
+    """The resource tracker, started with the first pool, inherits this -W filter.
+
+    When the parent is SIGKILLed, the tracker unlinks the pool's semaphores
+    (that is its job) and warns "There appear to be N leaked semaphore
+    objects" on the terminal; the clean-up is right and the warning noise.
+    """
+    rule = "ignore:resource_tracker:UserWarning"
+    if rule not in sys.warnoptions:
+        sys.warnoptions.append(rule)
+
+
+def _died_first(processes: dict) -> dict[int, int]:
+    """{pid: exit status} of the processes that died on their own (not the pool's SIGTERM)."""
+    for process in processes.values():
+        process.join(timeout=SHUTDOWN_GRACE_S)
+    return {pid: process.exitcode for pid, process in processes.items()
+            if process.exitcode not in (None, 0, -signal.SIGTERM)}
+
+
 class RestartingProcessPool(concurrent.futures.Executor):
     """A local process pool that a dead worker does not end.
 
@@ -117,6 +166,8 @@ class RestartingProcessPool(concurrent.futures.Executor):
         self._generation = 0
         self._generation_of: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._plan: Path | None = None
+        self._died: dict[int, dict[int, int]] = {}
+        _quiet_resource_tracker()
         self._pool = self._new_pool()
 
     def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
@@ -155,7 +206,7 @@ class RestartingProcessPool(concurrent.futures.Executor):
                     os.environ[key] = value
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
-        with self._lock:
+        with self._lock, _children_ignore_interrupts():
             future = self._pool.submit(fn, *args, **kwargs)
             self._generation_of[future] = self._generation
         return future
@@ -166,19 +217,43 @@ class RestartingProcessPool(concurrent.futures.Executor):
             return False
         with self._lock:
             if self._generation_of.get(future) == self._generation:
+                processes = dict(self._pool._processes or {})
                 self._pool.shutdown(wait=False, cancel_futures=True)
+                self._died[self._generation] = _died_first(processes)
                 self._pool = self._new_pool()
                 self._generation += 1
                 self.restarts += 1
         return True
 
+    def died(self, future: concurrent.futures.Future) -> dict[int, int]:
+        """{pid: exit status} of the workers whose death broke ``future``'s pool.
+
+        The pool SIGTERMs its other workers when one dies; those are not listed.
+        """
+        return self._died.get(self._generation_of.get(future, -1), {})
+
     def is_culprit(self, future: concurrent.futures.Future) -> bool:
         """True if the run's own task raised; a broken pool does not say which
-        run killed it (the sweep finds out by retrying suspects alone)."""
+        run killed it (the sweep asks ``died`` and charges the run the dead worker held)."""
         return not isinstance(future_error(future), concurrent.futures.process.BrokenProcessPool)
 
+    def stop_workers(self) -> None:
+        """SIGKILL the current pool's workers (a run past --run-timeout, a worker
+        stopped with SIGSTOP, which SIGKILL still ends); their futures then fail
+        with BrokenProcessPool and ``recover`` replaces the pool."""
+        with self._lock:
+            for process in list((self._pool._processes or {}).values()):
+                process.kill()
+
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+        """Shut down; a worker that does not exit (stopped, hung) is killed, not waited on."""
+        processes = list((self._pool._processes or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=cancel_futures)
+        for process in processes:
+            process.join(timeout=SHUTDOWN_GRACE_S if wait else 0)
+            if process.is_alive():
+                process.kill()
+                process.join()
         if self._plan is not None:
             _stop_forkserver()
             self._plan.unlink(missing_ok=True)
