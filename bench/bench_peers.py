@@ -55,6 +55,8 @@ OURS = {"ours_default": {"solver": "sqp", "options": {}},
         "ours_snopt": {"solver": "snopt", "options": {}}}
 EPSILON = 0.4
 TOLERANCE = 1e-8
+#: A nominal this far (relative) above the best solver's cost did not converge.
+CONVERGED = 1e-6
 
 
 def stage_functions(s: Scenario) -> tuple[ca.Function, ca.Function, ca.Function]:
@@ -227,6 +229,13 @@ def main() -> int:
             rows[name] = {"nominal_ms": None, "nominal_cost": None, "mpc_step_ms": None}
     for name in OURS:
         rows[name] = our_figures(scenario, name, args.repeats, states, controls, args.steps)
+    costs_found = [r["nominal_cost"] for r in rows.values() if r["nominal_cost"] is not None]
+    best = min(costs_found)
+    for name, row in rows.items():
+        cost = row["nominal_cost"]
+        if cost is not None and cost > best * (1 + CONVERGED):
+            print(f"{name} stopped at cost {cost:.6g} on {scenario.name}, "
+                  f"{100 * (cost / best - 1):.2g}% above the best: not converged", file=sys.stderr)
     out = {"scenario": scenario.name,
            **{key: {name: row[key] for name, row in rows.items()}
               for key in ("nominal_ms", "nominal_cost", "mpc_step_ms")},

@@ -2,7 +2,8 @@
 
 Prints medians over repeats of a fixed sub-sweep (each into a fresh store, pool
 start-up included, since a user pays it), and with --full the wall time of the
-paper's car sweep (4 algorithms x 11 epsilons x 100 runs).
+paper's car sweep (4 algorithms x 11 epsilons x 100 runs). Local pools use
+``--start-method`` (default: the warm fork server).
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ def time_sweep(scenario, request: SweepRequest, store: Path, **executor_options)
     return elapsed
 
 
-def throughput(scenario, request: SweepRequest, repeats: int,
-               dask: bool = True) -> dict[str, float]:
+def throughput(scenario, request: SweepRequest, repeats: int, dask: bool = True,
+               start_method: str = "forkserver") -> dict[str, float]:
     """Median runs/s for each backend, interleaved so drift hits all alike."""
     runs = len(request.grid(scenario))
     times: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
@@ -46,7 +47,8 @@ def throughput(scenario, request: SweepRequest, repeats: int,
         times["Dask 2 workers"] = []
     with tempfile.TemporaryDirectory() as folder:
         for repeat in range(repeats):
-            for name, options in (("1 worker", {"workers": 1}), ("2 workers", {"workers": 2})):
+            for name, workers in (("1 worker", 1), ("2 workers", 2)):
+                options = {"workers": workers, "start_method": start_method}
                 store = Path(folder) / f"{name}-{repeat}.sqlite"
                 times[name].append(time_sweep(scenario, request, store, **options))
             if dask:
@@ -71,6 +73,8 @@ def main() -> int:
     parser.add_argument("--replan-solver", default=None,
                         help="override the scenario's replan solver (snopt, sqp, rti, ...)")
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask cluster")
+    parser.add_argument("--start-method", default="forkserver",
+                        help="local pools' start method (forkserver, spawn)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     if args.full is not None and (args.full / RESULTS_FILE).exists():
@@ -79,14 +83,18 @@ def main() -> int:
     request = SweepRequest(algorithms=ALGORITHMS, runs=args.runs,
                            epsilons=[float(e) for e in args.epsilons.split(",")])
     load = os.getloadavg()[0]
-    rates = throughput(scenario, request, args.repeats, dask=not args.no_dask)
+    rates = throughput(scenario, request, args.repeats, dask=not args.no_dask,
+                       start_method=args.start_method)
     out = {"scenario": scenario.name, "replan_solver": scenario.solvers.replan.solver,
+           "replan_options": scenario.solvers.replan.options,
+           "start_method": args.start_method,
            "sub_sweep_runs": len(request.grid(scenario)), "repeats": args.repeats,
-           "runs_per_s": rates, "speedup_2_vs_1": rates["2 workers"] / rates["1 worker"]}
+           "runs_per_s": rates, "speedup_2_workers": rates["2 workers"] / rates["1 worker"]}
     if args.full is not None:
         full = SweepRequest(algorithms=ALGORITHMS, runs=100,
                             epsilons=[i / 10 for i in range(11)])
-        out["full_sweep_s"] = time_sweep(scenario, full, args.full / RESULTS_FILE, workers=2)
+        out["full_sweep_s"] = time_sweep(scenario, full, args.full / RESULTS_FILE, workers=2,
+                                         start_method=args.start_method)
     out["load_1min"] = [load, os.getloadavg()[0]]
     if args.json:
         print(json.dumps(out))
@@ -96,7 +104,7 @@ def main() -> int:
           f"median of {args.repeats}")
     for name, rate in rates.items():
         print(f"  {name:15s} {rate:6.2f} runs/s")
-    print(f"  speed-up 2 vs 1 worker: {out['speedup_2_vs_1']:.2f}x"
+    print(f"  speed-up 2 vs 1 worker: {out['speedup_2_workers']:.2f}x"
           + (f"; Dask vs pool: {rates['Dask 2 workers'] / rates['2 workers']:.2f}x"
              if "Dask 2 workers" in rates else ""))
     if "full_sweep_s" in out:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg.lapack as lapack
+import scipy.sparse as sparse
 
 #: Interior-point iterations unless the caller gives a limit.
 DEFAULT_MAX_ITER = 60
@@ -254,7 +255,7 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
     """Mehrotra's predictor-corrector on G x + s = h, s >= 0, with multipliers z >= 0.
 
     G stacks the finite sides: x <= upper, -x <= -lower, C x <= c_upper, -C x <= -c_lower;
-    G'WG is formed as a diagonal plus C' W C, never as the stack.
+    G'WG is formed as a diagonal plus C' W C (sparse), never as the stack.
     """
     # Multipliers of order one: the cost weights (thousands) otherwise double
     # the iterations from the standard start z = 1.
@@ -286,6 +287,8 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
         d, r = fold(v, -1.0)
         return d + C.T @ r
 
+    # The rows (rate limits: two entries each) enter C' W C sparse.
+    rows_sparse = sparse.csr_matrix(C)
     x, s, z = np.zeros(n), np.ones(m), np.ones(m)
     scale_d = 1.0 + np.abs(g).max()
     scale_p = 1.0 + np.abs(h).max()
@@ -299,7 +302,7 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
                 and s @ z <= tolerance * gap_scale):
             break
         d, r = fold(z / s, 1.0)
-        K = (C.T * r) @ C + H
+        K = (rows_sparse.T @ rows_sparse.multiply(r[:, None])).toarray() + H
         K[np.diag_indices(n)] += d
         factor, info = lapack.dpotrf(K, lower=0, clean=0)
         if info != 0:

@@ -1,0 +1,98 @@
+"""Where the time of one converged MPC step goes: Jacobians, QP build, QP solve, line search, rest.
+
+Warm MPC steps of ``sqp`` iterated to convergence (the default condensed QP)
+from the states of one SNOPT MPC run at eps = 0.4, as in bench_peers.py. Each
+part is timed by wrapping the function that does it (the wrappers cost a few
+microseconds a call); "rest" is the step's wall time minus the parts: the
+planner's Python around the solve (projection, rollout and stage costs of the
+plan) and the SQP loop itself.
+
+Run: .venv/bin/python bench/step_breakdown.py [--scenario car] [--steps 10] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from collections import defaultdict
+
+from tlqr_drake.core import condensed_qp, dense_qp, sqp
+from tlqr_drake.core.planner import NominalPlanner
+from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.diagrams.simulate import simulate
+
+SPENT: dict[str, float] = defaultdict(float)
+CALLS: dict[str, int] = defaultdict(int)
+
+
+def timed(module, name: str, part: str) -> None:
+    """Replace ``module.name`` by a wrapper that adds its wall time to ``part``."""
+    original = getattr(module, name)
+
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            SPENT[part] += time.perf_counter() - start
+            CALLS[part] += 1
+    setattr(module, name, wrapper)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--scenario", default="car")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario)
+    run = simulate(scenario.replace(solvers={"replan": {"solver": "snopt", "options": {}}}),
+                   "mpc", 0.4, seed=0)
+    converged = {"solver": "sqp", "options": {}}
+    planner = NominalPlanner(scenario.replace(solvers={"initial": converged,
+                                                       "replan": converged}))
+    nominal = planner.nominal(feedback=False)
+    H = scenario.horizon
+    for k in range(1, args.steps + 1):
+        planner.program(H - k), planner.qp_program(H - k)
+
+    def steps() -> float:
+        previous, total = nominal, 0.0
+        for k in range(1, args.steps + 1):
+            previous = planner.replan(previous, k, run.states[k], run.controls[k - 1], H - k,
+                                      False, 0.0)
+            total += previous.solve_time_s
+        return total
+    steps()  # every horizon's condensed QP built and read once
+    timed(condensed_qp, "step_jacobians", "jacobians")
+    timed(condensed_qp.CondensedQp, "subproblem", "qp_build_with_jacobians")
+    timed(dense_qp, "solve", "qp_solve")
+    timed(sqp, "rollout_batched", "line_search_rollouts")
+    timed(condensed_qp.CondensedQp, "objective", "line_search_costs")
+    load = os.getloadavg()[0]
+    totals = []
+    for _ in range(args.repeats):
+        totals.append(steps())
+    step_ms = 1e3 * statistics.median(totals) / args.steps
+    n = args.repeats * args.steps
+    parts = {
+        "jacobians": SPENT["jacobians"],
+        "qp_build": SPENT["qp_build_with_jacobians"] - SPENT["jacobians"],
+        "qp_solve": SPENT["qp_solve"],
+        "line_search": SPENT["line_search_rollouts"] + SPENT["line_search_costs"],
+    }
+    parts_ms = {k: 1e3 * v / n for k, v in parts.items()}
+    parts_ms["python_rest"] = 1e3 * sum(totals) / n - sum(parts_ms.values())
+    out = {"scenario": scenario.name, "step_ms_median": step_ms,
+           "mean_ms_by_part": parts_ms, "qps_per_step": CALLS["qp_solve"] / n,
+           "load_1min": [load, os.getloadavg()[0]]}
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
