@@ -18,12 +18,14 @@ uptime | tee "$out/load.txt"
 
 "$bin/dask" scheduler --host 127.0.0.1 --port $port --no-dashboard > "$out/scheduler.log" 2>&1 &
 scheduler=$!
-# One single-threaded worker process per core (the planner is not shared between threads).
+# One single-threaded worker process per core (the planner is not shared between threads),
+# each importing Drake and the package when it starts (--preload), not on its first run.
 "$bin/dask" worker tcp://127.0.0.1:$port --nworkers 2 --nthreads 1 --no-dashboard \
+    --preload tlqr_drake.montecarlo.worker \
     --memory-limit 0 > "$out/workers.log" 2>&1 &
 workers=$!
 trap 'kill $workers $scheduler 2>/dev/null || true' EXIT
-sleep 5
+sleep 20  # the workers import Drake before they register
 
 sweep() {  # name, then the executor's arguments
     local name=$1; shift
@@ -39,17 +41,26 @@ sweep pool --workers 2
 uptime | tee -a "$out/load.txt"
 
 "$bin/python" - "$out" <<'EOF'
-import sqlite3, sys
+import json, sqlite3, sys
 from pathlib import Path
 
 out = Path(sys.argv[1])
+def untimed(value):
+    """A stored value without wall-clock figures (JSON columns hold some)."""
+    try:
+        parsed = json.loads(value) if isinstance(value, str) else value
+    except ValueError:
+        return value
+    if isinstance(parsed, dict):
+        return {k: v for k, v in parsed.items() if "time" not in k}
+    return value
 def runs(name):
     with sqlite3.connect(out / name / "results.sqlite") as db:
         db.row_factory = sqlite3.Row
         rows = [dict(r) for r in db.execute("SELECT * FROM runs")]
     keep = lambda k: "time" not in k and k not in ("id", "sweep_id", "created_at", "finished_at")
-    return {(r["algorithm"], r["epsilon"], r["run"]): {k: v for k, v in r.items() if keep(k)}
-            for r in rows}
+    return {(r["algorithm"], r["epsilon"], r["run"]):
+            {k: untimed(v) for k, v in r.items() if keep(k)} for r in rows}
 dask, pool = runs("dask"), runs("pool")
 assert dask.keys() == pool.keys(), "the two stores hold different runs"
 differing = [k for k in dask if dask[k] != pool[k]]
