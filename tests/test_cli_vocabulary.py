@@ -58,3 +58,14 @@ def test_help_and_the_trigger_list_start_without_drake():
     assert _loaded_after(["triggers"]) == "[]"
     # scenarios reads YAML with Drake's typed loader, and nothing heavier
     assert _loaded_after(["scenarios"]) == "['pydrake']"
+
+
+def test_every_public_name_loads_on_first_use_from_the_module_that_defines_it():
+    import tlqr_drake as td
+    from tlqr_drake.core.triggers import TRIGGERS as REGISTRY
+
+    assert td.TRIGGERS is REGISTRY
+    for name in td.__all__:
+        assert getattr(td, name) is not None and name in dir(td)
+    with pytest.raises(AttributeError, match="no attribute 'nonesuch'"):
+        td.nonesuch
