@@ -1,13 +1,19 @@
-"""Start-up of the command line: wall time of quick commands, each a fresh process.
+"""Start-up of the command line: quick commands, each a fresh process.
 
-Prints, per command, the median and the range over repeats of the whole
-process's wall time (interpreter start, imports, the command), the median CPU
-time (user + system, which other load on the machine inflates less than wall
-time), the heavy modules the command loaded, and the load average before and
-after. The baseline in the
-same run is ``python -c pass`` (the interpreter alone), so a figure can be
-read as "interpreter + ours".
-Run: .venv/bin/python bench/bench_startup.py [--repeats N]
+Per command: the median and range over repeats of the whole process's wall
+time (interpreter start, imports, the command), the median CPU time (user +
+system, which other load on a shared machine inflates less than wall time),
+and the heavy modules it loaded. The baseline in the same run is
+``python -c pass`` (the interpreter alone); with ``--baseline DIR`` (a source
+tree with ``tlqr_drake/`` in it, e.g. an older commit exported with
+``git archive``) each command also runs from that tree, and the CPU ratio
+baseline / this tree is printed. The load average before and after is
+printed beside the figures.
+
+Every command runs as ``python -c 'tlqr_drake.cli.main(ARGV)'`` in the tree,
+with the tree first on PYTHONPATH, so both trees are measured the same way.
+
+Run: .venv/bin/python bench/bench_startup.py [--repeats N] [--baseline DIR]
 """
 
 from __future__ import annotations
@@ -21,26 +27,19 @@ import sys
 import time
 from pathlib import Path
 
-BIN = Path(sys.executable).parent
-COMMANDS: dict[str, list[str]] = {
-    "python -c pass": [sys.executable, "-c", "pass"],
-    "tlqr-drake --help": [str(BIN / "tlqr-drake"), "--help"],
-    "tlqr-drake scenarios": [str(BIN / "tlqr-drake"), "scenarios"],
-    "tlqr-drake triggers": [str(BIN / "tlqr-drake"), "triggers"],
-    "tlqr-drake simulate --help": [str(BIN / "tlqr-drake"), "simulate", "--help"],
-}
+ROOT = Path(__file__).resolve().parents[1]
+COMMANDS: tuple[tuple[str, ...], ...] = (
+    ("--help",), ("scenarios",), ("triggers",), ("simulate", "--help"))
 #: Modules whose presence after a command says what it paid for.
 HEAVY = ("pydrake", "pydrake.systems", "scipy", "pandas", "matplotlib")
-
-PROBE = """
+RUNNER = """
 import sys
 from tlqr_drake.cli.main import main
-sys.argv = ["tlqr-drake", *sys.argv[1:]]
 try:
     main(sys.argv[1:])
 except SystemExit:
     pass
-print(",".join(m for m in {heavy!r} if m in sys.modules), file=sys.stderr)
+print(",".join(m for m in {heavy!r} if m in sys.modules) or "none", file=sys.stderr)
 """
 
 
@@ -49,41 +48,55 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def timings(argv: list[str], repeats: int) -> tuple[list[float], list[float]]:
-    """(wall, CPU) seconds of each of ``repeats`` runs of ``argv`` (output discarded)."""
-    wall, cpu = [], []
+def timings(argv: list[str], env: dict[str, str], repeats: int, cwd: Path = ROOT
+            ) -> tuple[list[float], list[float], str]:
+    """(wall, CPU) seconds of each of ``repeats`` runs, and the heavy modules loaded."""
+    wall, cpu, loaded = [], [], ""
     for _ in range(repeats):
         start, start_cpu = time.perf_counter(), _children_cpu()
-        subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+        done = subprocess.run(argv, env=env, cwd=cwd, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True, check=True)
         wall.append(time.perf_counter() - start)
         cpu.append(_children_cpu() - start_cpu)
-    return wall, cpu
+        loaded = done.stderr.strip().splitlines()[-1] if done.stderr.strip() else ""
+    return wall, cpu, loaded
 
 
-def loaded_modules(argv: list[str]) -> str:
-    """The heavy modules a tlqr-drake command has loaded when it ends."""
-    if argv[0] == sys.executable:
-        return "-"
-    probe = subprocess.run([sys.executable, "-c", PROBE.format(heavy=HEAVY), *argv[1:]],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                           check=True)
-    return probe.stderr.strip().splitlines()[-1] if probe.stderr.strip() else "none"
+def command_line(tree: Path, words: tuple[str, ...]) -> tuple[list[str], dict[str, str]]:
+    env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
+    return [sys.executable, "-c", RUNNER.format(heavy=HEAVY), *words], env
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7, help="runs per command")
+    parser.add_argument("--baseline", type=Path, default=None,
+                        help="a source tree to compare with (holds tlqr_drake/)")
     args = parser.parse_args(argv)
+    trees = {"this tree": ROOT}
+    if args.baseline is not None:
+        trees["baseline"] = args.baseline.resolve()
     load_before = os.getloadavg()[0]
-    for argv_ in COMMANDS.values():  # warm the file cache once
-        timings(argv_, 1)
-    print("| command | wall, median [s] | wall, min-max [s] | CPU, median [s] | "
+    print("| command | tree | wall, median [s] | wall, min-max [s] | CPU, median [s] | "
           "heavy modules loaded |")
-    print("|---|---|---|---|---|")
-    for name, command in COMMANDS.items():
-        wall, cpu = timings(command, args.repeats)
-        print(f"| `{name}` | {statistics.median(wall):.3f} | {min(wall):.3f}-{max(wall):.3f} "
-              f"| {statistics.median(cpu):.3f} | {loaded_modules(command)} |")
+    print("|---|---|---|---|---|---|")
+    wall, cpu, _ = timings([sys.executable, "-c", "pass"], dict(os.environ), args.repeats)
+    print(f"| `python -c pass` | - | {statistics.median(wall):.3f} | {min(wall):.3f}-"
+          f"{max(wall):.3f} | {statistics.median(cpu):.3f} | - |")
+    ratios = []
+    for words in COMMANDS:
+        medians = {}
+        for name, tree in trees.items():
+            command, env = command_line(tree, words)
+            timings(command, env, 1, tree)  # the file cache warm
+            wall, cpu, loaded = timings(command, env, args.repeats, tree)
+            medians[name] = statistics.median(cpu)
+            print(f"| `tlqr-drake {' '.join(words)}` | {name} | {statistics.median(wall):.3f} "
+                  f"| {min(wall):.3f}-{max(wall):.3f} | {medians[name]:.3f} | {loaded} |")
+        if "baseline" in medians:
+            ratios.append(f"{' '.join(words)} {medians['baseline'] / medians['this tree']:.1f}x")
+    if ratios:
+        print(f"\nCPU time, baseline / this tree: {', '.join(ratios)}")
     print(f"\nmedians of {args.repeats} fresh processes; load average {load_before:.2f} -> "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     return 0
