@@ -30,3 +30,10 @@ def test_readme_lists_every_algorithm_and_trigger_of_the_registries():
 def test_architecture_names_each_replan_setting_as_the_registry_spells_it():
     page = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
     assert _names_after(page, "`replan` (", ":") == [str(r) for r in Replan]
+
+
+def test_no_module_compares_an_algorithm_s_replan_setting_with_a_string():
+    sources = [p for p in (ROOT / "tlqr_drake").rglob("*.py")] + list((ROOT / "tests").glob("*.py"))
+    spelled = re.compile(r"\.replan\s*[!=]=\s*[\"']")
+    offenders = [str(p.relative_to(ROOT)) for p in sources if spelled.search(p.read_text())]
+    assert offenders == []

@@ -21,7 +21,7 @@ import dataclasses
 import os
 from dataclasses import dataclass, field
 
-from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.algorithms import Replan, get_algorithm
 
 #: Resident memory of one program of L plan steps and dimension d (states +
 #: inputs of every agent, plus one per pair of agents): LINEAR * d * L +
@@ -105,7 +105,7 @@ def plan_lengths(algorithm: str, horizon: int, control_horizon: int) -> list[int
     second kind of program for a cost-to-go terminal).
     """
     spec = get_algorithm(algorithm)
-    if spec.replan == "never":
+    if spec.replan == Replan.NEVER:
         return [horizon]
     if not spec.short_horizon:
         return list(range(1, horizon + 1))
