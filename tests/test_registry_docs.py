@@ -33,7 +33,7 @@ def test_architecture_names_each_replan_setting_as_the_registry_spells_it():
 
 
 def test_no_module_compares_an_algorithm_s_replan_setting_with_a_string():
-    sources = [p for p in (ROOT / "tlqr_drake").rglob("*.py")] + list((ROOT / "tests").glob("*.py"))
+    sources = [*(ROOT / "tlqr_drake").rglob("*.py"), *(ROOT / "tests").glob("*.py")]
     spelled = re.compile(r"\.replan\s*[!=]=\s*[\"']")
     offenders = [str(p.relative_to(ROOT)) for p in sources if spelled.search(p.read_text())]
     assert offenders == []
