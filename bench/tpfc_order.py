@@ -85,8 +85,7 @@ def table(args: argparse.Namespace) -> None:
         fit = fit_power_law(gaps, record["variant"], max_epsilon=max(gaps))
         means = ", ".join(f"{e:g}: {gaps[e].mean():.2e}" for e in sorted(gaps))
         used = ", ".join(f"{e:g}" for e in fit.epsilons[fit.used]) or "-"
-        slope = ("-" if np.isnan(fit.slope)
-                 else f"{fit.slope:.2f} [{fit.slope_low:.2f}, {fit.slope_high:.2f}]")
+        slope = fit.slope_text()
         print(f"| {record['variant']} | {record['runs']} | {used} | {means} | {slope} |")
 
 

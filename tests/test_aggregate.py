@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tlqr_drake.analysis.aggregate import estimate, markdown_table, paired_difference, summarize
+from tlqr_drake.analysis.aggregate import (estimate, markdown_table, mean_interval,
+                                           paired_difference, summarize)
 
 
 def _rows(algorithm, epsilon, values, *, status=None, threshold=0.02, control_horizon=7):
@@ -17,15 +18,48 @@ def _rows(algorithm, epsilon, values, *, status=None, threshold=0.02, control_ho
             for k, v in enumerate(values)]
 
 
-def test_interval_is_the_t_interval_of_the_mean():
-    sample = np.array([1.02, 1.10, 0.98, 1.25, 1.07, 1.01])
+def test_on_a_normal_sample_the_interval_is_the_t_interval_of_the_mean():
+    sample = np.random.default_rng(3).normal(1.05, 0.1, size=400)
     result = estimate(sample)
     low, high = stats.t.interval(0.95, len(sample) - 1, loc=sample.mean(),
                                  scale=sample.std(ddof=1) / math.sqrt(len(sample)))
-    assert result.n == 6
+    assert result.n == 400
     assert result.mean == pytest.approx(sample.mean())
     assert result.std == pytest.approx(sample.std(ddof=1))
-    assert (result.ci_low, result.ci_high) == pytest.approx((low, high))
+    assert (result.ci_low, result.ci_high) == pytest.approx((low, high), abs=0.05 * (high - low))
+    assert (result.median, result.quantile_low, result.quantile_high) == pytest.approx(
+        tuple(np.quantile(sample, [0.5, 0.05, 0.95])))
+
+
+def test_the_interval_is_the_same_at_every_call():
+    sample = np.random.default_rng(4).lognormal(0.0, 1.0, size=60)
+    assert mean_interval(sample) == mean_interval(sample.copy())
+
+
+def test_a_heavy_tailed_cost_gets_no_interval_below_zero_where_t_would():
+    sample = np.array([1e-3] * 19 + [50.0])
+    t_low = sample.mean() - stats.t.ppf(0.975, 19) * sample.std(ddof=1) / math.sqrt(20)
+    assert t_low < 0
+    result = estimate(sample)
+    assert result.ci_low >= 0 and result.ci_high > sample.mean()
+    # A difference may be negative: only never-negative samples are cut at 0.
+    assert estimate(sample - 1.0).ci_low < 0
+
+
+def _lognormal_coverage(repetitions: int, runs: int, sigma: float = 0.5) -> float:
+    rng = np.random.default_rng(2026)
+    true_mean = math.exp(sigma ** 2 / 2)
+    hits = 0
+    for _ in range(repetitions):
+        low, high = mean_interval(rng.lognormal(0.0, sigma, runs))
+        hits += low <= true_mean <= high
+    return hits / repetitions
+
+
+@pytest.mark.slow
+def test_the_interval_covers_a_lognormal_mean_95_percent_of_the_time():
+    # Student's t covers 92-93% here (skew); the studentized bootstrap 95%.
+    assert _lognormal_coverage(2000, 100) == pytest.approx(0.95, abs=0.02)
 
 
 def test_one_value_has_no_spread_rather_than_zero():
@@ -33,15 +67,13 @@ def test_one_value_has_no_spread_rather_than_zero():
     assert result.mean == 1.5 and math.isnan(result.std) and math.isnan(result.ci_low)
 
 
-def test_paired_difference_uses_only_common_runs_and_matches_a_paired_t_interval():
+def test_paired_difference_uses_only_common_runs_and_is_the_estimate_of_the_differences():
     tlqr = {0: 1.10, 1: 1.30, 2: 1.05, 3: 1.60, 4: 9.0}
     mpc = {0: 1.08, 1: 1.21, 2: 1.04, 3: 1.50}
     result = paired_difference(tlqr, mpc)
     d = np.array([tlqr[k] - mpc[k] for k in range(4)])
-    half = stats.t.ppf(0.975, 3) * d.std(ddof=1) / 2
-    assert result.n == 4
-    assert (result.mean, result.ci_low, result.ci_high) == pytest.approx(
-        (d.mean(), d.mean() - half, d.mean() + half))
+    assert result == estimate(d)
+    assert result.n == 4 and result.mean == pytest.approx(d.mean())
 
 
 def test_common_noise_makes_the_paired_interval_tighter_than_the_unpaired_one():

@@ -5,6 +5,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from tlqr_drake.analysis.aggregate import mean_interval
 from tlqr_drake.analysis.claims import (
     ClaimsError, ClaimSpec, ReportSpec, claims_markdown, evaluate, load_report_spec,
     shipped_report_spec)
@@ -31,9 +32,9 @@ def test_claims_use_paired_intervals_and_say_when_a_claim_fails():
     spec = load_report_spec(shipped_report_spec("car"))
     lines = _lines(evaluate(spec, runs, steps=35))
     d = (tlqr_low - base) / base.mean() * 100
-    half = stats.t.ppf(0.975, 19) * d.std(ddof=1) / np.sqrt(20)
+    low, high = mean_interval(d)  # the bootstrap is scale-equivariant
     within = lines["T-LQR's J/J̄ within 1% of MPC's"]
-    assert f"{d.mean():+.4g}% [{d.mean() - half:+.4g}, {d.mean() + half:+.4g}]%" in within
+    assert f"{d.mean():+.4g}% [{low:+.4g}, {high:+.4g}]%" in within
     assert within.endswith("| CI inside ±1% | yes |")
     # MPC-SH costs 10% more run by run: its relative difference is 10% with no spread.
     sh = lines["MPC-SH close to full-horizon MPC"]

@@ -10,6 +10,7 @@ from tlqr_drake.plotting.figures import (
 from tlqr_drake.montecarlo.grid import RunSpec, run_seed
 from scipy import stats
 
+from tlqr_drake.analysis.aggregate import CellSummary, estimate
 from tlqr_drake.analysis.claims import load_report_spec, shipped_report_spec
 from tlqr_drake.analysis.report import write_report
 from tlqr_drake.analysis.sweep_data import load_sweep_data
@@ -67,20 +68,36 @@ def test_cost_ratio_figure_has_a_line_and_a_band_per_algorithm_in_both_panels(st
         figure = cost_ratio_figure(load_sweep_data(store).default_cells)
     full, detail = figure.axes
     for ax in (full, detail):
-        assert len(ax.get_lines()) == 2
+        assert len(ax.get_lines()) == 4  # per algorithm: the mean, the median dotted
+        assert [line.get_linestyle() for line in ax.get_lines()] == ["-", ":", "-", ":"]
         assert sum(isinstance(c, PolyCollection) for c in ax.collections) == 2
         assert _legend(ax) == ["T-LQR2", "MPC"]
         assert ax.get_xlabel() == "noise level ε" and ax.get_ylabel() == "J / J̄"
-    assert list(full.get_lines()[1].get_xdata()) == EPSILONS
+    assert list(full.get_lines()[2].get_xdata()) == EPSILONS
     assert max(detail.get_lines()[0].get_xdata()) == pytest.approx(0.4)
-    assert list(full.get_lines()[1].get_ydata()) == pytest.approx([1.005 + e for e in EPSILONS])
+    assert list(full.get_lines()[2].get_ydata()) == pytest.approx([1.005 + e for e in EPSILONS])
+
+
+def test_bands_are_the_means_interval_and_never_run_below_zero():
+    # Heavy tail: 19 runs near 0, one at 50; mean +- std would reach -10.
+    runs = np.array([1e-3] * 19 + [50.0])
+    cells = [CellSummary("tlqr", e, 0.02, 7, 20, 0, 0,
+                         {"cost_ratio": estimate(runs * e), "replans": estimate(runs)}, {})
+             for e in (0.1, 0.5, 1.0)]
+    assert (runs.mean() - runs.std(ddof=1)) < 0
+    for ax in (cost_ratio_figure(cells).axes[0], replans_figure(cells).axes[0]):
+        (band,) = [c for c in ax.collections if isinstance(c, PolyCollection)]
+        y = band.get_paths()[0].vertices[:, 1]
+        assert y.min() >= 0.0
+        assert y.max() == pytest.approx(max(c.metrics["cost_ratio" if ax.get_ylabel() == "J / J̄"
+                                                      else "replans"].ci_high for c in cells))
 
 
 def test_replans_figure_shows_mean_replans(store_path):
     with ResultsStore(store_path, readonly=True) as store:
         (ax,) = replans_figure(load_sweep_data(store).default_cells).axes
     assert ax.get_ylabel() == "replanning operations"
-    assert list(ax.get_lines()[1].get_ydata()) == [T] * len(EPSILONS)
+    assert list(ax.get_lines()[2].get_ydata()) == [T] * len(EPSILONS)
     assert list(ax.get_lines()[0].get_ydata()) == [0.5] * len(EPSILONS)
 
 
@@ -133,10 +150,11 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
     assert report.count("| T-LQR2 |") == len(EPSILONS)
     assert (tmp_path / "summary.csv").read_text().startswith("algorithm,epsilon,threshold")
     # The synthetic T-LQR2 replans 0 and 1 times of T = 5 at eps 0.4: mean 0.5, and
-    # with two runs the t interval is 0.5 +- t(0.975, 1) * std / sqrt(2), far above T / 2.
+    # with two runs the t interval is 0.5 +- t(0.975, 1) * std / sqrt(2), far above T / 2
+    # (under 10 runs a cell gets the t interval; a count's interval stops at 0).
     half = stats.t.ppf(0.975, 1) * np.std([0, 1], ddof=1) / np.sqrt(2)
     assert (f"| far fewer replans than MPC's one per step | 0.4 | T-LQR2 replans: 0.5 "
-            f"[{0.5 - half:.4g}, {0.5 + half:.4g}] (max 1) | CI below 2.5 (0.5 T) | no |") in report
+            f"[0, {0.5 + half:.4g}] (max 1) | CI below 2.5 (0.5 T) | no |") in report
     # No T-LQR or MPC-SH in this store: those claims are listed as not measured.
     assert "| T-LQR's J/J̄ within 1% of MPC's | — | not in this sweep | CI inside ±1% | — |" in report
 
@@ -158,9 +176,9 @@ def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horiz
         times = {r["algorithm"]: store.series(r["id"])["planning_time_per_step"] for r in rows}
     full, detail = cost_ratio_figure(inputs.default_cells).axes
     assert _legend(full) == _legend(detail) == ["T-LQR2", "MPC"]
-    assert [list(line.get_xdata()) for line in full.get_lines()] == [[0.1, 0.4]] * 2
+    assert [list(line.get_xdata()) for line in full.get_lines()] == [[0.1, 0.4]] * 4
     (replans,) = replans_figure(inputs.default_cells).axes
-    assert list(replans.get_lines()[1].get_ydata()) == [car.horizon] * 2  # MPC: every step
+    assert list(replans.get_lines()[2].get_ydata()) == [car.horizon] * 2  # MPC: every step
     (timing,) = planning_time_figure(times, 0.4).axes
     assert [len(line.get_xdata()) for line in timing.get_lines()] == [car.horizon] * 2
 

@@ -1,11 +1,18 @@
 """Statistics of a sweep: per (algorithm, epsilon) means, spreads, 95% CIs.
 
-Confidence intervals use Student's t (runs per cell are tens to hundreds, and
-the cost ratio is skewed at high noise, so the normal quantile would be too
-optimistic for small sweeps). Comparisons with MPC are paired by run index:
-run k of every algorithm saw the same noise, so the per-run difference removes
-the noise's own variance and its interval is far tighter than the difference
-of two independent means.
+Costs are skewed and heavy-tailed (a few runs of a tracking law that loses
+the plan cost many times the rest), so intervals come from a studentized
+bootstrap of the mean (bootstrap-t: resample the runs, studentize each
+resampled mean by its own standard error), which holds its coverage on
+skewed samples where Student's t and the percentile bootstrap under-cover
+(lognormal, sigma 0.5, 100 runs: 95% against 92-93%; tests/test_aggregate.py).
+The resampling is seeded, so a table is the same at every call; below
+10 runs a cell gets Student's t interval. A quantity
+that is never negative (a cost ratio, a count, a time) gets no interval below
+zero. Medians and the 5% / 95% quantiles are reported beside the means.
+Comparisons with MPC are paired by run index: run k of every algorithm saw
+the same noise, so the per-run difference removes the noise's own variance
+and its interval is far tighter than the difference of two independent means.
 """
 
 from __future__ import annotations
@@ -32,11 +39,24 @@ TEAM_METRICS = ("min_interagent_distance", "close_steps", "communication_rounds"
 PAIRED_METRICS = ("cost_ratio", "planning_time_s")
 
 
+#: Resamples of the bootstrap, and its fixed seed (the same table at every call).
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
+#: Fewer runs than this get Student's t interval instead (see ``mean_interval``).
+MIN_BOOTSTRAP_RUNS = 10
+#: The spread reported beside a mean: these quantiles of the runs.
+SPREAD_QUANTILES = (0.05, 0.95)
+
+
 @dataclass(frozen=True)
 class Estimate:
-    """Sample mean with its standard deviation and a t confidence interval.
+    """Sample mean with its spread and a bootstrap confidence interval of the mean.
 
     With n < 2 the spread and interval are NaN (undefined), not zero.
+
+    Attributes:
+        median, quantile_low, quantile_high: the runs' median and their 5% and
+            95% quantiles (heavy tails: the mean alone hides them).
     """
 
     n: int
@@ -44,6 +64,9 @@ class Estimate:
     std: float
     ci_low: float
     ci_high: float
+    median: float = math.nan
+    quantile_low: float = math.nan
+    quantile_high: float = math.nan
 
     @property
     def half_width(self) -> float:
@@ -51,7 +74,7 @@ class Estimate:
 
 
 def estimate(values: Iterable[float], confidence: float = 0.95) -> Estimate:
-    """Mean, sample std (ddof=1) and the two-sided t interval of the mean.
+    """Mean, sample std (ddof=1), quantiles and the bootstrap interval of the mean.
 
     Args:
         values: the sample (NaNs are not expected; filter them first).
@@ -63,10 +86,57 @@ def estimate(values: Iterable[float], confidence: float = 0.95) -> Estimate:
         return Estimate(0, math.nan, math.nan, math.nan, math.nan)
     mean = float(sample.mean())
     if n == 1:
-        return Estimate(1, mean, math.nan, math.nan, math.nan)
-    std = float(sample.std(ddof=1))
-    half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * std / math.sqrt(n)
-    return Estimate(n, mean, std, mean - half, mean + half)
+        return Estimate(1, mean, math.nan, math.nan, math.nan, mean, mean, mean)
+    low, high = mean_interval(sample, confidence)
+    q_low, median, q_high = np.quantile(sample, [SPREAD_QUANTILES[0], 0.5, SPREAD_QUANTILES[1]])
+    return Estimate(n, mean, float(sample.std(ddof=1)), low, high,
+                    float(median), float(q_low), float(q_high))
+
+
+def mean_interval(sample: np.ndarray, confidence: float = 0.95,
+                  resamples: int = BOOTSTRAP_RESAMPLES,
+                  seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """The studentized bootstrap interval of the mean of ``sample`` (n >= 2).
+
+    Below MIN_BOOTSTRAP_RUNS runs a resample sees only a handful of values
+    and under-covers badly: there Student's t interval is used.
+
+    Each resample's mean is studentized by its own standard error; the
+    interval is mean - t*_{hi} se, mean - t*_{lo} se. Where that is not
+    finite (resamples with no spread, as in tiny or constant samples) the
+    percentile interval of the resampled means is used. A sample with no
+    negative value gets no interval below 0.
+    """
+    sample = np.asarray(sample, dtype=float)
+    n = sample.size
+    mean = float(sample.mean())
+    se = float(sample.std(ddof=1)) / math.sqrt(n)
+    if se == 0.0:
+        return mean, mean
+    if n < MIN_BOOTSTRAP_RUNS:
+        half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * se
+        return _floored(sample, mean - half), mean + half
+    rng = np.random.default_rng(seed)
+    index = rng.integers(0, n, (resamples, n), dtype=np.int32)
+    centred = sample - mean  # sums of centred values: no cancellation near J/Jbar = 1
+    shift = centred[index].sum(axis=1) / n
+    spread = (centred * centred)[index].sum(axis=1) - n * shift * shift
+    means = mean + shift
+    errors = np.sqrt(np.maximum(spread, 0.0) / (n - 1)) / math.sqrt(n)
+    errors[errors < 1e-9 * se] = 0.0  # rounding left of a resample without spread
+    tail = (1 - confidence) / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(shift == 0.0, 0.0, shift / errors)
+        t_low, t_high = np.quantile(t, [tail, 1 - tail])
+    low, high = mean - t_high * se, mean - t_low * se
+    if not (math.isfinite(low) and math.isfinite(high)):
+        low, high = np.quantile(means, [tail, 1 - tail])
+    return _floored(sample, float(low)), float(high)
+
+
+def _floored(sample: np.ndarray, low: float) -> float:
+    """A never-negative quantity's interval starts at 0 at the lowest."""
+    return max(low, 0.0) if sample.min() >= 0 else low
 
 
 def paired_difference(
@@ -118,7 +188,9 @@ class CellSummary:
         }
         for name, est in self.metrics.items():
             row.update({f"{name}_mean": est.mean, f"{name}_std": est.std,
-                        f"{name}_ci_low": est.ci_low, f"{name}_ci_high": est.ci_high})
+                        f"{name}_ci_low": est.ci_low, f"{name}_ci_high": est.ci_high,
+                        f"{name}_median": est.median, f"{name}_q05": est.quantile_low,
+                        f"{name}_q95": est.quantile_high})
         for name, est in self.versus_reference.items():
             prefix = f"{name}_minus_{REFERENCE_ALGORITHM}"
             row.update({f"{prefix}_mean": est.mean, f"{prefix}_ci_low": est.ci_low,
@@ -240,6 +312,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
     team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
     head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
         "runs ok", "runs with solver failures", "J/Jbar mean ± std", "J/Jbar 95% CI",
+        "J/Jbar median [5%, 95% of runs]",
         "replans mean", "planning s mean [95% CI]", f"J/Jbar − {reference} [95% CI]"]
     if team:
         head += ["min distance m mean", "close steps mean", "communication rounds mean",
@@ -255,6 +328,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
             cells += [f"{s.threshold:g}", f"{s.control_horizon}"]
         cells += [runs_ok, f"{s.n_solver_failures}",
                   f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
+                  f"{_num(cost.median)} [{_num(cost.quantile_low)}, {_num(cost.quantile_high)}]",
                   _num(replans.mean, 2), f"{_num(time_s.mean)} {_interval(time_s)}",
                   "—" if diff is None else f"{_signed(diff.mean)} {_interval(diff, signed=True)}"]
         if team:

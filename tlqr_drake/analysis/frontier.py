@@ -2,7 +2,7 @@
 
 A point is one setting (algorithm, trigger rule, scope, threshold) at one
 epsilon: its mean replans (and, for a team, messages) and its mean J/Jbar with
-a 95% t interval, plus its paired difference to MPC (same runs' noise). A
+a 95% bootstrap interval, plus its paired difference to MPC (same runs' noise). A
 setting is *MPC-equivalent* at an epsilon when the 95% upper bound of that
 paired difference is within ``MARGIN`` (2%) of MPC's mean J/Jbar; the
 cheapest is the one with the fewest replans (messages for a team).

@@ -12,6 +12,12 @@ swept eps (so a lucky cell past a failure does not extend a regime):
 
 A third boundary says where the linearized prediction (``core.predict``) of
 T-LQR's mean J/Jbar first leaves the Monte Carlo mean's 95% interval.
+
+Comparisons carry a tolerance of COMPARISON_TOLERANCE (relative): a
+prediction of exactly 1.0 against an interval [1 - 3e-16, 1 - 1e-16] (eps = 0,
+rounding) is inside. The paper's own words are levels, not boundaries: its
+J_thresh x H_c figure calls eps = 0.1 "low noise" and eps = 0.7 "medium
+noise" (PAPER_LEVELS); pages state them beside the measured regimes.
 """
 
 from __future__ import annotations
@@ -31,6 +37,11 @@ from tlqr_drake.diagrams.closed_loop import nominal_plan
 
 LOW_TOLERANCE = 0.01
 MEDIUM_TOLERANCE = 0.02
+#: Relative slack of every comparison (rounding, not statistics).
+COMPARISON_TOLERANCE = 1e-9
+#: The noise levels the paper's figure captions name (car, J_thresh x H_c study).
+PAPER_LEVELS = {"low": 0.1, "medium": 0.7}
+REGIME_NAMES = ("low", "medium", "high")
 #: The regimes are defined on these three (the paper's T-LQR, T-LQR2 and MPC).
 TRACKING, REPLANNING, REFERENCE = REGIME_TRACKING, REGIME_REPLANNING, REFERENCE_ALGORITHM
 
@@ -56,6 +67,32 @@ class Regimes:
     linearization: float | None
     rows: tuple[RegimeRow, ...]
 
+    def regime_of(self, epsilon: float) -> str:
+        """``low``, ``medium`` or ``high`` for a swept eps (by the boundaries)."""
+        if self.low is not None and epsilon <= self.low:
+            return "low"
+        if self.medium is not None and epsilon <= self.medium:
+            return "medium"
+        return "high"
+
+    def bands(self, largest: float) -> list[tuple[str, float, float]]:
+        """(regime, from, to) spans over [0, largest] for shading.
+
+        A boundary lies somewhere between the last swept eps of one regime
+        and the first of the next: the span changes at their midpoint. A
+        regime no swept eps falls in has no span.
+        """
+        epsilons = [r.epsilon for r in self.rows if r.epsilon <= largest] or [0.0]
+        names = [self.regime_of(e) for e in epsilons]
+        edges = [0.0] + [0.5 * (a + b) for a, b in zip(epsilons, epsilons[1:])] + [largest]
+        spans: list[tuple[str, float, float]] = []
+        for k, name in enumerate(names):
+            if spans and spans[-1][0] == name:
+                spans[-1] = (name, spans[-1][1], edges[k + 1])
+            else:
+                spans.append((name, edges[k], edges[k + 1]))
+        return [span for span in spans if span[2] > span[1]]
+
     def markdown(self) -> str:
         """The per-eps criteria and the boundaries, as a Markdown table and a line."""
         frame = pd.DataFrame([{
@@ -78,13 +115,31 @@ class Regimes:
                 return f"holds at every ε swept (up to {value:g})"
             return f"ε ≤ {value:g}"
 
+        paper = ", ".join(f"ε = {e:g} {name}" for name, e in PAPER_LEVELS.items())
         return (to_markdown(frame) + "\n\n"
                 f"- low noise (T-LQR within {LOW_TOLERANCE:.0%} of MPC, no replanning): "
                 f"{bound(self.low)}\n"
                 f"- medium noise (T-LQR2 within {MEDIUM_TOLERANCE:.0%} of MPC): "
                 f"{bound(self.medium)}\n"
                 f"- the linearized prediction stays inside the Monte Carlo 95% interval: "
-                f"{bound(self.linearization)}\n")
+                f"{bound(self.linearization)}\n"
+                f"- the paper's figure captions: {paper} noise (levels, not measured "
+                f"boundaries)\n")
+
+
+def _slack(*values: float) -> float:
+    return COMPARISON_TOLERANCE * max(1.0, *(abs(v) for v in values))
+
+
+def at_most(value: float, bound: float) -> bool:
+    """value <= bound up to rounding (False for NaN)."""
+    return bool(value <= bound + _slack(value, bound))
+
+
+def inside_interval(value: float, low: float, high: float) -> bool:
+    """low <= value <= high up to rounding (False for NaN)."""
+    slack = _slack(value, low, high)
+    return bool(low - slack <= value <= high + slack)
 
 
 def _last_before_failure(epsilons: Sequence[float], holds: Sequence[bool]) -> float | None:
@@ -121,11 +176,13 @@ def measure_regimes(summaries: Sequence[CellSummary],
             e, tracking.versus_reference["cost_ratio"].ci_high,
             replanning.versus_reference["cost_ratio"].ci_high,
             mc.ci_low, mc.ci_high, predicted[e]))
-    inside = [r.monte_carlo_low <= r.predicted <= r.monte_carlo_high for r in rows]
+    inside = [inside_interval(r.predicted, r.monte_carlo_low, r.monte_carlo_high)
+              for r in rows]
     return Regimes(
-        low=_last_before_failure(epsilons, [r.tracking_upper <= LOW_TOLERANCE for r in rows]),
-        medium=_last_before_failure(epsilons,
-                                    [r.replanning_upper <= MEDIUM_TOLERANCE for r in rows]),
+        low=_last_before_failure(epsilons, [at_most(r.tracking_upper, LOW_TOLERANCE)
+                                            for r in rows]),
+        medium=_last_before_failure(epsilons, [at_most(r.replanning_upper, MEDIUM_TOLERANCE)
+                                               for r in rows]),
         linearization=(_last_before_failure(epsilons, inside) if scenario is not None
                        else None),
         rows=tuple(rows))

@@ -35,8 +35,11 @@ SUMMARY_MD = "summary.md"
 REPORT_MD = "report.md"
 
 _FIGURE_CAPTIONS = {
-    "cost_ratio.png": "J/J̄ against ε (mean, ±1 std band); right: detail for low ε.",
-    "replans.png": "Replanning operations per run against ε.",
+    "cost_ratio.png": "J/J̄ against ε: mean with its 95% bootstrap interval (band), median "
+                      "dotted; shaded: the measured regimes, dashed: the paper's captioned "
+                      "levels; right: detail for low ε.",
+    "replans.png": "Replanning operations per run against ε: mean with its 95% bootstrap "
+                   "interval (band), median dotted.",
     "planning_time.png": "Planning time at each time step of one run (the run with the "
                          "median replan count).",
     "paths.png": "Paths of one run for several ε, one panel per algorithm.",
@@ -138,7 +141,7 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
              f"- runs stored: {len(frame)} ({statuses.get('ok', 0)} ok, "
              f"{statuses.get('failed', 0)} failed, {statuses.get('diverged', 0)} diverged)",
              f"- sweep command: `{manifest['command']}`", "",
-             f"## Summary (95% t intervals; differences paired with "
+             f"## Summary (95% bootstrap intervals of the mean; differences paired with "
              f"{algorithm_label(REFERENCE_ALGORITHM, data.num_agents)} by run)", "",
              markdown_table(cells, labels)]
     warning = solver_failure_warning(frame.to_dict("records"))

@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 
 from tlqr_drake.analysis.aggregate import CellSummary
 from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
-from tlqr_drake.analysis.regimes import Regimes, measure_regimes
+from tlqr_drake.analysis.regimes import (PAPER_LEVELS, REGIME_NAMES, Regimes,
+                                         inside_interval, measure_regimes)
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
@@ -48,18 +49,26 @@ def _by_algorithm(summaries: Sequence[CellSummary]) -> dict[str, list[CellSummar
 
 
 def _mean_band(ax, cells: Sequence[CellSummary], metric: str, label: str) -> None:
+    """The mean with its 95% interval as a band, the median dotted.
+
+    Never mean +- std: with heavy tails that band runs below 0 for a cost.
+    """
     eps = np.array([c.epsilon for c in cells])
-    mean = np.array([c.metrics[metric].mean for c in cells])
-    std = np.nan_to_num(np.array([c.metrics[metric].std for c in cells]))
+    estimates = [c.metrics[metric] for c in cells]
+    mean = np.array([e.mean for e in estimates])
+    low = np.array([e.ci_low for e in estimates])
+    high = np.array([e.ci_high for e in estimates])
+    defined = np.isfinite(low) & np.isfinite(high)
     (line,) = ax.plot(eps, mean, marker="o", markersize=3, label=label)
-    ax.fill_between(eps, mean - std, mean + std, color=line.get_color(), alpha=0.2,
-                    linewidth=0)
+    ax.plot(eps, [e.median for e in estimates], ":", color=line.get_color(), linewidth=1)
+    ax.fill_between(eps[defined], low[defined], high[defined], color=line.get_color(),
+                    alpha=0.2, linewidth=0)
 
 
 def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1,
                       detail_max_epsilon: float | None = None,
                       regimes: Regimes | None = None) -> Figure:
-    """J/Jbar against epsilon, mean and ±1 std band: full range and a low-noise detail.
+    """J/Jbar against epsilon, mean with its 95% band, median dotted: full range and detail.
 
     Args:
         summaries: the default-setting cells (one threshold and control_horizon).
@@ -90,7 +99,7 @@ def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1,
 def scaling_figure(fits: Sequence[PowerLaw]) -> Figure:
     """Log-log: excess cost J/Jbar - 1 per algorithm (left), paired gap to MPC (right).
 
-    Points are cell means with 95% t intervals (only those above zero can be
+    Points are cell means with 95% bootstrap intervals (only those above zero can be
     drawn on a log axis; open markers did not enter the fit), lines the
     fitted power laws, labelled with their slopes and bootstrap intervals.
     """
@@ -116,8 +125,7 @@ def scaling_figure(fits: Sequence[PowerLaw]) -> Figure:
             if np.isfinite(fit.slope):
                 grid = np.geomspace(fit.epsilons[fit.used].min(), fit.epsilons[fit.used].max())
                 ax.plot(grid, np.exp(fit.intercept) * grid ** fit.slope, color=color,
-                        label=f"{fit.label}: slope {fit.slope:.2f} "
-                              f"[{fit.slope_low:.2f}, {fit.slope_high:.2f}]")
+                        label=f"{fit.label}: slope {fit.slope_text()}")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(EPSILON_LABEL)
@@ -133,7 +141,7 @@ def prediction_figure(summaries: Sequence[CellSummary],
                       num_agents: int = 1) -> Figure:
     """Predicted against Monte Carlo J/Jbar: mean (left) and std (right) against eps.
 
-    Monte Carlo means carry 95% t intervals; a dotted line marks, per
+    Monte Carlo means carry 95% bootstrap intervals; a dotted line marks, per
     algorithm, the first eps where the prediction leaves that interval.
     """
     figure, axes = _new_figure(columns=2)
@@ -156,7 +164,8 @@ def prediction_figure(summaries: Sequence[CellSummary],
         axes[0, 0].plot(eps, mean_hat - 1, "--", color=color, label=f"{label}: predicted")
         axes[0, 1].plot(eps, stds, "o", color=color, label=f"{label}: Monte Carlo")
         axes[0, 1].plot(eps, std_hat, "--", color=color, label=f"{label}: predicted")
-        outside = np.flatnonzero((mean_hat < low) | (mean_hat > high))
+        outside = np.flatnonzero([not inside_interval(m, lo, hi)
+                                  for m, lo, hi in zip(mean_hat, low, high)])
         if outside.size:
             for ax in axes[0]:
                 ax.axvline(eps[outside[0]], color=color, ls=":", lw=1)
@@ -171,23 +180,26 @@ def prediction_figure(summaries: Sequence[CellSummary],
     return figure
 
 
+_REGIME_COLORS = {"low": "tab:green", "medium": "tab:olive", "high": "tab:red"}
+
+
 def _shade_regimes(ax, regimes: Regimes, largest: float) -> None:
-    """Bands: low up to the low boundary, medium up to the medium one, high beyond."""
-    edges, start = [], 0.0
-    for name, end, color in (("low noise", regimes.low, "tab:green"),
-                             ("medium noise", regimes.medium, "tab:olive")):
-        if end is not None and end > start:
-            end = min(end, largest)
-            edges.append((name, start, end, color))
-            start = end
-    edges.append(("high noise", start, largest, "tab:red"))
-    for name, low, high, color in edges:
-        if high > low:
-            ax.axvspan(low, high, color=color, alpha=0.08, lw=0, label=f"{name} (measured)")
+    """The measured regimes as bands, the paper's captioned levels as dashed lines."""
+    shown = {name for name, _, _ in regimes.bands(largest)}
+    for name, low, high in regimes.bands(largest):
+        ax.axvspan(low, high, color=_REGIME_COLORS[name], alpha=0.08, lw=0,
+                   label=f"{name} noise (measured)")
+    for name in REGIME_NAMES:
+        if name not in shown:
+            ax.plot([], [], " ", label=f"{name} noise: no swept ε")
+    for name, epsilon in PAPER_LEVELS.items():
+        if epsilon <= largest:
+            ax.axvline(epsilon, color=_REGIME_COLORS[name], ls="--", lw=1,
+                       label=f"paper's caption: ε = {epsilon:g} {name}")
 
 
 def replans_figure(summaries: Sequence[CellSummary], num_agents: int = 1) -> Figure:
-    """Replanning operations per run against epsilon (mean, ±1 std band)."""
+    """Replanning operations per run against epsilon (mean with its 95% band, median dotted)."""
     figure, axes = _new_figure()
     ax = axes[0, 0]
     for algorithm, cells in _by_algorithm(summaries).items():
