@@ -7,7 +7,7 @@ import pytest
 
 from tlqr_drake.cli import main
 from tlqr_drake.core.cost_to_go import block_diagonal, evaluate_gains, expand, expand_functions
-from tlqr_drake.core.predict import predict, predict_moments
+from tlqr_drake.core.predict import Slack, predict, predict_moments
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 
@@ -64,6 +64,57 @@ def test_linear_quadratic_std_equals_monte_carlo():
     standard_error = J.std() / np.sqrt(samples)
     assert abs(J.mean() - p.expected_cost) < 4 * standard_error
     assert p.cost_std == pytest.approx(J.std(), rel=0.01)
+
+
+# A scalar linear system whose nominal rides its lower bound (steps 0-3), or its
+# rate limit (steps 0-2, then turns freely), tracked with a constant gain.
+SCALAR_A, SCALAR_B, SCALAR_H, LOWER, UPPER, RATE, GAIN = 1.0, 0.5, 10, -1.0, 1.0, 0.3, 0.8
+SCALAR_NOMINALS = {"bound": [-1, -1, -1, -1, -0.6, -0.3, -0.2, -0.1, -0.05, 0.0],
+                   "rate": [-0.3, -0.6, -0.9, -0.8, -0.6, -0.3, -0.2, -0.1, -0.05, 0.0]}
+
+
+def _scalar_monte_carlo(controls, states, rate_limited, eps, samples=200_000):
+    rng = np.random.default_rng(11)
+    x, previous, J = np.full(samples, states[0]), np.zeros(samples), np.zeros(samples)
+    for t, u_bar in enumerate(controls):
+        low, high = LOWER, UPPER
+        if rate_limited:
+            low, high = np.maximum(LOWER, previous - RATE), np.minimum(UPPER, previous + RATE)
+        u = np.clip(u_bar - GAIN * (x - states[t]), low, high)
+        J += x ** 2 + 0.1 * u ** 2
+        x = SCALAR_A * x + SCALAR_B * (u + eps * rng.standard_normal(samples))
+        previous = u
+    J += 5 * x ** 2
+    return J.mean(), J.std() / np.sqrt(samples)
+
+
+@pytest.mark.parametrize("case", ["bound", "rate"])
+def test_clipped_feedback_at_a_bound_or_rate_limit_equals_monte_carlo(case):
+    controls = np.array(SCALAR_NOMINALS[case], dtype=float)
+    states = [3.0]
+    for u in controls:
+        states.append(SCALAR_A * states[-1] + SCALAR_B * u)
+    local = expand_functions(lambda x, u: np.array([SCALAR_A * x[0] + SCALAR_B * u[0]]),
+                             lambda x, u: x[0] ** 2 + 0.1 * u[0] ** 2,
+                             lambda x: 5 * x[0] ** 2, np.array(states)[:, None],
+                             controls[:, None])
+    far = np.full((SCALAR_H, 1), np.inf)
+    rate_up = rate_down = far
+    if case == "rate":
+        steps = np.diff(np.r_[0.0, controls])[:, None]
+        rate_up, rate_down = RATE - steps, np.where(RATE + steps < 1e-9, 0.0, RATE + steps)
+    slack = Slack(UPPER - controls[:, None], np.where(controls < LOWER + 1e-9, 0.0,
+                                                      controls - LOWER)[:, None],
+                  rate_up, rate_down)
+    assert (np.concatenate([slack.lower, slack.rate_down]) == 0).sum() == (4 if case == "bound"
+                                                                           else 3)
+    gains = np.full((SCALAR_H, 1, 1), GAIN)
+    for eps in (0.05, 0.2):
+        mean, error = _scalar_monte_carlo(controls, states, case == "rate", eps)
+        predicted = predict_moments(local, gains, np.array([1.0]), eps, slack).expected_cost
+        unclipped = predict_moments(local, gains, np.array([1.0]), eps).expected_cost
+        assert abs(predicted - mean) < 3 * error
+        assert mean - unclipped > 30 * error  # the one-sided O(eps) term is real
 
 
 def test_expected_cost_equals_the_backward_cost_to_go_recursion(car):
