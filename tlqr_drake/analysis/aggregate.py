@@ -4,8 +4,9 @@ Costs are skewed and heavy-tailed (a few runs of a tracking law that loses
 the plan cost many times the rest), so intervals come from a studentized
 bootstrap of the mean (bootstrap-t: resample the runs, studentize each
 resampled mean by its own standard error), which holds its coverage on
-skewed samples where Student's t and the percentile bootstrap under-cover
-(lognormal, sigma 0.5, 100 runs: 95% against 92-93%; tests/test_aggregate.py).
+skewed samples better than Student's t and the percentile bootstrap
+(lognormal, 2000 repetitions: sigma 0.5, 100 runs 95.05%, t 94.6%, percentile
+94.2%; sigma 1, 200 runs 93.6%, t 93.0%; tests/test_aggregate.py, docs/sweeps.md).
 The resampling is seeded, so a table is the same at every call; below
 10 runs a cell gets Student's t interval. A quantity
 that is never negative (a cost ratio, a count, a time) gets no interval below
