@@ -4,10 +4,12 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
+# setuptools prints an information-only note ("Editable installation ... folders with
+# the same name as your package") for any mapped package-dir (systems/, diagrams/).
 $(BIN)/tlqr-drake: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	PYTHONWARNINGS='ignore:Editable installation' $(BIN)/pip install --quiet -e '.[test]'
 	touch $@
 
 .PHONY: demo test test-all lint bench
@@ -22,7 +24,7 @@ test-all: $(BIN)/tlqr-drake
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q -m "slow or not slow"
 
 lint: $(BIN)/tlqr-drake
-	PYTHONPATH=. $(BIN)/lint-imports pyproject.toml --no-cache
+	$(BIN)/python tests/lint_layers.py
 
 bench: $(BIN)/tlqr-drake
 	$(BIN)/python bench/bench_planner.py
