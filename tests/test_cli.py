@@ -57,7 +57,8 @@ def test_unknown_algorithm_is_an_argparse_error(capsys):
 
 def test_scenarios_lists_the_car(capsys):
     assert main(["scenarios"]) == 0
-    assert capsys.readouterr().out.startswith("car ")
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[:2] for line in lines if line.startswith("car ")] == [["car", "car"]]
 
 
 def test_simulate_takes_a_trigger_and_reports_it_with_messages(tmp_path, capsys):

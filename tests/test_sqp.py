@@ -22,7 +22,14 @@ def solved_by(scenario, initial=None, replan=None):
         for role, spec in (("initial", initial), ("replan", replan)) if spec is not None})
 
 
-@pytest.mark.parametrize("name", list_scenarios())
+#: From a zero-control rollout the SQP stops in another local minimum on the
+#: plant robots (acrobot: cost 24008 against SNOPT's 68.4), which therefore
+#: plan their nominal with SNOPT; from SNOPT's plan it stays there
+#: (test_robot_sources.py).
+FROM_REST = [name for name in list_scenarios() if load_scenario(name).model.symbolic]
+
+
+@pytest.mark.parametrize("name", FROM_REST)
 def test_sqp_reaches_the_snopt_nominal_cost(name):
     scenario = load_scenario(name)
     snopt = NominalPlanner(solved_by(scenario, SolverSpec("snopt", {}))).nominal(

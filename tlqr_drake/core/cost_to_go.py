@@ -258,6 +258,11 @@ class _Derivatives:
 @lru_cache(maxsize=16)
 def _scenario_derivatives(scenario: Scenario) -> _Derivatives:
     model, M = scenario.model, scenario.num_agents
+    if not model.symbolic:
+        raise ValueError(
+            f"robot {model.name!r} has no symbolic step (a MultibodyPlant), so the "
+            "second-order cost-to-go (T-PFC, the cost-to-go trigger and terminal, predict) "
+            "is not available for it; use tlqr, tlqr2 or mpc with a cost-deviation trigger")
     n, m = model.num_states, model.num_inputs
 
     def step(x, u):

@@ -6,12 +6,15 @@ are 1-D arrays, one value per sample) evaluates it once for a whole horizon and
 every derivative direction at the same time. Derivatives come from the complex
 step f'(z) = Im f(z + i h) / h, exact to rounding for the analytic functions the
 models use (no subtractive cancellation, unlike finite differences), and checked
-against Drake's AutoDiffXd by the tests.
+against Drake's AutoDiffXd by the tests. A step that takes no complex numbers
+(a MultibodyPlant's, ``RobotModel.symbolic`` False) is differentiated by
+AutoDiffXd instead, one sample at a time.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
 from tlqr_drake.core import costs
 from tlqr_drake.core.scenario import Scenario
@@ -48,6 +51,9 @@ def _stack(outputs, size: int) -> np.ndarray:
 
 def batched_step(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> np.ndarray:
     """x_next for N samples at once: states (N, n), controls (N, m) -> (N, n)."""
+    if not scenario.model.symbolic:  # a plant's step takes one sample at a time
+        return np.array([scenario.model.step(x, u, scenario.parameters, scenario.dt)
+                         for x, u in zip(states, controls)], dtype=float).reshape(states.shape)
     out = scenario.model.step(batched_scalars(states), batched_scalars(controls),
                               scenario.parameters, scenario.dt)
     return _stack(out, len(states))
@@ -62,6 +68,8 @@ def step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
     Returns:
         f (N, n), A (N, n, n), B (N, n, m).
     """
+    if not scenario.model.symbolic:
+        return _autodiff_step_jacobians(scenario, states, controls)
     N, n = states.shape
     k = n + controls.shape[1]
     z = np.concatenate([states, controls], axis=1)
@@ -69,6 +77,19 @@ def step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
     out = batched_step(scenario, probes[:, :n], probes[:, n:]).reshape(N, k, n)
     jacobian = out.imag.transpose(0, 2, 1) / COMPLEX_STEP
     return out.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:]
+
+
+def _autodiff_step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """step_jacobians by AutoDiffXd, one sample at a time (a step without complex numbers)."""
+    n = states.shape[1]
+    f = np.empty(states.shape)
+    jacobian = np.empty((len(states), n, n + controls.shape[1]))
+    for k, z in enumerate(np.concatenate([states, controls], axis=1)):
+        ad = InitializeAutoDiff(z)[:, 0]
+        out = np.asarray(scenario.model.step(ad[:n], ad[n:], scenario.parameters, scenario.dt))
+        f[k], jacobian[k] = ExtractValue(out)[:, 0], ExtractGradient(out)
+    return f, jacobian[:, :, :n], jacobian[:, :, n:]
 
 
 def penalty_values(scenario: Scenario, team_states: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.math import eq
 from pydrake.symbolic import Polynomial
 from pydrake.solvers import (IpoptSolver, MathematicalProgram, SnoptSolver,
@@ -24,6 +25,7 @@ from pydrake.solvers import (IpoptSolver, MathematicalProgram, SnoptSolver,
 from tlqr_drake.core import costs
 from tlqr_drake.core.cost_to_go import CostToGo
 from tlqr_drake.core.gains import design_gains
+from tlqr_drake.core.jacobians import step_jacobians
 from tlqr_drake.core.limits import constrain_sequence
 from tlqr_drake.core.scenario import Scenario, SolverSpec
 from tlqr_drake.core.sqp import QpProgram, SqpFailure, SqpSolver, sqp_settings
@@ -124,8 +126,9 @@ class _Program:
         self.initial_state.evaluator().set_description("initial_state")
         # Affine rows of the dynamics (e.g. positions from velocities) become
         # linear equalities, which solvers never re-evaluate; the rest stay
-        # symbolic nonlinear constraints.
-        for t in range(H):
+        # symbolic nonlinear constraints. A step that has no symbolic form (a
+        # MultibodyPlant's) is a constraint evaluated through AutoDiffXd.
+        for t in range(H if model.symbolic else 0):
             for j in range(M):
                 residual = self.x[t + 1, j] - model.step(
                     self.x[t, j], self.u[t, j], scenario.parameters, scenario.dt)
@@ -137,6 +140,8 @@ class _Program:
                 if not affine.all():
                     prog.AddConstraint(eq(residual[~affine], 0.0)).evaluator(
                     ).set_description(f"dynamics[t={t},agent={j}]")
+        if not model.symbolic:
+            _add_autodiff_dynamics(prog, self.x, self.u, scenario)
         lower = np.tile(scenario.control_lower, H * M)
         upper = np.tile(scenario.control_upper, H * M)
         prog.AddBoundingBoxConstraint(lower, upper, self.u.ravel()).evaluator(
@@ -328,6 +333,29 @@ class PlannerCache:
         if (scenario, key) not in planners:
             planners[(scenario, key)] = make() if make else NominalPlanner(scenario)
         return planners[(scenario, key)]
+
+
+def _add_autodiff_dynamics(prog: MathematicalProgram, x: np.ndarray, u: np.ndarray,
+                           scenario: Scenario) -> None:
+    """x[t+1] = step(x[t], u[t]) per step and agent as Python constraints (float/AutoDiffXd)."""
+    n, m = scenario.model.num_states, scenario.model.num_inputs
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        if z.dtype != object:
+            return z[n + m:] - scenario.model.step(z[:n], z[n:n + m], scenario.parameters,
+                                                   scenario.dt)
+        # The solver differentiates in all 2n + m variables; the step needs only
+        # its own n + m directions (then the chain rule): fewer plant derivatives.
+        values, dz = ExtractValue(z)[:, 0], ExtractGradient(z)
+        f, A, B = step_jacobians(scenario, values[None, :n], values[None, n:n + m])
+        jacobian = np.hstack([-A[0], -B[0], np.eye(n)])
+        return InitializeAutoDiff(values[n + m:] - f[0], jacobian @ dz)[:, 0]
+
+    for t in range(len(u)):
+        for j in range(x.shape[1]):
+            prog.AddConstraint(residual, np.zeros(n), np.zeros(n),
+                               np.concatenate([x[t, j], u[t, j], x[t + 1, j]]),
+                               description=f"dynamics[t={t},agent={j}]")
 
 
 def _is_affine(expression) -> bool:

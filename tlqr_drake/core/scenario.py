@@ -22,8 +22,8 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from tlqr_drake.core import yaml_checks
-from tlqr_drake.core.models import RobotModel, resolve_model
+from tlqr_drake.core import model_check, yaml_checks
+from tlqr_drake.core.models import Integrator, RobotModel, plant_model, resolve_model
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 
@@ -149,10 +149,33 @@ class SolverSettings:
 
 
 @dataclass
+class RobotSpec:
+    """A robot from a URDF/SDF: ``robot: {model: package://drake/...}`` or a file path."""
+
+    model: str = ""
+
+
+@dataclass
+class IntegratorSpec:
+    """How a continuous-time robot is stepped over dt (core/models/integrators.py).
+
+    Attributes:
+        method: ``euler``, ``semi_implicit_euler`` or ``rk4``; empty: the
+            model's own (rk4 unless the model says otherwise).
+        substeps: equal substeps per dt.
+    """
+
+    method: str = ""
+    substeps: int = 1
+
+
+@dataclass
 class ScenarioSpec:
     """The file's top level."""
 
-    robot: str = ""
+    #: A registered name, ``module:attribute``, or a map naming a URDF/SDF.
+    robot: RobotSpec | str = ""
+    integrator: IntegratorSpec = field(default_factory=IntegratorSpec)
     description: str = ""
     #: NaN stands for "not given": a missing step is an error, not a default.
     dt: float = math.nan
@@ -377,7 +400,7 @@ def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
 
 def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
     try:
-        model = resolve_model(spec.robot)
+        model = _robot_model(spec)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     n, m = model.num_states, model.num_inputs
@@ -425,6 +448,11 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
         raise ScenarioError(
             "agents[0].goal: every agent starts at its goal, so the nominal cost Jbar "
             "is 0 and J/Jbar is undefined; move a goal")
+
+    try:
+        model_check.probe(model, parameters, starts[0], float(spec.dt))
+    except model_check.ModelError as error:
+        raise ScenarioError(str(error)) from None
 
     lower = _vector("control_lower", spec.control_lower, m)
     upper = _vector("control_upper", spec.control_upper, m)
@@ -492,6 +520,19 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
         trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
+
+
+def _robot_model(spec: ScenarioSpec) -> RobotModel:
+    """The robot ``robot:`` names, stepped by the ``integrator:`` section where it has one."""
+    if isinstance(spec.robot, RobotSpec):
+        model = plant_model(spec.robot.model)
+    else:
+        model = resolve_model(spec.robot)
+    given = spec.integrator
+    if given.method or given.substeps != 1:
+        model = model.with_integrator(Integrator(given.method or model.integrator.method,
+                                                 given.substeps))
+    return model
 
 
 def with_solvers(scenario: Scenario, initial: str | None = None,

@@ -1,8 +1,9 @@
 """Registry of robot models: the shipped robots, any a user registers, and import paths.
 
-A scenario's ``robot:`` is either a registered name (``car``) or a
+A scenario's ``robot:`` is a registered name (``car``), a
 ``module:attribute`` path to a RobotModel (``cartpole:CART_POLE``), imported
-when the scenario loads. The import path is what makes a robot outside the
+when the scenario loads, or a map ``{model: <URDF/SDF>}`` parsed into a
+MultibodyPlant (``plant.py``). The import path is what makes a robot outside the
 package work in worker processes too: they rebuild the scenario from its
 text, and the text names where the model lives.
 """
@@ -14,6 +15,8 @@ import importlib
 from tlqr_drake.core.models.base import RobotModel
 from tlqr_drake.core.models.car import CAR
 from tlqr_drake.core.models.car_trailers import CAR_TRAILERS
+from tlqr_drake.core.models.integrators import INTEGRATORS, Integrator
+from tlqr_drake.core.models.plant import plant_model
 from tlqr_drake.core.models.quadrotor import QUADROTOR
 
 ROBOT_MODELS: dict[str, RobotModel] = {
