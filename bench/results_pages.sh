@@ -15,21 +15,27 @@ ALL_EPS=0:1:0.1
 # The car's claims also test the low-noise end (0.05); the regimes want small steps there.
 CAR_EPS=0,0.01,0.02,0.03,0.05,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0
 
-page() {  # scenario runs epsilons note
+page() {  # scenario runs epsilons note [sweep options]
     local name=$1 runs=$2 epsilons=$3 note=$4
     local out=results/pages/$name
     local start=$SECONDS
     "$TD" sweep --scenario "$name" --epsilons "$epsilons" --runs "$runs" --out "$out" \
-        --no-progress --no-figures
+        --no-progress --no-figures ${5:-}
     echo "$name: sweep $((SECONDS - start)) s wall, load: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
     "$TD" report "$out" --markdown "docs/results/$name.md" --note "$note"
 }
 
-declare -A RUNS=([car]=100 [car_trailers]=50 [car_obstacles]=50 [three_cars]=50 [quadrotor]=20)
+declare -A RUNS=([car]=100 [car_trailers]=50 [car_obstacles]=50 [three_cars]=50 [quadrotor]=20
+                 [acrobot]=10 [cart_pole]=10)
 declare -A EPS=([car]=$CAR_EPS [car_trailers]=$ALL_EPS [car_obstacles]=$ALL_EPS
-                [three_cars]=$ALL_EPS [quadrotor]=0,0.05,0.1,0.2,0.4,0.7,1.0)
+                [three_cars]=$ALL_EPS [quadrotor]=0,0.05,0.1,0.2,0.4,0.7,1.0
+                [acrobot]=0.02,0.05,0.1 [cart_pole]=0.02,0.05,0.1)
+# The MultibodyPlant robots plan through AutoDiffXd callbacks (SNOPT replans, ~1 s
+# each): three algorithms, one worker, so the 2-core machine stays usable.
+declare -A OPTIONS=([acrobot]="--algorithms tlqr,tlqr2,mpc --workers 1"
+                    [cart_pole]="--algorithms tlqr,tlqr2,mpc --workers 1")
 
-for name in "${@:-car car_trailers car_obstacles three_cars quadrotor}"; do
+for name in "${@:-car car_trailers car_obstacles three_cars quadrotor acrobot cart_pole}"; do
     for scenario in $name; do
         runs=${RUNS[$scenario]}
         if [ "$runs" -lt 100 ]; then
@@ -37,6 +43,6 @@ for name in "${@:-car car_trailers car_obstacles three_cars quadrotor}"; do
         else
             note="$runs runs per cell."
         fi
-        page "$scenario" "$runs" "${EPS[$scenario]}" "$note"
+        page "$scenario" "$runs" "${EPS[$scenario]}" "$note" "${OPTIONS[$scenario]:-}"
     done
 done

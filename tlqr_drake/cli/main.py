@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from tlqr_drake.cli import animate as animate_command
+from tlqr_drake.cli import check as check_command
 from tlqr_drake.cli import predict as predict_command
 from tlqr_drake.cli import sweep as sweep_commands
 from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
@@ -167,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep_commands.register(commands)
     animate_command.register(commands)
     predict_command.register(commands)
+    check_command.register(commands)
     return parser
 
 
