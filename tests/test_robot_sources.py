@@ -231,3 +231,14 @@ def test_sqp_started_at_snopts_acrobot_plan_stays_at_its_cost():
     cost = costs.trajectory_stage_costs(rollout(acrobot, acrobot.starts, controls), controls,
                                         acrobot).sum()
     assert name == "sqp" and cost == pytest.approx(snopt.cost, rel=1e-6)
+
+
+def test_a_store_reads_a_plant_scenario_from_its_description_without_the_plant():
+    from tlqr_drake.core.robot_description import describe, stored_scenario
+    acrobot = td.load_scenario("acrobot")
+    stored = stored_scenario(acrobot.text, "acrobot", describe(acrobot.model))
+    assert stored.model is not acrobot.model and not stored.model.symbolic
+    assert stored.model.state_names == acrobot.model.state_names
+    assert stored.model.model_url == "package://drake/examples/acrobot/Acrobot.urdf"
+    with pytest.raises(RuntimeError, match="holds its description, not its dynamics"):
+        stored.model.step(acrobot.starts[0], np.zeros(1), (), acrobot.dt)

@@ -23,13 +23,11 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from tlqr_drake.core import model_check, yaml_checks
+from tlqr_drake.core.errors import ScenarioError
 from tlqr_drake.core.models import Integrator, RobotModel, plant_model, resolve_model
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
-
-
-class ScenarioError(ValueError):
-    """A scenario field is missing, malformed or out of range."""
+from tlqr_drake.core.triggers import TriggerSpec, check_trigger
 
 
 # ----------------------------------------------------------------------------
@@ -82,40 +80,6 @@ class InteragentSpec:
 
     scale: float = 0.0
     radius: float = 0.0
-
-
-@dataclass
-class TriggerSpec:
-    """When T-LQR2 replans: a rule from the trigger registry plus its threshold.
-
-    ``tlqr-drake triggers`` lists the rules (``tlqr_drake.core.triggers``
-    knows their names and checks the rule-specific ranges).
-
-    Attributes:
-        rule: ``initial``, ``spliced`` or ``current`` (relative deviation of
-            the accumulated cost from the initial nominal's, the spliced
-            plan's or the current plan's curve), ``cost-to-go`` (predicted
-            total cost), ``mahalanobis`` (state deviation against the
-            predicted closed-loop covariance) or ``state`` (position
-            deviation).
-        threshold: the rule's threshold: a relative cost deviation (0.02 is
-            2%), a chi-square level in (0, 1) or a distance [m].
-        criterion: ``two_sided`` |J - Jbar| / Jbar (the reference code) or
-            ``one_sided`` (J - Jbar) / Jbar (Algorithm 1 as printed); cost rules.
-        dwell: at least this many steps between replans (0: none).
-        scope: ``team`` (one test on the team's cost or state, which needs
-            every agent's report each step) or ``agent`` (each agent tests its
-            own share; the team replans when any fires).
-        reference: the older spelling of the rule (``initial`` or
-            ``current``), still read: it sets ``rule``.
-    """
-
-    rule: str = "spliced"
-    threshold: float = 0.02
-    criterion: str = "two_sided"
-    dwell: int = 0
-    scope: str = "team"
-    reference: str = ""
 
 
 @dataclass
@@ -226,6 +190,9 @@ class Scenario:
 
     name: str
     text: str
+    #: Where the model comes from given the ``robot`` field (None: the registry or
+    #: an import of module:attribute); a store's reader passes one that never imports.
+    resolve: Any = field(default=None, repr=False)
     hash: str = field(init=False)
     #: The parsed file (read-only: change a scenario with ``replace``).
     spec: "ScenarioSpec" = field(init=False, repr=False)
@@ -265,7 +232,7 @@ class Scenario:
         except (RuntimeError, ValueError, TypeError) as error:
             raise ScenarioError(
                 f"scenario {self.name}: {' '.join(str(error).split())}") from None
-        derived = _validate(spec, self.name)
+        derived = _validate(spec, self.name, self.resolve)
         derived.update(hash=hashlib.sha256(self.text.encode()).hexdigest(), spec=spec)
         for key, value in derived.items():
             object.__setattr__(self, key, value)
@@ -283,7 +250,8 @@ class Scenario:
             changes: field -> new value.
         """
         spec = _changed(copy.deepcopy(self.spec), changes, prefix="")
-        return parse_scenario(yaml_dump_typed(spec), name=self.name if name is None else name)
+        return parse_scenario(yaml_dump_typed(spec), name=self.name if name is None else name,
+                              resolve=self.resolve)
 
     @property
     def num_agents(self) -> int:
@@ -298,9 +266,6 @@ class Scenario:
 SOLVERS = ("ipopt", "snopt", "sqp", "rti")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
 QP_SOLVERS = ("clarabel", "osqp")
-CRITERIA = ("two_sided", "one_sided")
-TRIGGER_SCOPES = ("team", "agent")
-LEGACY_REFERENCES = ("initial", "current")
 
 
 def list_scenarios() -> list[str]:
@@ -339,7 +304,7 @@ def load_scenario(name_or_path: str | Path, *,
 
 
 def parse_scenario(text: str, name: str = "scenario", *,
-                   limits: SizeLimits | None = None) -> Scenario:
+                   limits: SizeLimits | None = None, resolve: Any = None) -> Scenario:
     """Parse and validate scenario YAML text (the same object for the same text).
 
     Args:
@@ -347,12 +312,14 @@ def parse_scenario(text: str, name: str = "scenario", *,
         name: what error messages and the store call it.
         limits: size bounds (T, agents, YAML values); None checks none, which
             is what workers do with a scenario the parent already accepted.
+        resolve: ``robot`` field -> RobotModel (None: ``resolve_robot``, which
+            imports a module:attribute); such a scenario is not cached.
     """
     try:
         if limits is not None:
             limits.check("yaml_values", f"scenario {name}",
                          _yaml(yaml_checks.expanded_size, text, name), " YAML values")
-        scenario = _parse(text, name)
+        scenario = _parse(text, name) if resolve is None else Scenario(name, text, resolve)
         if limits is not None:
             limits.check("horizon", "horizon", scenario.horizon, " steps")
             limits.check("horizon", "control_horizon", scenario.control_horizon, " steps")
@@ -398,9 +365,9 @@ def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
     return dataclasses.replace(spec, **updates)
 
 
-def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
+def _validate(spec: ScenarioSpec, name: str, resolve=None) -> dict[str, Any]:
     try:
-        model = _robot_model(spec)
+        model = _robot_model(spec, resolve or resolve_robot)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     n, m = model.num_states, model.num_inputs
@@ -450,7 +417,8 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
             "is 0 and J/Jbar is undefined; move a goal")
 
     try:
-        model_check.probe(model, parameters, starts[0], float(spec.dt))
+        if resolve is None:  # a store's description has no dynamics to probe
+            model_check.probe(model, parameters, starts[0], float(spec.dt))
     except model_check.ModelError as error:
         raise ScenarioError(str(error)) from None
 
@@ -489,24 +457,9 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
             f"interagent: scale and radius must be >= 0 and finite, got "
             f"{spec.interagent.scale} and {spec.interagent.radius}")
 
-    trigger = spec.trigger
-    if trigger.reference:
-        if trigger.reference not in LEGACY_REFERENCES:
-            raise ScenarioError(
-                f"trigger.reference: {trigger.reference!r} not in {LEGACY_REFERENCES} "
-                f"(the older spelling of trigger.rule)")
-        trigger = dataclasses.replace(trigger, rule=trigger.reference, reference="")
-        spec.trigger = trigger  # a variant made by Scenario.replace keeps the rule
-    # Rule names and rule-specific threshold ranges are checked by the trigger
-    # registry when a loop is built (tlqr_drake.core.triggers.check_trigger).
-    if not trigger.threshold >= 0:   # +inf is allowed: a trigger that never fires
-        raise ScenarioError(f"trigger.threshold: must be >= 0, got {trigger.threshold}")
-    if trigger.criterion not in CRITERIA:
-        raise ScenarioError(f"trigger.criterion: {trigger.criterion!r} not in {CRITERIA}")
-    if trigger.scope not in TRIGGER_SCOPES:
-        raise ScenarioError(f"trigger.scope: {trigger.scope!r} not in {TRIGGER_SCOPES}")
-    if trigger.dwell < 0:
-        raise ScenarioError(f"trigger.dwell: must be an integer >= 0 steps, got {trigger.dwell}")
+    # The trigger section checks itself (tlqr_drake.core.triggers); a variant
+    # made by Scenario.replace keeps the rule an older ``reference:`` named.
+    spec.trigger = trigger = check_trigger(spec.trigger)
     for role in ("initial", "replan"):
         check_solver(f"solvers.{role}", getattr(spec.solvers, role))
 
@@ -522,12 +475,16 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
         trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
 
 
-def _robot_model(spec: ScenarioSpec) -> RobotModel:
+def resolve_robot(reference: "RobotSpec | str") -> RobotModel:
+    """The model ``robot:`` names: a URDF/SDF map, a registered name or ``module:attribute``."""
+    if isinstance(reference, RobotSpec):
+        return plant_model(reference.model)
+    return resolve_model(reference)
+
+
+def _robot_model(spec: ScenarioSpec, resolve) -> RobotModel:
     """The robot ``robot:`` names, stepped by the ``integrator:`` section where it has one."""
-    if isinstance(spec.robot, RobotSpec):
-        model = plant_model(spec.robot.model)
-    else:
-        model = resolve_model(spec.robot)
+    model = resolve(spec.robot)
     given = spec.integrator
     if given.method or given.substeps != 1:
         model = model.with_integrator(Integrator(given.method or model.integrator.method,
