@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from tlqr_drake.cli import main
 from tlqr_drake import RobotModel, ScenarioError, load_scenario, parse_scenario, register_model
@@ -80,6 +81,27 @@ def test_the_imported_model_steps_like_the_equations_it_documents(monkeypatch):
     w = 0.6 + dt * arm * 1.0 / inertia
     expected = [0.1 + dt * vx, 0.2 + dt * vz, 0.3 + dt * w, vx, vz, w]
     assert scenario.model.step(x, u, scenario.parameters, dt) == pytest.approx(expected)
+
+
+def test_the_ode_form_is_the_hand_step_under_semi_implicit_euler_and_close_under_rk4(
+        monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    hand = load_scenario(SCENARIO)
+    ode = load_scenario(EXAMPLE / "planar_quadrotor_ode.yaml")
+    assert ode.model.integrator.method == "rk4" and ode.model.integrator.substeps == 2
+    semi = ode.replace(integrator={"method": "semi_implicit_euler", "substeps": 1})
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        x, u = rng.normal(size=6), rng.uniform(0, 5, 2)
+        stepped = hand.model.step(x, u, hand.parameters, hand.dt)
+        np.testing.assert_allclose(semi.model.step(x, u, semi.parameters, semi.dt), stepped,
+                                   rtol=0, atol=1e-14)
+        # rk4 (2 substeps) is the exact flow to its fourth order; the hand step is first order.
+        exact = solve_ivp(lambda t, s: ode.model.derivatives(s, u, ode.parameters),
+                          (0.0, ode.dt), x, rtol=1e-12, atol=1e-12).y[:, -1]
+        rk4 = ode.model.step(x, u, ode.parameters, ode.dt)
+        error, hand_error = np.abs(rk4 - exact).max(), np.abs(stepped - exact).max()
+        assert error < 1e-4 and error < hand_error / 100
 
 
 @pytest.mark.parametrize("robot, message", [

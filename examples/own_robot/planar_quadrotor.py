@@ -47,3 +47,30 @@ PLANAR_QUADROTOR = RobotModel(
     position_indices=(0, 1),        # the plane the figures draw: x and z
     positive_parameters=("mass", "inertia", "arm"),
 )
+
+
+def planar_quadrotor_derivatives(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The same robot as a continuous-time model xdot = f(x, u, p) (docs/own-robot.md).
+
+    Stepped by ``integrator: {method: semi_implicit_euler, substeps: 1}`` it is
+    exactly ``planar_quadrotor_step`` (velocities first, then positions with
+    the new velocities); ``rk4`` or more substeps integrate it more accurately.
+    """
+    theta, vx, vz, rate = x[2], x[3], x[4], x[5]
+    mass, inertia, arm, gravity = p[0], p[1], p[2], p[3]
+    thrust = u[0] + u[1]
+    return np.array([vx, vz, rate, -thrust * np.sin(theta) / mass,
+                     thrust * np.cos(theta) / mass - gravity,
+                     arm * (u[0] - u[1]) / inertia])
+
+
+PLANAR_QUADROTOR_ODE = RobotModel(
+    name="planar_quadrotor_ode",
+    state_names=PLANAR_QUADROTOR.state_names,
+    input_names=PLANAR_QUADROTOR.input_names,
+    parameter_names=PLANAR_QUADROTOR.parameter_names,
+    derivatives=planar_quadrotor_derivatives,
+    position_indices=(0, 1),
+    positive_parameters=PLANAR_QUADROTOR.positive_parameters,
+    configuration_size=3,           # x, z, theta; then their rates
+)
