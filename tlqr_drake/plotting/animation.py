@@ -26,6 +26,7 @@ from pydrake.math import RigidTransform
 
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.diagrams.simulate import SimulationResult
+from tlqr_drake.plotting.plant_drawing import PlantScene, kinematics
 from tlqr_drake.plotting.robot_drawings import Drawing, draw_robot, transform
 
 #: Matplotlib's default cycle (tab10), so pages and figures agree on colours.
@@ -97,7 +98,12 @@ def agent_color(scenario: Scenario, pane: int, agent: int) -> Rgba:
 
 
 def _positions(scenario: Scenario, states: np.ndarray) -> np.ndarray:
-    """(..., 3) positions from states (..., n); planar robots at z = 0."""
+    """(..., 3) positions from states (..., n); planar robots at z = 0.
+
+    A plant robot's position is its last body's place in the world (plant_drawing.py).
+    """
+    if scenario.model.model_url:
+        return kinematics(scenario.model.model_url).tip_positions(np.asarray(states, float))
     indices = scenario.model.position_indices[:3]
     out = np.zeros(states.shape[:-1] + (3,))
     for axis, index in enumerate(indices):
@@ -259,13 +265,16 @@ def record(meshcat: Meshcat, scenario: Scenario, runs: Sequence[AnimatedRun]) ->
     scene = layout(scenario, runs)
     parameters = dict(zip(scenario.model.parameter_names, scenario.parameters))
     size = 2.0 * scene.unit
-    drawings: list[list[Drawing]] = []
+    drawings: list[list[Drawing | PlantScene]] = []
     for p, run in enumerate(runs):
         pane = f"{ROOT}/{run.name}"
         meshcat.SetTransform(pane, _rigid(transform(translation=scene.offsets[p])))
         _add_static(meshcat, scenario, pane, scene, p, run)
         drawings.append([])
         for j, path in enumerate(scene.agent_paths[p]):
+            if scenario.model.model_url:   # the plant's own geometry
+                drawings[-1].append(PlantScene(scenario.model.model_url, meshcat, path))
+                continue
             drawing = draw_robot(scenario.model.name, run.states[:, j], parameters,
                                  scenario.model.position_indices, size)
             drawings[-1].append(drawing)
@@ -279,7 +288,9 @@ def record(meshcat: Meshcat, scenario: Scenario, runs: Sequence[AnimatedRun]) ->
         for j, path in enumerate(scene.agent_paths[p]):
             drawing = drawings[p][j]
             color = agent_color(scenario, p, j)
-            for k in range(scene.frames):
+            for k in range(scene.frames if isinstance(drawing, PlantScene) else 0):
+                drawing.show(run.states[k, j], k / scene.fps)
+            for k in range(0 if isinstance(drawing, PlantScene) else scene.frames):
                 t = k / scene.fps
                 meshcat.SetTransform(path, _rigid(drawing.root[k]), time_in_recording=t)
                 for part in drawing.parts:
