@@ -27,14 +27,15 @@ page() {  # scenario runs epsilons note [sweep options]
 }
 
 declare -A RUNS=([car]=100 [car_trailers]=50 [car_obstacles]=50 [three_cars]=50 [quadrotor]=20
-                 [acrobot]=10 [cart_pole]=10)
+                 [acrobot]=5 [cart_pole]=5)
 declare -A EPS=([car]=$CAR_EPS [car_trailers]=$ALL_EPS [car_obstacles]=$ALL_EPS
                 [three_cars]=$ALL_EPS [quadrotor]=0,0.05,0.1,0.2,0.4,0.7,1.0
                 [acrobot]=0.02,0.05,0.1 [cart_pole]=0.02,0.05,0.1)
-# The MultibodyPlant robots plan through AutoDiffXd callbacks (SNOPT replans, ~1 s
-# each): three algorithms, one worker, so the 2-core machine stays usable.
-declare -A OPTIONS=([acrobot]="--algorithms tlqr,tlqr2,mpc --workers 1"
-                    [cart_pole]="--algorithms tlqr,tlqr2,mpc --workers 1")
+# The MultibodyPlant robots plan through AutoDiffXd callbacks (SNOPT replans, 1-5 s
+# each under load): three algorithms, one worker, so the 2-core machine stays
+# usable, and a run timeout for MPC's 40 replans at load ~15 (a run took > 200 s).
+PLANT="--algorithms tlqr,tlqr2,mpc --workers 1 --run-timeout 1500 --retry-failed"
+declare -A OPTIONS=([acrobot]=$PLANT [cart_pole]=$PLANT)
 
 for name in "${@:-car car_trailers car_obstacles three_cars quadrotor acrobot cart_pole}"; do
     for scenario in $name; do
