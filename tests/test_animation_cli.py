@@ -32,13 +32,14 @@ def sweep_dir(tmp_path_factory, car):
 
 
 def _error(capsys, argv):
-    """The exit status (2: input refused) and the one line on stderr."""
+    """(exit status, the one stderr line) of a refused command: status 2, as every command."""
     try:
         code = main(argv)
-    except SystemExit as stop:      # argparse's own usage errors
+    except SystemExit as stop:  # argparse's, in the same one-line form
         code = stop.code
-    assert code == 2
-    return code, capsys.readouterr().err.strip()
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, (code, err)
+    return code, err
 
 
 def _root_positions(page, path, frames):

@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import EXIT_INPUT, CommandError
 from tlqr_drake.core.gains import linearize
 from tlqr_drake.core.jacobians import step_jacobians
@@ -37,15 +38,15 @@ DIFFERENCE_TOLERANCE = 1e-5
 DIFFERENCE_STEP = 1e-6
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``check`` to the tlqr-drake command line."""
-    parser = subparsers.add_parser(
-        "check", help="check a scenario's robot model: every scalar type, Jacobians, nominal",
-        description=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawTextHelpFormatter)
+def configure(command: str, parser: argparse.ArgumentParser) -> None:
+    """The options of ``check``."""
+    parser.description = __doc__.split("\n\n", 1)[1]
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("scenario", help="shipped name or YAML path")
-    parser.add_argument("--points", type=int, default=20,
-                        help="random points near the starts and goals (default 20)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random points")
+    parser.add_argument("--points", type=options.non_negative_int, default=20,
+                        help="random points near the starts and goals")
+    parser.add_argument("--seed", type=options.seed, default=0,
+                        help="seed of the random points")
     parser.add_argument("--no-nominal", action="store_true", help="skip the nominal solve")
     parser.set_defaults(func=check_command)
 
@@ -159,8 +160,7 @@ def run_checks(scenario: Scenario, points: int, seed: int, nominal: bool) -> lis
 
 
 def check_command(args: argparse.Namespace) -> int:
-    if args.points < 0:
-        raise CommandError("check", f"--points: must be >= 0, got {args.points}")
+    """Load (the scalar-type probe), check, print one line a check."""
     try:
         scenario = load_scenario(args.scenario)
     except ValueError as error:

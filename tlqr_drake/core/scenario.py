@@ -222,6 +222,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         _yaml(yaml_checks.check_structure, self.text, self.name)
+        _yaml(lambda text: yaml_checks.check_schema(text, ScenarioSpec), self.text, self.name)
         try:
             # A map the text gives replaces the default map (solver options
             # included), so what the text says is all there is.
@@ -264,8 +265,8 @@ class Scenario:
 
 
 SOLVERS = ("ipopt", "snopt", "sqp", "rti")
-#: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
-QP_SOLVERS = ("clarabel", "osqp")
+#: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``; the first is the default).
+QP_SOLVERS = ("condensed", "clarabel", "osqp")
 
 
 def list_scenarios() -> list[str]:

@@ -1,9 +1,11 @@
 """Where runs execute: in-process, a local process pool, or a Dask cluster.
 
 The sweep only sees a ``concurrent.futures.Executor``; this module makes one.
-Local pools use the 'spawn' start method by default: the parent has imported
-Drake (and may hold solver threads), and forking such a process is not
-something Drake promises to survive.
+Local pools use the 'forkserver' start method by default: workers are forked
+from a fresh server process, never from the parent (which has imported Drake
+and may hold solver threads), and the server has imported Drake and built the
+sweep's closed loops once before the first fork (``warm_start``), so no
+worker pays that start-up again. 'spawn' starts each worker from nothing.
 
 Executors made here also tell the sweep how to survive their faults
 (``capacity``, ``recover``, ``is_culprit``): a process pool whose worker died
@@ -20,12 +22,21 @@ import contextlib
 import math
 import multiprocessing
 import multiprocessing.connection
+import multiprocessing.forkserver
 import os
+import signal
+import sys
+import tempfile
 import threading
 import weakref
-from typing import Callable, Iterator
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
 
-START_METHODS = ("spawn", "forkserver", "fork")
+from tlqr_drake.montecarlo import warm_start
+
+START_METHODS = ("forkserver", "spawn", "fork")
+#: What the fork server imports before its first fork.
+FORKSERVER_PRELOAD = ("tlqr_drake.montecarlo.worker", "tlqr_drake.montecarlo.warm_start")
 #: Exit status of a worker that noticed its parent is gone.
 ORPHAN_EXIT_STATUS = 70
 #: How long a pool's shutdown waits for each idle worker before killing it.
@@ -47,6 +58,12 @@ def check_scheduler_address(address: str) -> None:
         SchedulerUnreachable: naming the address and the expected form.
     """
     scheme, _, rest = address.rpartition("://")
+    if scheme and scheme not in _HOST_PORT_SCHEMES:
+        # inproc:// and ucx:// would fail inside Client(), whose __del__ then prints
+        # a traceback after our one line.
+        raise SchedulerUnreachable(
+            f"--scheduler {address}: scheme {scheme!r} is not supported; expected "
+            f"{' or '.join(s + '://HOST:PORT' for s in _HOST_PORT_SCHEMES)}")
     host, _, port = rest.rpartition(":")
     if (scheme or "tcp") in _HOST_PORT_SCHEMES and not (
             host and port.isdigit() and 0 < int(port) < 65536):
@@ -90,6 +107,45 @@ def _worker_initializer() -> None:
         os.dup2(null.fileno(), 1)
 
 
+@contextlib.contextmanager
+def _children_ignore_interrupts() -> Iterator[None]:
+    """Processes started inside ignore SIGINT (an ignored signal survives fork and exec).
+
+    The pool starts its workers on submit. Ctrl-C reaches every process of the
+    terminal's group; a worker still importing Drake would print a
+    KeyboardInterrupt traceback. Workers ignore it; the parent stops the sweep
+    (one line, status 130) and shuts the pool down.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _quiet_resource_tracker() -> None:
+    """The resource tracker, started with the first pool, inherits this -W filter.
+
+    When the parent is SIGKILLed, the tracker unlinks the pool's semaphores
+    (that is its job) and warns "There appear to be N leaked semaphore
+    objects" on the terminal; the clean-up is right and the warning noise.
+    """
+    rule = "ignore:resource_tracker:UserWarning"
+    if rule not in sys.warnoptions:
+        sys.warnoptions.append(rule)
+
+
+def _died_first(processes: dict) -> dict[int, int]:
+    """{pid: exit status} of the processes that died on their own (not the pool's SIGTERM)."""
+    for process in processes.values():
+        process.join(timeout=SHUTDOWN_GRACE_S)
+    return {pid: process.exitcode for pid, process in processes.items()
+            if process.exitcode not in (None, 0, -signal.SIGTERM)}
+
+
 class RestartingProcessPool(concurrent.futures.Executor):
     """A local process pool that a dead worker does not end.
 
@@ -109,6 +165,9 @@ class RestartingProcessPool(concurrent.futures.Executor):
         self._lock = threading.Lock()
         self._generation = 0
         self._generation_of: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._plan: Path | None = None
+        self._died: dict[int, dict[int, int]] = {}
+        _quiet_resource_tracker()
         self._pool = self._new_pool()
 
     def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
@@ -116,8 +175,38 @@ class RestartingProcessPool(concurrent.futures.Executor):
             max_workers=self.capacity, mp_context=self._context,
             initializer=_worker_initializer)
 
+    def prepare(self, source: Any, specs: Sequence[Any]) -> None:
+        """Before the first submit: start the fork server warm for these runs.
+
+        The server runs one spec of each kind (``warm_start.warm_up_specs``)
+        with its output silenced; workers forked later find everything built.
+        Other start methods have no server: nothing to do.
+        """
+        if self._context.get_start_method() != "forkserver":
+            return
+        _stop_forkserver()  # one started earlier in this process knows other runs
+        handle, name = tempfile.mkstemp(prefix="tlqr-drake-warm-", suffix=".pickle")
+        os.close(handle)
+        self._plan = Path(name)
+        warm_start.write_plan(self._plan, source, warm_start.warm_up_specs(specs))
+        self._context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
+        # The server reads the variable once, when it starts; OpenMP (Ipopt's
+        # linear solver) with one thread keeps the forked workers safe.
+        saved = {key: os.environ.get(key) for key in (warm_start.ENVIRONMENT,
+                                                      "OMP_NUM_THREADS")}
+        os.environ[warm_start.ENVIRONMENT] = str(self._plan)
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+        try:
+            multiprocessing.forkserver.ensure_running()
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
-        with self._lock:
+        with self._lock, _children_ignore_interrupts():
             future = self._pool.submit(fn, *args, **kwargs)
             self._generation_of[future] = self._generation
         return future
@@ -128,15 +217,24 @@ class RestartingProcessPool(concurrent.futures.Executor):
             return False
         with self._lock:
             if self._generation_of.get(future) == self._generation:
+                processes = dict(self._pool._processes or {})
                 self._pool.shutdown(wait=False, cancel_futures=True)
+                self._died[self._generation] = _died_first(processes)
                 self._pool = self._new_pool()
                 self._generation += 1
                 self.restarts += 1
         return True
 
+    def died(self, future: concurrent.futures.Future) -> dict[int, int]:
+        """{pid: exit status} of the workers whose death broke ``future``'s pool.
+
+        The pool SIGTERMs its other workers when one dies; those are not listed.
+        """
+        return self._died.get(self._generation_of.get(future, -1), {})
+
     def is_culprit(self, future: concurrent.futures.Future) -> bool:
         """True if the run's own task raised; a broken pool does not say which
-        run killed it (the sweep finds out by retrying suspects alone)."""
+        run killed it (the sweep asks ``died`` and charges the run the dead worker held)."""
         return not isinstance(future_error(future), concurrent.futures.process.BrokenProcessPool)
 
     def stop_workers(self) -> None:
@@ -156,6 +254,17 @@ class RestartingProcessPool(concurrent.futures.Executor):
             if process.is_alive():
                 process.kill()
                 process.join()
+        if self._plan is not None:
+            _stop_forkserver()
+            self._plan.unlink(missing_ok=True)
+            self._plan = None
+
+
+def _stop_forkserver() -> None:
+    """Stop this process's fork server, if one runs (the next pool starts its own)."""
+    stop = getattr(multiprocessing.forkserver._forkserver, "_stop", None)
+    if stop is not None:
+        stop()
 
 
 class InlineExecutor(concurrent.futures.Executor):
@@ -187,7 +296,7 @@ def make_executor(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
-    start_method: str = "spawn",
+    start_method: str = "forkserver",
     scheduler_timeout_s: float = 5.0,
 ) -> Iterator[tuple[concurrent.futures.Executor, str]]:
     """Yield an executor and a one-line description of it; shut it down after.
