@@ -22,9 +22,9 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from tlqr_drake.core import yaml_checks
+from tlqr_drake.core import model_check, yaml_checks
 from tlqr_drake.core.errors import ScenarioError
-from tlqr_drake.core.models import RobotModel, resolve_model
+from tlqr_drake.core.models import Integrator, RobotModel, plant_model, resolve_model
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 from tlqr_drake.core.triggers import TriggerSpec, check_trigger
@@ -113,10 +113,33 @@ class SolverSettings:
 
 
 @dataclass
+class RobotSpec:
+    """A robot from a URDF/SDF: ``robot: {model: package://drake/...}`` or a file path."""
+
+    model: str = ""
+
+
+@dataclass
+class IntegratorSpec:
+    """How a continuous-time robot is stepped over dt (core/models/integrators.py).
+
+    Attributes:
+        method: ``euler``, ``semi_implicit_euler`` or ``rk4``; empty: the
+            model's own (rk4 unless the model says otherwise).
+        substeps: equal substeps per dt.
+    """
+
+    method: str = ""
+    substeps: int = 1
+
+
+@dataclass
 class ScenarioSpec:
     """The file's top level."""
 
-    robot: str = ""
+    #: A registered name, ``module:attribute``, or a map naming a URDF/SDF.
+    robot: RobotSpec | str = ""
+    integrator: IntegratorSpec = field(default_factory=IntegratorSpec)
     description: str = ""
     #: NaN stands for "not given": a missing step is an error, not a default.
     dt: float = math.nan
@@ -210,7 +233,7 @@ class Scenario:
         except (RuntimeError, ValueError, TypeError) as error:
             raise ScenarioError(
                 f"scenario {self.name}: {' '.join(str(error).split())}") from None
-        derived = _validate(spec, self.name, self.resolve or resolve_model)
+        derived = _validate(spec, self.name, self.resolve)
         derived.update(hash=hashlib.sha256(self.text.encode()).hexdigest(), spec=spec)
         for key, value in derived.items():
             object.__setattr__(self, key, value)
@@ -290,7 +313,7 @@ def parse_scenario(text: str, name: str = "scenario", *,
         name: what error messages and the store call it.
         limits: size bounds (T, agents, YAML values); None checks none, which
             is what workers do with a scenario the parent already accepted.
-        resolve: ``robot`` field -> RobotModel (None: ``resolve_model``, which
+        resolve: ``robot`` field -> RobotModel (None: ``resolve_robot``, which
             imports a module:attribute); such a scenario is not cached.
     """
     try:
@@ -343,9 +366,9 @@ def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
     return dataclasses.replace(spec, **updates)
 
 
-def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str, Any]:
+def _validate(spec: ScenarioSpec, name: str, resolve=None) -> dict[str, Any]:
     try:
-        model = resolve(spec.robot)
+        model = _robot_model(spec, resolve or resolve_robot)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     n, m = model.num_states, model.num_inputs
@@ -393,6 +416,12 @@ def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str,
         raise ScenarioError(
             "agents[0].goal: every agent starts at its goal, so the nominal cost Jbar "
             "is 0 and J/Jbar is undefined; move a goal")
+
+    try:
+        if resolve is None:  # a store's description has no dynamics to probe
+            model_check.probe(model, parameters, starts[0], float(spec.dt))
+    except model_check.ModelError as error:
+        raise ScenarioError(str(error)) from None
 
     lower = _vector("control_lower", spec.control_lower, m)
     upper = _vector("control_upper", spec.control_upper, m)
@@ -445,6 +474,23 @@ def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str,
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
         trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
+
+
+def resolve_robot(reference: "RobotSpec | str") -> RobotModel:
+    """The model ``robot:`` names: a URDF/SDF map, a registered name or ``module:attribute``."""
+    if isinstance(reference, RobotSpec):
+        return plant_model(reference.model)
+    return resolve_model(reference)
+
+
+def _robot_model(spec: ScenarioSpec, resolve) -> RobotModel:
+    """The robot ``robot:`` names, stepped by the ``integrator:`` section where it has one."""
+    model = resolve(spec.robot)
+    given = spec.integrator
+    if given.method or given.substeps != 1:
+        model = model.with_integrator(Integrator(given.method or model.integrator.method,
+                                                 given.substeps))
+    return model
 
 
 def with_solvers(scenario: Scenario, initial: str | None = None,
