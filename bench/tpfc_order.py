@@ -67,16 +67,17 @@ def run(args: argparse.Namespace) -> None:
                        for seed in range(args.runs)]
             record[algorithm][f"{eps:g}"] = [r.J for r in results]
             record["Jbar"] = results[0].Jbar
-        print(f"{args.variant} eps {eps:g}: {time.perf_counter() - start:.0f} s", flush=True)
-    record["wall_s"] = time.perf_counter() - start
-    record["load_after"] = subprocess.run(["uptime"], capture_output=True,
-                                          text=True).stdout.strip()
-    out.write_text(json.dumps(record))
+        record["wall_s"] = time.perf_counter() - start
+        record["load_after"] = subprocess.run(["uptime"], capture_output=True,
+                                              text=True).stdout.strip()
+        out.write_text(json.dumps(record))  # after every eps: a killed run keeps its cells
+        print(f"{args.variant} eps {eps:g}: {record['wall_s']:.0f} s", flush=True)
 
 
 def table(args: argparse.Namespace) -> None:
-    print("| car variant | runs | ε fitted | mean (J_T-PFC − J_MPC)/J̄ at each ε | slope [95% CI] |")
-    print("|---|---|---|---|---|")
+    print("| car variant | runs | ε fitted | mean (J_T-PFC − J_MPC)/J̄ at each ε | median | "
+          "largest run's share of the sum | slope of the mean [95% CI] |")
+    print("|---|---|---|---|---|---|---|")
     for path in args.files:
         record = json.loads(Path(path).read_text())
         Jbar = record["Jbar"]
@@ -84,9 +85,12 @@ def table(args: argparse.Namespace) -> None:
                 for e in record["tpfc"]}
         fit = fit_power_law(gaps, record["variant"], max_epsilon=max(gaps))
         means = ", ".join(f"{e:g}: {gaps[e].mean():.2e}" for e in sorted(gaps))
+        medians = ", ".join(f"{np.median(gaps[e]):.1e}" for e in sorted(gaps))
+        shares = ", ".join(f"{gaps[e].max() / gaps[e].sum():.0%}" for e in sorted(gaps))
         used = ", ".join(f"{e:g}" for e in fit.epsilons[fit.used]) or "-"
         slope = fit.slope_text()
-        print(f"| {record['variant']} | {record['runs']} | {used} | {means} | {slope} |")
+        print(f"| {record['variant']} | {record['runs']} | {used} | {means} | {medians} | "
+              f"{shares} | {slope} |")
 
 
 def main(argv: list[str]) -> None:

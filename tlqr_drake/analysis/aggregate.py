@@ -6,7 +6,7 @@ bootstrap of the mean (bootstrap-t: resample the runs, studentize each
 resampled mean by its own standard error), which holds its coverage on
 skewed samples better than Student's t and the percentile bootstrap
 (lognormal, 2000 repetitions: sigma 0.5, 100 runs 95.05%, t 94.6%, percentile
-94.2%; sigma 1, 200 runs 93.6%, t 93.0%; tests/test_aggregate.py, docs/sweeps.md).
+94.2%; sigma 1, 200 runs 93.6%, 93.0%, 92.8%; bench/interval_coverage.py).
 The resampling is seeded, so a table is the same at every call; below
 10 runs a cell gets Student's t interval. A quantity
 that is never negative (a cost ratio, a count, a time) gets no interval below
