@@ -137,6 +137,7 @@ class OracleTrigger:
     def __init__(self, scenario, epsilon, nominal):
         spec = scenario.trigger
         self.s, self.rule, self.thr = scenario, spec.rule, spec.threshold
+        self.stages = self.rule.endswith("-stages")
         self.two_sided = spec.criterion == "two_sided"
         self.agent = spec.scope == "agent"
         self.dwell = spec.dwell
@@ -144,26 +145,36 @@ class OracleTrigger:
         self.nominal = nominal
         M = scenario.num_agents
         self.ref = np.zeros(M if self.agent else 1)
-        self.actual = np.zeros(M)
+        # sum_{m<k} c(x_{m+1}, u_m), or sum_{t<k} c(x_t, u_t) for the -stages rules
+        self.paired = np.zeros(M if self.agent else 1)
         self.sigma_plan, self.sigma = None, None
 
-    def _planned(self, plan, t):
-        i = min(t - plan.start_step, plan.horizon - 1)
-        X, U = plan.states[i], plan.controls[i]
+    def _unit_costs(self, X, U):
         return _shares(self.s, X, U) if self.agent else np.array([_cost(self.s, X, U)])
 
-    def after_step(self, t, plan, X, U, J_before):
-        """Bookkeeping of step t (plan in force at t, x_t, u_t, J_{0:t-1})."""
-        actual = self.actual if self.agent else np.array([J_before])
-        if self.rule == "initial":
+    def _planned(self, plan, t):
+        """The term of the plan in force at t: ubar_t with the state it leads to
+        (the authors' car indexing), or with x_t (``-stages`` rules)."""
+        i = min(t - plan.start_step, plan.horizon - 1)
+        return self._unit_costs(plan.states[i + (0 if self.stages else 1)], plan.controls[i])
+
+    def after_step(self, t, plan, X, U, X_next):
+        """Bookkeeping of step t (plan in force at t, x_t, u_t, x_{t+1}).
+
+        The cost curves accumulate the authors' pairs (u_t, x_{t+1}), the run's
+        and the plan's, so the test at step t + 1 includes x_{t+1}'s state cost;
+        the ``-stages`` rules accumulate (x_t, u_t).
+        """
+        base = self.rule.removesuffix("-stages")
+        if base == "initial":
             self.ref = self.ref + self._planned(self.nominal, t)
-        elif self.rule == "spliced":
+        elif base == "spliced":
             self.ref = self.ref + self._planned(plan, t)
-        elif self.rule == "current":
+        elif base == "current":
             if plan.start_step == t:
-                self.ref = actual.copy()
+                self.ref = self.paired.copy()
             self.ref = self.ref + self._planned(plan, t)
-        self.actual = self.actual + _shares(self.s, X, U)
+        self.paired = self.paired + self._unit_costs(X if self.stages else X_next, U)
 
     def _covariances(self, plan, i):
         """Sigma_i per agent along the plan, from zero at its start."""
@@ -189,10 +200,9 @@ class OracleTrigger:
             return False
         i = min(k - plan.start_step, plan.horizon)
         idx = list(self.s.model.position_indices)
-        if self.rule in ("initial", "spliced", "current"):
-            actual = self.actual if self.agent else [J]
+        if self.rule in ("initial", "spliced", "current", "initial-stages", "spliced-stages"):
             return any(_relative(a, r, self.two_sided) > self.thr
-                       for a, r in zip(actual, self.ref))
+                       for a, r in zip(self.paired, self.ref))
         if self.rule == "state":
             d = [np.linalg.norm(X[j, idx] - plan.states[i][j, idx]) for j in range(len(X))]
             return max(d) > self.thr if self.agent else np.linalg.norm(d) > self.thr
@@ -268,7 +278,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
             x[t + 1, j] = scenario.model.step(x[t, j], u[t, j] + noise[t, j],
                                               scenario.parameters, scenario.dt)
         previous = u[t].copy()
-        trigger.after_step(t, plan, x[t], u[t], J)
+        trigger.after_step(t, plan, x[t], u[t], x[t + 1])
         J += _cost(scenario, x[t], u[t])
         if algorithm.replan == "threshold" and t + 1 < T:
             exhausted = t + 1 - plan.start_step >= plan.horizon

@@ -24,7 +24,9 @@ def test_simulate_json_has_the_documented_keys_and_the_library_numbers(car, tmp_
 def test_threshold_and_horizon_overrides_reach_the_run(car, tmp_path, capsys):
     main(["simulate", "--algorithm", "tlqr2", "--epsilon", "0.3", "--seed", "1",
           "--threshold", "0", "--json", "--plot", str(tmp_path / "a.png")])
-    assert json.loads(capsys.readouterr().out)["replans"] == car.horizon - 2
+    # Threshold 0 fires at every test, k = 1 .. T-1: S_1 = c(x_1, u_0) already
+    # carries step 0's noise.
+    assert json.loads(capsys.readouterr().out)["replans"] == car.horizon - 1
     main(["simulate", "--algorithm", "mpc-sh", "--epsilon", "0.3", "--seed", "1",
           "--control-horizon", "3", "--json", "--plot", str(tmp_path / "b.png")])
     assert json.loads(capsys.readouterr().out)["J"] == simulate(

@@ -4,6 +4,7 @@
 import numpy as np
 import pytest
 
+from tlqr_drake.core import costs
 from tlqr_drake.diagrams.closed_loop import build_closed_loop
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.core.scenario import SolverSpec
@@ -51,21 +52,27 @@ def test_noise_is_epsilon_times_u_max_times_a_standard_normal(car):
     assert abs(np.corrcoef(standardized.T)[0, 1]) < 0.1
 
 
-def _deviations(result, nominal_stage_costs):
-    actual = np.cumsum(result.stage_costs[:-1])
-    reference = np.cumsum(nominal_stage_costs[:-1])
+def _deviations(result, scenario):
+    """|S_k - Sbar_k| / Sbar_k at k = 1..T (index k - 1): each control with the state
+    it leads to, the run's and the nominal's (the authors' car indexing)."""
+    pairs = [(result.states, result.controls),
+             (result.nominal_states, result.nominal_controls)]
+    actual, reference = (np.cumsum([costs.stage_cost(X[m + 1], U[m], scenario)
+                                    for m in range(len(U))]) for X, U in pairs)
     return np.abs(actual - reference) / reference
 
 
 def test_zero_threshold_replans_wherever_the_cost_deviates(car):
     result = simulate(car, "tlqr2", 0.3, seed=4, threshold=0.0, trigger="initial")
-    deviation = _deviations(result, result.nominal_stage_costs)
-    # The trigger at step k looks at J_{0:k-1}, the deviation after step k-1.
+    deviation = _deviations(result, car)
+    # The trigger at step k looks at S_k, which ends with x_k's state cost.
     expected = [k for k in range(1, car.horizon) if deviation[k - 1] > 0]
     assert result.replan_steps == expected
-    # c(x_0, u_0) is the nominal's (noise first acts on x_1), then it drifts.
-    assert deviation[0] == 0.0
-    assert expected == list(range(2, car.horizon))
+    # Step 0's noise is in x_1 already, so every test fires.
+    assert deviation[0] > 0.0 and expected == list(range(1, car.horizon))
+    # On stages, c(x_0, u_0) is the nominal's (noise first acts on x_1): one step later.
+    stages = simulate(car, "tlqr2", 0.3, seed=4, threshold=0.0, trigger="initial-stages")
+    assert stages.replan_steps == list(range(2, car.horizon))
 
 
 def test_infinite_threshold_never_replans_and_equals_tlqr(car):
@@ -80,7 +87,7 @@ def test_two_percent_threshold_fires_exactly_where_the_deviation_exceeds_it(car)
     # Before the first replan the run is T-LQR's; its deviation crosses 2% there.
     first = result.replan_steps[0]
     tlqr = simulate(car, "tlqr", 0.4, seed=3)
-    deviation = _deviations(tlqr, tlqr.nominal_stage_costs)
+    deviation = _deviations(tlqr, car)
     assert deviation[first - 1] > 0.02
     assert np.all(deviation[:first - 1] <= 0.02)
 

@@ -20,9 +20,10 @@ EPSILONS = [0.0, 0.2, 0.4, 0.7, 1.0]
 T = 5
 
 
-def fill_store(path, *, thresholds=(0.02,), control_horizons=(7,), algorithms=ALGORITHMS):
+def fill_store(path, *, thresholds=(0.02,), control_horizons=(7,), algorithms=ALGORITHMS,
+               scenario_text="robot: car\n"):
     manifest = Manifest(
-        scenario_name="car", scenario_hash="c" * 64, scenario_text="robot: car\n",
+        scenario_name="car", scenario_hash="c" * 64, scenario_text=scenario_text,
         default_threshold=0.02, default_control_horizon=7, package_version="0", drake_version="0",
         solver_options={}, base_seed=0,
         grid={"algorithms": list(algorithms), "epsilons": EPSILONS, "runs": 2, "horizon": T},

@@ -124,7 +124,7 @@ def test_solver_overrides_are_written_into_the_scenario_text(car):
     assert rebuilt.solvers == variant.solvers
     np.testing.assert_array_equal(rebuilt.terminal_weight, car.terminal_weight)
     assert with_solvers(car) is car
-    with pytest.raises(ScenarioError, match="--replan-solver.solver: 'cplex' not in"):
+    with pytest.raises(ScenarioError, match="--replan-solver: 'cplex' is not a solver"):
         with_solvers(car, replan="cplex")
 
 
@@ -134,4 +134,4 @@ def test_the_command_line_replan_solver_reaches_the_run(car, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     expected = simulate(with_solvers(car, replan="rti"), "tlqr2", 0.4, 3)
     assert out["J"] == expected.J and out["replans"] == len(expected.replan_steps) > 0
-    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (sqp, 2 iterations) replans
+    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (converged sqp) replans

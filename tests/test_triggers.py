@@ -176,13 +176,13 @@ def test_bad_trigger_in_a_file_names_the_field(car):
 
 
 def test_registry_names_and_shipped_defaults_follow_the_reference_code():
-    assert list(TRIGGERS) == ["initial", "spliced", "current", "cost-to-go",
-                              "mahalanobis", "state"]
+    assert list(TRIGGERS) == ["initial", "spliced", "current", "initial-stages",
+                              "spliced-stages", "cost-to-go", "mahalanobis", "state"]
     for name, rule, source in [("car", "spliced", "car_like/MT_LQR_2.py"),
                                ("car_obstacles", "spliced", "car_like/MT_LQR_2.py"),
                                ("three_cars", "spliced", "car_like/MT_LQR_2.py"),
-                               ("quadrotor", "spliced", "quad/TLQR2_sims.py"),
-                               ("car_trailers", "initial",
+                               ("quadrotor", "spliced-stages", "quad/TLQR2_sims.py"),
+                               ("car_trailers", "initial-stages",
                                 "carlike_w_trailers/TLQR_replan_sims.py")]:
         scenario = load_scenario(name)
         assert scenario.trigger.rule == rule and scenario.trigger.scope == "team"

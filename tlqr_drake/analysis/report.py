@@ -21,6 +21,7 @@ from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table,
 from tlqr_drake.analysis.claims import ReportSpec, claims_markdown, evaluate
 from tlqr_drake.analysis.markdown import to_markdown
 from tlqr_drake.analysis.regimes import measure_regimes
+from tlqr_drake.analysis.run_setting import run_setting
 from tlqr_drake.analysis.scaling import (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON, scaling_fits,
                                          scaling_markdown)
 from tlqr_drake.analysis.frontier import (MARGIN, cheapest_markdown, frontier, frontier_markdown,
@@ -58,12 +59,21 @@ def summary_cells(store_path: Path | str) -> tuple[list[CellSummary], dict[str, 
     return inputs.summaries, {a: algorithm_label(a, inputs.num_agents) for a in inputs.algorithms}
 
 
+def setting_line(store_path: Path | str) -> str:
+    """The sweep's replan solver and trigger as one Markdown line ('' if unreadable)."""
+    with ResultsStore(store_path, readonly=True) as store:
+        setting = run_setting(store.latest_manifest())
+    return setting.markdown() if setting is not None else ""
+
+
 def write_summary(store_path: Path | str, out_dir: Path | str) -> str:
-    """Write summary.csv and summary.md next to the store; returns the Markdown."""
+    """Write summary.csv and summary.md next to the store; returns the Markdown
+    (the table under the line that names its replan solver and trigger)."""
     out_dir = Path(out_dir)
     cells, labels = summary_cells(store_path)
     write_csv(cells, out_dir / SUMMARY_CSV)
-    table = markdown_table(cells, labels)
+    setting = setting_line(store_path)
+    table = (f"{setting}\n\n" if setting else "") + markdown_table(cells, labels)
     (out_dir / SUMMARY_MD).write_text(table)
     return table
 
@@ -125,6 +135,7 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         # data holds the scenario's own trigger; a trigger study stores others too.
         frame = read_runs(store.path, data.manifest["scenario_hash"])
     manifest = data.manifest
+    setting = run_setting(manifest)
     statuses = frame["status"].value_counts()
     cells, labels = data.summaries, {a: algorithm_label(a, data.num_agents)
                                      for a in data.algorithms}
@@ -137,7 +148,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
              f"base seed {manifest['base_seed']}",
              f"- runs stored: {len(frame)} ({statuses.get('ok', 0)} ok, "
              f"{statuses.get('failed', 0)} failed, {statuses.get('diverged', 0)} diverged)",
-             f"- sweep command: `{manifest['command']}`", "",
+             f"- sweep command: `{manifest['command']}`",
+             *([f"- {setting.markdown()}"] if setting is not None else []), "",
              f"## Summary (95% t intervals; differences paired with "
              f"{algorithm_label(REFERENCE_ALGORITHM, data.num_agents)} by run)", "",
              markdown_table(cells, labels)]

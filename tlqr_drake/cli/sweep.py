@@ -23,7 +23,8 @@ from tlqr_drake.cli.errors import (
     EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
     check_writable_folder, run_command)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
-from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
+from tlqr_drake.core.scenario import load_scenario, with_solvers
+from tlqr_drake.core.solver_labels import parse_solver_choice
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.core.triggers import get_trigger_rule
 from tlqr_drake.montecarlo.executors import (
@@ -40,12 +41,21 @@ DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
 
 def add_solver_arguments(parser: argparse.ArgumentParser) -> None:
     """--initial-solver and --replan-solver, overriding the scenario's ``solvers:``."""
-    parser.add_argument("--initial-solver", choices=SOLVERS, default=None,
-                        help="solver of the first nominal plan (default: the scenario's)")
-    parser.add_argument("--replan-solver", choices=SOLVERS, default=None,
+    parser.add_argument("--initial-solver", default=None,
+                        type=_option_type(_solver_choice, "--initial-solver"),
+                        help="solver of the first nominal plan: snopt|ipopt|sqp "
+                             "(default: the scenario's)")
+    parser.add_argument("--replan-solver", default=None,
+                        type=_option_type(_solver_choice, "--replan-solver"),
                         help="solver of every replan: snopt|ipopt (nonlinear), sqp "
-                             "(QP iterations to convergence) or rti (one QP from the "
-                             "shifted plan); default: the scenario's")
+                             "(SQP iterated to convergence, warm started), sqp:N (at most "
+                             "N iterations, an approximate MPC) or rti (one QP from the "
+                             "shifted plan); default: the scenario's (converged sqp)")
+
+
+def _solver_choice(text: str, option: str) -> str:
+    parse_solver_choice(text, option)
+    return text
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -24,6 +24,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from tlqr_drake.core import yaml_checks
 from tlqr_drake.core.models import RobotModel, resolve_model
+from tlqr_drake.core.solver_labels import ITERATION_CAP, SOLVERS, parse_solver_choice
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 
@@ -134,10 +135,11 @@ def _default_initial_solver() -> SolverSpec:
 
 
 def _default_replan_solver() -> SolverSpec:
-    # Two SQP iterations from the shifted plan: the fastest replan setting whose
-    # MPC J/Jbar stays within 0.5% of SNOPT's on the same noise (car, 100 runs
-    # at eps 0.1-1; one iteration, rti, misses it at eps >= 0.7). docs/performance.md.
-    return SolverSpec("sqp", {"max_iterations": 2})
+    # SQP iterated to its tolerance from the shifted plan (warm started): MPC is
+    # the reference every algorithm is compared with, so it is solved exactly
+    # (per run J equal to SNOPT's with tight tolerances, docs/performance.md).
+    # A capped SQP (``sqp:N``) or ``rti`` is an opt-in approximation.
+    return SolverSpec("sqp", {})
 
 
 @dataclass
@@ -272,7 +274,6 @@ class Scenario:
         return np.maximum(np.abs(self.control_lower), np.abs(self.control_upper))
 
 
-SOLVERS = ("ipopt", "snopt", "sqp", "rti")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
 QP_SOLVERS = ("clarabel", "osqp")
 CRITERIA = ("two_sided", "one_sided")
@@ -496,25 +497,40 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
 
 def with_solvers(scenario: Scenario, initial: str | None = None,
                  replan: str | None = None) -> Scenario:
-    """The scenario with its initial and/or replan solver replaced, as new text.
+    """The scenario with its initial and/or replan solver set, as new text.
 
-    The override is written into the scenario's YAML (so workers, which
-    rebuild scenarios from text, and the manifest's hash see it). A solver
-    other than the current one gets its default options (Ipopt's tuned
-    SPRAL settings, none for the others).
+    A choice is ``snopt``, ``ipopt``, ``sqp`` (iterated to its tolerance),
+    ``sqp:N`` (at most N iterations) or ``rti`` (``solver_labels``). The
+    override is written into the scenario's YAML (so workers, which rebuild
+    scenarios from text, and the manifest's hash see it). The same solver as
+    the scenario's keeps the scenario's other options (e.g. tuned Ipopt
+    settings) and takes the choice's iteration cap, none for ``sqp``; another
+    solver gets its default options (Ipopt's tuned SPRAL settings, none for
+    the others).
 
     Raises:
-        ScenarioError: an unknown solver name.
+        ScenarioError: an unknown solver name or a malformed cap.
     """
-    spec = yaml_load_typed(schema=ScenarioSpec, data=scenario.text, retain_map_defaults=False)
-    for role, name in (("initial", initial), ("replan", replan)):
-        if name is None or getattr(spec.solvers, role).solver == name:
-            continue
-        replacement = _default_initial_solver() if name == "ipopt" else SolverSpec(name, {})
-        check_solver(f"--{role}-solver", replacement)
-        setattr(spec.solvers, role, replacement)
     if initial is None and replan is None:
         return scenario
+    spec = yaml_load_typed(schema=ScenarioSpec, data=scenario.text, retain_map_defaults=False)
+    for role, choice in (("initial", initial), ("replan", replan)):
+        if choice is None:
+            continue
+        try:
+            name, cap = parse_solver_choice(choice, f"--{role}-solver")
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
+        current = getattr(spec.solvers, role)
+        if current.solver == name:
+            options = {k: v for k, v in current.options.items() if k != ITERATION_CAP}
+        else:
+            options = dict(_default_initial_solver().options) if name == "ipopt" else {}
+        if cap is not None:
+            options[ITERATION_CAP] = cap
+        replacement = SolverSpec(name, options)
+        check_solver(f"--{role}-solver", replacement)
+        setattr(spec.solvers, role, replacement)
     return parse_scenario(yaml_dump_typed(spec), name=scenario.name)
 
 

@@ -57,7 +57,10 @@ class SqpSettings:
     """
 
     max_iterations: int
-    tolerance: float = 1e-8
+    #: 1e-12: MPC's per-run J then equals SNOPT's (tight tolerances) to 1e-6
+    #: relative on the car (40 runs, eps 0.1-1); at 1e-8 it stopped in flat
+    #: valleys, up to 1.5e-4 off (bench/bench_mpc_agreement.py).
+    tolerance: float = 1e-12
     backtracks: int = 8
     qp_solver: str = "clarabel"
     qp_options: tuple[tuple[str, float | int | str], ...] = ()
@@ -333,8 +336,10 @@ class SqpSolver:
 
 #: Option keys the QP family reads itself; any other key goes to the QP solver.
 SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver")
-#: Clarabel's tolerances under ``sqp`` unless the scenario sets them.
-SQP_CLARABEL_TOLERANCES = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+#: Clarabel's tolerances under ``sqp`` unless the scenario sets them (at 1e-10
+#: the QP's step is too coarse for the SQP tolerance above).
+SQP_CLARABEL_TOLERANCES = {"tol_gap_abs": 1e-13, "tol_gap_rel": 1e-13, "tol_feas": 1e-13,
+                           "tol_ktratio": 1e-10}
 #: ``sqp``'s iteration limit unless the scenario gives one.
 DEFAULT_MAX_ITERATIONS = 100
 

@@ -112,73 +112,116 @@ class Trigger(ABC):
 
 
 class _CostCurveTrigger(Trigger):
-    """|J_{0:k} - Jbar_{0:k}| / Jbar_{0:k} against a reference cumulative cost curve.
+    """|S_k - Sbar_k| / Sbar_k against a reference cumulative cost curve.
 
-    Memory: the reference accumulated so far (one a unit), then at agent scope
-    each agent's actual accumulated share.
+    Two indexings of the accumulated cost, both the authors' (docs/triggers.md):
+
+    - pairs (``pairs = True``; ``car_like/MT_LQR_2.py``): each control is
+      accumulated with the state it leads to, S_k = sum_{m<k} c(x_{m+1}, u_m),
+      so the test at step k already includes x_k's state cost (and leaves
+      x_0's out); the reference adds each plan's pair c(xbar_{m+1}, ubar_m);
+    - stages (``pairs = False``; ``quad/TLQR2_sims.py``,
+      ``carlike_w_trailers/TLQR_replan_sims.py``): S_k = J_{0:k-1} =
+      sum_{t<k} c(x_t, u_t) against sum_{t<k} c(xbar_t, ubar_t), which sees
+      x_k's state one step later.
+
+    Memory: the reference accumulated so far and the run's accumulated cost
+    (one each a unit: the team, or each agent's share), then the controls
+    applied at the last step (a pair they start is completed by the next state).
     """
 
     threshold_help = "a relative cost deviation >= 0 (0.02 is 2%)"
+    pairs: ClassVar[bool] = True
 
     @property
     def memory_size(self) -> int:
-        return self.units + (self.scenario.num_agents if self.per_agent else 0)
+        s = self.scenario
+        return 2 * self.units + s.num_agents * s.model.num_inputs
 
-    def _planned(self, plan: Plan, index: int) -> np.ndarray:
+    def _cost(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """c(X, U) per unit (each agent's share at agent scope)."""
         if self.per_agent:
-            return costs.agent_stage_costs(plan.states[index], plan.controls[index],
-                                           self.scenario)
-        return np.array([plan.stage_costs[index]])
+            return costs.agent_stage_costs(X, U, self.scenario)
+        return np.array([costs.stage_cost(X, U, self.scenario)])
 
-    def _actual(self, memory: np.ndarray, cost: float) -> np.ndarray:
-        return memory[self.units:] if self.per_agent else np.array([cost])
+    def _planned(self, plan: Plan, step: int) -> np.ndarray:
+        """The plan's term at ``step``: c(xbar_{step+1}, ubar_step), or c(xbar_step, ubar_step)."""
+        index = plan_index(plan, step)
+        return self._cost(plan.states[index + int(self.pairs)], plan.controls[index])
+
+    def _unpack(self, memory: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(reference, accumulated cost, the last step's controls)."""
+        s = self.scenario
+        controls = memory[2 * self.units:].reshape(s.num_agents, s.model.num_inputs)
+        return memory[:self.units], memory[self.units:2 * self.units], controls
+
+    def _actual(self, memory: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """S_k at the step whose state is X (pairs: the stored ones and (u_{k-1}, x_k))."""
+        _, accumulated, previous = self._unpack(memory)
+        return accumulated + self._cost(X, previous) if self.pairs else accumulated
 
     @abstractmethod
     def _reference_after(self, reference: np.ndarray, step: int, plan: Plan,
                          actual: np.ndarray) -> np.ndarray:
-        """The reference curve's value after step ``step``."""
+        """The reference curve's value after step ``step`` (``actual``: S_step)."""
 
     def advance(self, memory, step, plan, X, U, cost):
-        actual = self._actual(memory, cost)
-        reference = self._reference_after(memory[:self.units], step, plan, actual)
-        if self.per_agent:
-            actual = actual + costs.agent_stage_costs(X, U, self.scenario)
-            return np.concatenate([reference, actual])
-        return reference
+        reference, accumulated, _ = self._unpack(memory)
+        if self.pairs and step > 0:
+            accumulated = self._actual(memory, X)
+        reference = self._reference_after(reference, step, plan, accumulated)
+        if not self.pairs:
+            accumulated = accumulated + self._cost(X, U)
+        return np.concatenate([reference, accumulated, np.asarray(U, dtype=float).ravel()])
 
     def exceeds(self, memory, step, plan, data, X, cost, epsilon):
-        deviation = relative_deviation(self._actual(memory, cost), memory[:self.units],
+        deviation = relative_deviation(self._actual(memory, X), self._unpack(memory)[0],
                                        self.spec.criterion)
         return deviation, np.full(self.units, self.threshold)
 
 
 class InitialCurve(_CostCurveTrigger):
     name = "initial"
-    summary = ("cost deviation from the initial nominal's curve, never recomputed "
-               "(the reference code's car-with-trailers rule)")
+    summary = ("cost deviation from the initial nominal's curve, never recomputed; each "
+               "control paired with the state it leads to (the reference code's car indexing)")
 
     def _reference_after(self, reference, step, plan, actual):
-        return reference + self._planned(self.nominal, min(step, self.nominal.horizon - 1))
+        return reference + self._planned(self.nominal, step)
 
 
 class SplicedCurve(_CostCurveTrigger):
     name = "spliced"
-    summary = ("cost deviation from the spliced plan's curve: earlier plans before each "
-               "replan, the newest after it (the reference code's car, team, quadrotor rule)")
+    summary = ("cost deviation from the spliced plan's curve (earlier plans before each "
+               "replan, the newest after it); each control paired with the state it leads "
+               "to (the reference code's car and team rule)")
 
     def _reference_after(self, reference, step, plan, actual):
-        return reference + self._planned(plan, plan_index(plan, step))
+        return reference + self._planned(plan, step)
+
+
+class InitialStages(InitialCurve):
+    name = "initial-stages"
+    summary = ("`initial` on the stage costs J_{0:k-1} = sum_{t<k} c(x_t, u_t) (the "
+               "reference code's car-with-trailers rule)")
+    pairs = False
+
+
+class SplicedStages(SplicedCurve):
+    name = "spliced-stages"
+    summary = ("`spliced` on the stage costs J_{0:k-1} = sum_{t<k} c(x_t, u_t) (the "
+               "reference code's quadrotor rule)")
+    pairs = False
 
 
 class CurrentCurve(_CostCurveTrigger):
     name = "current"
     summary = ("cost deviation from the current plan's curve, offset by the actual cost "
-               "when it was made")
+               "when it was made; controls paired with the states they lead to")
 
     def _reference_after(self, reference, step, plan, actual):
         if plan.start_step == step:
             reference = actual.copy()
-        return reference + self._planned(plan, plan_index(plan, step))
+        return reference + self._planned(plan, step)
 
 
 class CostToGo(Trigger):
@@ -295,7 +338,8 @@ class StateDeviation(Trigger):
 
 
 TRIGGERS: dict[str, type[Trigger]] = {t.name: t for t in (
-    InitialCurve, SplicedCurve, CurrentCurve, CostToGo, Mahalanobis, StateDeviation)}
+    InitialCurve, SplicedCurve, CurrentCurve, InitialStages, SplicedStages, CostToGo,
+    Mahalanobis, StateDeviation)}
 
 
 def get_trigger_rule(name: str) -> type[Trigger]:

@@ -21,6 +21,7 @@ from tlqr_drake.analysis.regimes import Regimes, measure_regimes
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
+from tlqr_drake.analysis.run_setting import run_setting
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
@@ -335,6 +336,10 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 
     def save(figure: Figure, name: str) -> None:
         path = out_dir / name
+        if setting is not None and setting.legend_title():
+            for ax in figure.axes:  # an approximate MPC is named beside its lines
+                if ax.get_legend() is not None:
+                    ax.get_legend().set_title(setting.legend_title())
         figure.savefig(path, dpi=120)
         written.append(path)
 
@@ -342,6 +347,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         inputs = load_sweep_data(store)
         m = inputs.num_agents
         manifest = store.latest_manifest()
+        setting = run_setting(manifest)
         default_rows = [r for r in inputs.rows
                         if inputs.default.matches(r["threshold"], r["control_horizon"])
                         and r["run"] == run and r["status"] == "ok"]

@@ -24,8 +24,10 @@ lqr:
 trigger:
   # Follows the authors' reference code, car_like/MT_LQR_2.py: after each replan the
   # reference curve is recomputed over the spliced plan (the earlier plans
-  # before the replan step, the new plan from it on). `tlqr-drake triggers`
-  # lists the other rules; --trigger / --threshold override them per run.
+  # before the replan step, the new plan from it on), each control accumulated
+  # with the state it leads to, c(x_{t+1}, u_t), as that script does.
+  # `tlqr-drake triggers` lists the other rules; --trigger / --threshold
+  # override them per run.
   rule: spliced
   threshold: 0.02           # J_thresh = 2% (figure captions)
   criterion: two_sided      # the reference code's test

@@ -24,9 +24,11 @@ lqr:                                                     # reference code
   Qf: [50, 50, 1, 1, 1, 1]
 trigger:
   # Follows the authors' reference code, carlike_w_trailers/TLQR_replan_sims.py:
-  # the initial nominal's cost curve, never recomputed. `tlqr-drake triggers`
-  # lists the other rules; --trigger / --threshold override them per run.
-  rule: initial
+  # the initial nominal's cost curve, never recomputed, accumulated by stages
+  # c(x_t, u_t) (that script's indexing; the car script pairs u_t with x_{t+1}).
+  # `tlqr-drake triggers` lists the other rules; --trigger / --threshold override
+  # them per run.
+  rule: initial-stages
   threshold: 0.02           # J_thresh = 2%, as for the car (figure captions)
   criterion: two_sided      # the reference code's test
   dwell: 0                  # no minimum number of steps between replans

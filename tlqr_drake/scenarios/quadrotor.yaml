@@ -33,9 +33,11 @@ lqr:                                                       # reference code
 trigger:
   # Follows the authors' reference code, quad/TLQR2_sims.py: after each replan the
   # reference curve is recomputed over the spliced plan (the earlier plans
-  # before the replan step, the new plan from it on). `tlqr-drake triggers`
-  # lists the other rules; --trigger / --threshold override them per run.
-  rule: spliced
+  # before the replan step, the new plan from it on), accumulated by stages
+  # c(x_t, u_t) (that script's indexing; the car script pairs u_t with x_{t+1}).
+  # `tlqr-drake triggers` lists the other rules; --trigger / --threshold override
+  # them per run.
+  rule: spliced-stages
   # 5%, not the car's 2%: the reference code used 5% for this robot (the
   # paper gives none). We keep the reference code's value because the
   # quadrotor's cost deviates faster under noise (torque noise integrates
