@@ -23,7 +23,10 @@ class SimulationResult:
         states: (T + 1, M, n) actual states, states[0] = x_0.
         controls: (T, M, m) applied controls u_t (bounded, before noise).
         noise: (T, M, m) the actuator noise eps * w_t each robot received.
-        stage_costs: (T + 1,) running costs c(x_t, u_t), then the terminal cost.
+        stage_costs: (T + 1,) running costs c(x_t, u_t), then the terminal cost
+            (under the reference code's cost pairing the first leaves x_0's
+            state cost out and the terminal weight is W^x + W^x_f: the sum is
+            that convention's J).
         nominal_states, nominal_controls: the full-horizon nominal plan.
         nominal_stage_costs: (T + 1,) the same for the nominal; its sum is Jbar.
         plan_events: every replanning attempt (step, wall time, success).
@@ -179,6 +182,11 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
     accumulated = series(loop.cost_log, loop.running_cost)[1:, 0]
     running = np.diff(np.concatenate([[0.0], accumulated]))
     stage_costs = np.append(running, costs.terminal_cost(states[-1], scenario))
+    # The cost convention's J (x_0's state cost left out under the reference code's).
+    excluded = costs.excluded_initial_cost(scenario)
+    stage_costs[0] -= excluded
+    nominal_stage_costs = loop.nominal.stage_costs.copy()
+    nominal_stage_costs[0] -= excluded
     coordinator_context = loop.coordinator.GetMyContextFromRoot(context)
     events = loop.coordinator.coordinator_state(coordinator_context).events
     return SimulationResult(
@@ -186,7 +194,7 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
         seed=seed, states=states, controls=controls, noise=noise,
         stage_costs=stage_costs, nominal_states=loop.nominal.states,
         nominal_controls=loop.nominal.controls,
-        nominal_stage_costs=loop.nominal.stage_costs, plan_events=events,
+        nominal_stage_costs=nominal_stage_costs, plan_events=events,
         initial_plan_time_s=loop.initial_plan_time_s, wall_time_s=wall, goals=scenario.goals,
         position_indices=scenario.model.position_indices,
         interagent_radius=scenario.interagent_radius,

@@ -45,11 +45,13 @@ def _lqr_gains(scenario, plan: Plan) -> np.ndarray:
     H, M, m = plan.controls.shape
     n = plan.states.shape[2]
     L = np.zeros((H, M, m, n))
+    # The reference code's gain recursion takes (xbar_{t+1}, ubar_t) as step t's point.
+    shift = 1 if scenario.conventions.gain_linearization == "reference_code" else 0
     for j in range(M):
         P = scenario.lqr_Qf.copy()
         for t in range(H - 1, -1, -1):
-            A, B = _jacobians(scenario.model.step, plan.states[t, j], plan.controls[t, j],
-                              scenario.parameters, scenario.dt)
+            A, B = _jacobians(scenario.model.step, plan.states[t + shift, j],
+                              plan.controls[t, j], scenario.parameters, scenario.dt)
             K = np.linalg.inv(scenario.lqr_R + B.T @ P @ B) @ B.T @ P @ A
             P = A.T @ P @ A - A.T @ P @ B @ K + scenario.lqr_Q
             L[t, j] = K
@@ -82,6 +84,19 @@ def _cost(scenario, X, U=None):
             total += scenario.interagent_scale * np.exp(
                 -(d @ d - scenario.interagent_radius ** 2))
     return total
+
+
+def _total_cost(scenario, states, controls):
+    """J: the paper's sum_t c(x_t, u_t) + c_T(x_T), or under the reference code's
+    pairing sum_t c(x_{t+1}, u_t) + e_T' W_f e_T with the file's own W_f."""
+    T = len(controls)
+    if scenario.conventions.cost_pairing != "reference_code":
+        return sum(_cost(scenario, states[t], controls[t]) for t in range(T)) + _cost(
+            scenario, states[T])
+    W_f = np.diag(scenario.spec.cost.terminal_weight) if np.ndim(
+        scenario.spec.cost.terminal_weight) == 1 else np.asarray(scenario.spec.cost.terminal_weight)
+    paired = sum(_cost(scenario, states[t + 1], controls[t]) for t in range(T))
+    return paired + sum(e @ W_f @ e for e in states[T] - scenario.goals)
 
 
 def _clip(u, previous, scenario):
@@ -250,9 +265,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     nominal = planner.nominal(feedback=False)
     nominal = dataclasses.replace(nominal, gains=_lqr_gains(scenario, nominal))
     zero = np.zeros((M, m))
-    nominal_running = [_cost(scenario, nominal.states[t], nominal.controls[t])
-                       for t in range(T)]
-    Jbar = sum(nominal_running) + _cost(scenario, nominal.states[T])
+    Jbar = _total_cost(scenario, nominal.states, nominal.controls)
     cap = scenario.control_horizon if algorithm.short_horizon else T
     plan = nominal if cap >= T else planner.nominal(feedback=False, horizon=cap)
     plan = dataclasses.replace(plan, gains=_gains(scenario, algorithm, plan, zero))
@@ -279,9 +292,8 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
                                               scenario.parameters, scenario.dt)
         previous = u[t].copy()
         trigger.after_step(t, plan, x[t], u[t], x[t + 1])
-        J += _cost(scenario, x[t], u[t])
+        J += _cost(scenario, x[t], u[t])  # J_{0:t}, the stage rules' statistic
         if algorithm.replan == "threshold" and t + 1 < T:
             exhausted = t + 1 - plan.start_step >= plan.horizon
             replan_now = exhausted or trigger.fires(t + 1, plan, x[t + 1], J)
-    J += _cost(scenario, x[T])
-    return OracleRun(x, u, J, Jbar, replans)
+    return OracleRun(x, u, _total_cost(scenario, x, u), Jbar, replans)

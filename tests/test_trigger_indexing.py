@@ -46,7 +46,8 @@ def test_replan_steps_equal_the_oracles(name, rule, epsilon, seed):
     result, oracle = _both(scenario, epsilon, seed)
     assert result.replan_steps == oracle.replan_steps
     assert result.replan_steps  # the case replans: the rule is doing the choosing
-    np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-9)
+    # 1e-9 relative: the solvers' own rounding (the quadrotor's SNOPT replans) shows there.
+    np.testing.assert_allclose(result.states, oracle.states, rtol=1e-9, atol=1e-9)
     assert result.J == pytest.approx(oracle.J, rel=1e-9)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tlqr_drake.core.conventions import excludes_initial_state
 from tlqr_drake.core.scenario import Scenario
 
 
@@ -60,6 +61,17 @@ def terminal_cost(X: np.ndarray, scenario: Scenario):
     """c_T(x_T) = sum_j (x_j - g_j)' W^x_f (x_j - g_j) + penalties."""
     E = X - scenario.goals
     return np.einsum("ji,ik,jk->", E, scenario.terminal_weight, E) + penalties(X, scenario)
+
+
+def excluded_initial_cost(scenario: Scenario) -> float:
+    """What J leaves out of c(x_0, u_0): x_0's state cost under the reference
+    code's (u_t, x_{t+1}) pairing, else 0. With the terminal weight W^x + W^x_f
+    that pairing implies, sum_t c(x_t, u_t) + c_T(x_T) minus this is the
+    reference code's J = sum_{t<T} c(x_{t+1}, u_t) + e_T' W^x_f e_T."""
+    if not excludes_initial_state(scenario.conventions):
+        return 0.0
+    zero = np.zeros((scenario.num_agents, scenario.model.num_inputs))
+    return float(stage_cost(scenario.starts, zero, scenario))
 
 
 def trajectory_stage_costs(states: np.ndarray, controls: np.ndarray,

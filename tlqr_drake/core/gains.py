@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
+from tlqr_drake.core.conventions import linearization_index
 from tlqr_drake.core.cost_to_go import CostToGo, LocalModel, backward_pass, expand
 from tlqr_drake.core.scenario import Scenario
 
@@ -65,7 +66,9 @@ def plan_gains(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> 
     horizon, agents = controls.shape[:2]
     gains = np.empty((horizon, agents, controls.shape[2], states.shape[2]))
     for j in range(agents):
-        pairs = [linearize(scenario, states[t, j], controls[t, j]) for t in range(horizon)]
+        # At (xbar_t, ubar_t), or (xbar_{t+1}, ubar_t) under the reference code's convention.
+        pairs = [linearize(scenario, states[linearization_index(scenario.conventions, t), j],
+                           controls[t, j]) for t in range(horizon)]
         A = np.array([p[0] for p in pairs])
         B = np.array([p[1] for p in pairs])
         gains[:, j] = riccati_gains(A, B, scenario.lqr_Q, scenario.lqr_R, scenario.lqr_Qf)

@@ -22,7 +22,9 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from tlqr_drake.core import conventions as reference_conventions
 from tlqr_drake.core import yaml_checks
+from tlqr_drake.core.conventions import ConventionsSpec
 from tlqr_drake.core.models import RobotModel, resolve_model
 from tlqr_drake.core.solver_labels import ITERATION_CAP, SOLVERS, parse_solver_choice
 from tlqr_drake.core.solver_options import solver_option_problem
@@ -171,6 +173,8 @@ class ScenarioSpec:
     trigger: TriggerSpec = field(default_factory=TriggerSpec)
     control_horizon: int = 7
     solvers: SolverSettings = field(default_factory=SolverSettings)
+    #: The paper's rules unless a switch names the authors' code's (core/conventions.py).
+    conventions: ConventionsSpec = field(default_factory=ConventionsSpec)
 
 
 #: What one entry of a list section is, for ``Scenario.replace`` given dicts.
@@ -231,6 +235,7 @@ class Scenario:
     trigger: TriggerSpec = field(init=False)
     control_horizon: int = field(init=False)
     solvers: SolverSettings = field(init=False)
+    conventions: ConventionsSpec = field(init=False)
 
     def __post_init__(self) -> None:
         _yaml(yaml_checks.check_structure, self.text, self.name)
@@ -444,6 +449,11 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
     wx = _weight("cost.state_weight", spec.cost.state_weight, n, definite=False)
     wu = _weight("cost.control_weight", spec.cost.control_weight, m, definite=True)
     wf = _weight("cost.terminal_weight", spec.cost.terminal_weight, n, definite=False)
+    try:
+        reference_conventions.check_conventions(spec.conventions)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    wf = reference_conventions.terminal_weight(spec.conventions, wx, wf)
     q = _weight("lqr.Q", spec.lqr.Q, n, definite=False)
     r = _weight("lqr.R", spec.lqr.R, m, definite=True)
     qf = _weight("lqr.Qf", spec.lqr.Qf, n, definite=False)
@@ -492,7 +502,8 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
         obstacle_scale=float(spec.obstacles.scale), obstacles=tuple(obstacles),
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
-        trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
+        trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers,
+        conventions=spec.conventions)
 
 
 def with_solvers(scenario: Scenario, initial: str | None = None,
