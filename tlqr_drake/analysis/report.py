@@ -28,8 +28,10 @@ from tlqr_drake.analysis.frontier import (MARGIN, cheapest_markdown, frontier, f
                                          is_frontier_study)
 from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
-from tlqr_drake.core.scenario import Scenario, ScenarioError, parse_scenario
-from tlqr_drake.montecarlo.store import ResultsStore
+from tlqr_drake.core.robot_description import has_dynamics
+from tlqr_drake.core.robot_description import stored_scenario as read_stored_scenario
+from tlqr_drake.core.scenario import Scenario, ScenarioError
+from tlqr_drake.montecarlo.store import ResultsStore, StoreError
 
 SUMMARY_CSV = "summary.csv"
 SUMMARY_MD = "summary.md"
@@ -50,6 +52,8 @@ _FIGURE_CAPTIONS = {
                     "line per trigger rule through its thresholds; MPC and T-LQR as points; "
                     "grey: MPC's J/J̄ to +2%.",
 }
+#: Every figure a report may show, by file name (what plot/report may overwrite).
+FIGURE_NAMES = tuple(_FIGURE_CAPTIONS)
 
 
 def summary_cells(store_path: Path | str) -> tuple[list[CellSummary], dict[str, str]]:
@@ -177,7 +181,7 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
 def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
     """The measured noise regimes and the excess cost's log-log slopes ([] without them)."""
     lines: list[str] = []
-    regimes = measure_regimes(data.default_cells, stored_scenario(data.manifest))
+    regimes = measure_regimes(data.default_cells, steppable(stored_scenario(data.manifest)))
     if regimes is not None:
         lines += ["## Noise regimes, measured", "", regimes.markdown()]
     for cap in (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON):
@@ -189,11 +193,18 @@ def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
 
 
 def stored_scenario(manifest: Mapping[str, Any]) -> Scenario | None:
-    """The sweep's scenario as stored; None if its text no longer parses."""
+    """The sweep's scenario as stored, read without importing its robot; None if its
+    text no longer parses (``robot_description.stored_scenario``)."""
     try:
-        return parse_scenario(manifest["scenario_text"], manifest["scenario_name"])
+        return read_stored_scenario(manifest["scenario_text"], manifest["scenario_name"],
+                                    manifest.get("robot"))
     except ScenarioError:
         return None
+
+
+def steppable(scenario: Scenario | None) -> Scenario | None:
+    """The scenario if its robot can be stepped (a shipped robot): predictions need it."""
+    return scenario if scenario is not None and has_dynamics(scenario) else None
 
 
 def write_report(store_path: Path | str, out_dir: Path | str,
@@ -239,7 +250,7 @@ def write_results_page(store_path: Path | str, page: Path | str, figures: Sequen
     works wherever it is committed; its first line names ``command``.
     """
     page = Path(page)
-    folder = page.parent / "img" / page.stem
+    folder = page_figures_folder(page)
     folder.mkdir(parents=True, exist_ok=True)
     copies = []
     for path in figures:
@@ -251,8 +262,18 @@ def write_results_page(store_path: Path | str, page: Path | str, figures: Sequen
     return page
 
 
+def page_figures_folder(page: Path | str) -> Path:
+    """Where a results page's figures are copied: ``<page folder>/img/<page name>/``."""
+    page = Path(page)
+    return page.parent / "img" / page.stem
+
+
 def _scenario_horizon(manifest: Mapping[str, Any]) -> int:
     """T of the sweep's scenario: recorded in the grid, else parsed from its text."""
     if "horizon" in manifest["grid"]:
         return int(manifest["grid"]["horizon"])
-    return int(parse_scenario(manifest["scenario_text"], name=manifest["scenario_name"]).horizon)
+    scenario = stored_scenario(manifest)
+    if scenario is None:
+        raise StoreError("sweeps.scenario_text: the stored scenario does not parse and the "
+                         "grid records no horizon")
+    return int(scenario.horizon)

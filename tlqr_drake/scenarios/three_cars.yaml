@@ -44,3 +44,12 @@ trigger:
   dwell: 0                  # no minimum number of steps between replans
   scope: team
 control_horizon: 7            # H_c for MPC-SH (figure captions)
+solvers:
+  # Replans by SNOPT, converged: SQP iterated to its tolerance crawls along the
+  # flat valleys of this penalized problem (17-70 Gauss-Newton iterations a
+  # replan) and stops where a 1e-15 change of its input moves the plan by up to
+  # 1e-3, so its MPC is not reproducible run by run. The initial plan keeps the
+  # package's Ipopt settings.
+  replan:
+    solver: snopt
+    options: {"Major optimality tolerance": 1.0e-8, "Major feasibility tolerance": 1.0e-9}
