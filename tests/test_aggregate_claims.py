@@ -19,7 +19,7 @@ def _runs(algorithm, epsilon, ratios, replans=0, time_s=1.0, control_horizon=7):
 
 def _lines(results):
     table = claims_markdown(results)
-    return {line.split(" | ")[0].lstrip("| "): line for line in table.splitlines()[2:]}
+    return {line.split(" | ")[1]: line for line in table.splitlines()[2:]}
 
 
 def test_claims_use_paired_intervals_and_say_when_a_claim_fails():
@@ -34,13 +34,14 @@ def test_claims_use_paired_intervals_and_say_when_a_claim_fails():
     half = stats.t.ppf(0.975, 19) * d.std(ddof=1) / np.sqrt(20)
     within = lines["T-LQR's J/J̄ within 1% of MPC's"]
     assert f"{d.mean():+.4g}% [{d.mean() - half:+.4g}, {d.mean() + half:+.4g}]%" in within
-    assert within.endswith("| CI inside ±1% | yes |")
+    assert within.endswith("| CI inside ±1% | reproduced | the measurement meets the criterion |")
     # MPC-SH costs 10% more run by run: its relative difference is 10% with no spread.
     sh = lines["MPC-SH close to full-horizon MPC"]
-    assert "(MPC-SH (H_c = 7) − MPC) / MPC: +10%" in sh and sh.endswith("| CI below 5% | no |")
+    assert "(MPC-SH (H_c = 7) − MPC) / MPC: +10%" in sh
+    assert "| CI below 5% | not reproduced | the 95% interval lies wholly outside" in sh
     # No T-LQR2 in these runs: its claims are listed, not measured.
     assert lines["no replanning needed (T-LQR2's trigger)"].endswith(
-        "| 0.05 | not in this sweep | mean < 1 | — |")
+        "| 0.05 | not in this sweep | mean < 1 | not measured | the sweep lacks these cells |")
 
 
 def test_ratio_and_per_step_bounds():
@@ -90,3 +91,20 @@ def test_a_bad_claims_file_is_one_error_naming_the_entry(tmp_path, entry, messag
     path.write_text(f"claims:\n  - {entry}\n")
     with pytest.raises(ClaimsError, match=message):
         load_report_spec(path)
+
+
+def test_a_claim_whose_interval_straddles_the_bound_is_inconclusive():
+    rng = np.random.default_rng(4)
+    base = 1 + rng.gamma(2, 0.05, size=10)
+    # MPC-SH 5% above MPC on average with a spread: the interval holds 5%.
+    sh = base * (1.05 + rng.normal(0, 0.03, size=10))
+    runs = pd.DataFrame(_runs("mpc", 1.0, base) + _runs("mpc-sh", 1.0, sh))
+    spec = ReportSpec(claims=[ClaimSpec(claim="close", quote="on a par", epsilon=1.0,
+                                        algorithm="mpc-sh", versus="mpc", relative=True,
+                                        test="below", bound=0.05)])
+    (result,) = evaluate(spec, runs, steps=35)
+    difference = (sh - base) / base.mean()
+    half = stats.t.ppf(0.975, 9) * difference.std(ddof=1) / np.sqrt(10)
+    assert difference.mean() - half < 0.05 < difference.mean() + half
+    assert (result.holds, result.refuted, result.verdict) == (False, False, "inconclusive")
+    assert claims_markdown([result]).splitlines()[2].startswith("| “on a par” | close | 1 |")

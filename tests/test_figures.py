@@ -137,9 +137,10 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
     # with two runs the t interval is 0.5 +- t(0.975, 1) * std / sqrt(2), far above T / 2.
     half = stats.t.ppf(0.975, 1) * np.std([0, 1], ddof=1) / np.sqrt(2)
     assert (f"| far fewer replans than MPC's one per step | 0.4 | T-LQR2 replans: 0.5 "
-            f"[{0.5 - half:.4g}, {0.5 + half:.4g}] (max 1) | CI below 2.5 (0.5 T) | no |") in report
+            f"[{0.5 - half:.4g}, {0.5 + half:.4g}] (max 1) | CI below 2.5 (0.5 T) | inconclusive |") in report
     # No T-LQR or MPC-SH in this store: those claims are listed as not measured.
-    assert "| T-LQR's J/J̄ within 1% of MPC's | — | not in this sweep | CI inside ±1% | — |" in report
+    assert ("| T-LQR's J/J̄ within 1% of MPC's | — | not in this sweep | CI inside ±1% "
+            "| not measured |") in report
 
 
 def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horizon(tmp_path):

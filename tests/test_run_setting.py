@@ -10,7 +10,8 @@ from tlqr_drake.core.scenario import with_solvers
 from tlqr_drake.montecarlo.store import ResultsStore
 from tlqr_drake.plotting.figures import write_figures
 
-TRIGGER = "trigger `spliced` (threshold 0.02, two-sided, team scope)."
+TRIGGER = ("trigger `spliced` (threshold 0.02, two-sided, team scope). Conventions: "
+           "J = sum_{t<T} c(x_t, u_t) + c_T(x_T); LQR linearized at (xbar_t, ubar_t).")
 
 
 @pytest.mark.parametrize("solver, line", [
@@ -26,7 +27,9 @@ def test_summary_table_and_page_name_the_solver_and_trigger(car, tmp_path, solve
     fill_store(store, scenario_text=with_solvers(car, replan=solver).text)
     assert write_summary(store, tmp_path).startswith(line + "\n\n| algorithm |")
     assert (tmp_path / "summary.md").read_text().startswith(line)
-    assert f"\n- {line}\n" in report_markdown(store, tmp_path)
+    page = report_markdown(store, tmp_path)
+    assert f"\n- {line}\n" in page
+    assert "- **Partial: 2 runs a cell (fewer than 100)" in page
     with ResultsStore(store, readonly=True) as opened:
         converged = run_setting(opened.latest_manifest()).legend_title() == ""
     assert converged == (solver == "sqp")

@@ -132,7 +132,8 @@ def test_report_writes_a_results_page_that_names_its_command_and_carries_its_fig
                         "from the store it names; regenerate, do not edit.*")
     assert "![cost_ratio](img/car/cost_ratio.png)" in lines
     assert (page.parent / "img" / "car" / "cost_ratio.png").read_bytes()[:4] == b"\x89PNG"
-    assert "## Claims, measured (from the scenario's .report.yaml)" in lines   # car's, shipped
+    assert ("## The paper's findings: reproduced, not reproduced or inconclusive "
+            "(from the scenario's .report.yaml)") in lines   # car's, shipped
 
 
 def test_report_with_a_bad_claims_file_names_it(tmp_path, capsys):

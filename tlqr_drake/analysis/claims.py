@@ -43,7 +43,9 @@ class ClaimSpec:
     """One claim: a test on one cell's metric, alone or paired with another algorithm.
 
     Attributes:
-        claim: the sentence, as the paper makes it.
+        claim: our reading of the finding, as a test.
+        quote: the paper's words (section or caption) the claim reads.
+        note: what explains the finding where it is not reproduced.
         epsilon: the noise level it is about (matched within the file's tolerance).
         algorithm: the registry name of the algorithm it is about.
         metric: a store metric column (cost_ratio, replans, planning_time_s, ...).
@@ -56,6 +58,10 @@ class ClaimSpec:
     """
 
     claim: str = ""
+    #: The paper's own words for the finding (quoted on the pages).
+    quote: str = ""
+    #: What explains a verdict of "not reproduced", where it is known.
+    note: str = ""
     epsilon: float = 0.0
     algorithm: str = ""
     metric: str = "cost_ratio"
@@ -99,25 +105,55 @@ class ClaimResult:
     measured: str
     criterion: str
     holds: bool | None          # None: the sweep lacks the cells
+    #: Whether the measurement contradicts the claim outright (the interval lies
+    #: wholly on the wrong side); a claim that neither holds nor is refuted is
+    #: inconclusive.
+    refuted: bool = False
+
+    @property
+    def verdict(self) -> str:
+        """``reproduced``, ``not reproduced``, ``inconclusive`` or ``not measured``."""
+        if self.holds is None:
+            return "not measured"
+        if self.holds:
+            return "reproduced"
+        return "not reproduced" if self.refuted else "inconclusive"
+
+    @property
+    def why(self) -> str:
+        """The verdict's reason, with the claim's note where it is not reproduced."""
+        return {
+            "not measured": "the sweep lacks these cells",
+            "reproduced": "the measurement meets the criterion",
+            "inconclusive": "the 95% interval straddles the bound: more runs would decide",
+            "not reproduced": "the 95% interval lies wholly outside the criterion"
+                              + (f"; {self.spec.note}" if self.spec.note else ""),
+        }[self.verdict]
 
 
 @dataclass(frozen=True)
 class Test:
-    """How a test reads an estimate: the verdict and the criterion's wording."""
+    """How a test reads an estimate: the verdict, its refutation and the wording."""
 
     needs_versus: bool
     holds: Callable[[Estimate, float, float], bool]   # (estimate, bound, ratio) -> verdict
     wording: Callable[[ClaimSpec, float], str]
+    #: (estimate, bound, ratio) -> the claim is contradicted outright
+    refutes: Callable[[Estimate, float, float], bool]
 
 
 TESTS: dict[str, Test] = {
     "within": Test(True, lambda e, b, r: abs(e.ci_low) <= b and abs(e.ci_high) <= b,
-                   lambda c, b: f"CI inside ±{_scaled(c, b)}"),
+                   lambda c, b: f"CI inside ±{_scaled(c, b)}",
+                   lambda e, b, r: e.ci_low > b or e.ci_high < -b),
     "below": Test(False, lambda e, b, r: e.ci_high < b,
-                  lambda c, b: f"CI below {_scaled(c, b)}" + _per_step(c)),
+                  lambda c, b: f"CI below {_scaled(c, b)}" + _per_step(c),
+                  lambda e, b, r: e.ci_low >= b),
     "mean_below": Test(False, lambda e, b, r: e.mean < b,
-                       lambda c, b: f"mean < {_scaled(c, b)}" + _per_step(c)),
-    "ratio_below": Test(True, lambda e, b, r: r < b, lambda c, b: f"ratio < {b:g}"),
+                       lambda c, b: f"mean < {_scaled(c, b)}" + _per_step(c),
+                       lambda e, b, r: e.mean >= b),
+    "ratio_below": Test(True, lambda e, b, r: r < b, lambda c, b: f"ratio < {b:g}",
+                        lambda e, b, r: r >= b),
 }
 
 
@@ -216,7 +252,8 @@ def _evaluate(claim: ClaimSpec, runs: pd.DataFrame, steps: int, tolerance: float
         measured = (f"{name} {metric}: {result.mean:.4g} "
                     f"[{result.ci_low:.4g}, {result.ci_high:.4g}] (max {ours.max():.4g})")
         return ClaimResult(claim, epsilon, measured, criterion,
-                           bool(test.holds(result, bound, math.nan)))
+                           bool(test.holds(result, bound, math.nan)),
+                           bool(test.refutes(result, bound, math.nan)))
     other = _label(claim.versus, runs, num_agents)
     reference = float(theirs.mean())
     ratio = float(ours.mean()) / reference if reference else math.nan
@@ -230,7 +267,8 @@ def _evaluate(claim: ClaimSpec, runs: pd.DataFrame, steps: int, tolerance: float
     else:
         measured = f"{metric} {name} − {other}: {_signed(difference)}"
     return ClaimResult(claim, epsilon, measured, criterion,
-                       bool(test.holds(difference, bound, ratio)))
+                       bool(test.holds(difference, bound, ratio)),
+                       bool(test.refutes(difference, bound, ratio)))
 
 
 def _cell(runs: pd.DataFrame, algorithm: str, epsilon: float | None,
@@ -265,9 +303,11 @@ def _signed(e: Estimate, scale: float = 1.0, unit: str = "") -> str:
 
 
 def claims_markdown(results: list[ClaimResult]) -> str:
-    """The claims table: claim, stored ε, measured mean [95% CI], criterion, verdict."""
-    rows = [[r.spec.claim, "—" if r.epsilon is None else f"{r.epsilon:g}", r.measured,
-             r.criterion, {True: "yes", False: "no", None: "—"}[r.holds]] for r in results]
-    frame = pd.DataFrame(rows, columns=["claim", "ε", "measured (mean [95% CI])",
-                                        "criterion", "holds"])
+    """The findings table: the paper's words, our reading, stored ε, measured mean
+    [95% CI], criterion, verdict (reproduced / not reproduced / inconclusive) and why."""
+    rows = [[f"“{r.spec.quote}”" if r.spec.quote else "—", r.spec.claim,
+             "—" if r.epsilon is None else f"{r.epsilon:g}", r.measured, r.criterion,
+             r.verdict, r.why] for r in results]
+    frame = pd.DataFrame(rows, columns=["the paper", "claim", "ε", "measured (mean [95% CI])",
+                                        "criterion", "verdict", "why"])
     return to_markdown(frame) if rows else ""

@@ -152,6 +152,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
              f"base seed {manifest['base_seed']}",
              f"- runs stored: {len(frame)} ({statuses.get('ok', 0)} ok, "
              f"{statuses.get('failed', 0)} failed, {statuses.get('diverged', 0)} diverged)",
+             *([f"- **Partial: {grid['runs']} runs a cell (fewer than 100): read the "
+                 "intervals, not the digits.**"] if int(grid["runs"]) < 100 else []),
              f"- sweep command: `{manifest['command']}`",
              *([f"- {setting.markdown()}"] if setting is not None else []), "",
              f"## Summary (95% t intervals; differences paired with "
@@ -166,7 +168,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
     if report_spec is not None and report_spec.claims:
         results = evaluate(report_spec, data.default_frame(), _scenario_horizon(manifest),
                            data.num_agents)
-        lines += ["## Claims, measured (from the scenario's .report.yaml)", "",
+        lines += ["## The paper's findings: reproduced, not reproduced or inconclusive "
+                  "(from the scenario's .report.yaml)", "",
                   claims_markdown(results)]
     lines += theory_markdown(data, labels)
     if is_frontier_study(frame):

@@ -1,4 +1,4 @@
-"""What a sweep's numbers were made with: the replan solver and the trigger.
+"""What a sweep's numbers were made with: the replan solver, the trigger, the conventions.
 
 Every table and page compares algorithms with MPC, so it says how MPC (and
 every replan) was solved and which trigger T-LQR2 used, read from the
@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from tlqr_drake.core.conventions import describe
 from tlqr_drake.core.scenario import ScenarioError, parse_scenario
 from tlqr_drake.core.solver_labels import is_converged, solver_label
 
@@ -33,6 +34,8 @@ class RunSetting:
     threshold: float
     criterion: str
     scope: str
+    #: the cost convention and the LQR's linearization point, in words
+    conventions: str = ""
 
     def solver_text(self) -> str:
         meaning = _SOLVER_MEANING.get(self.replan_solver)
@@ -43,9 +46,10 @@ class RunSetting:
 
     def markdown(self) -> str:
         """One line for a page or a summary table."""
-        return (f"Replan solver {self.solver_text()}; trigger `{self.trigger_rule}` "
+        line = (f"Replan solver {self.solver_text()}; trigger `{self.trigger_rule}` "
                 f"(threshold {self.threshold:g}, {self.criterion.replace('_', '-')}, "
                 f"{self.scope} scope).")
+        return line + (f" Conventions: {self.conventions}." if self.conventions else "")
 
     def legend_title(self) -> str:
         """'' for a converged solver; else the solver, for figure legends."""
@@ -60,4 +64,5 @@ def run_setting(manifest: Mapping[str, Any]) -> RunSetting | None:
         return None
     replan, trigger = scenario.solvers.replan, scenario.trigger
     return RunSetting(solver_label(replan), is_converged(replan), trigger.rule,
-                      float(trigger.threshold), trigger.criterion, trigger.scope)
+                      float(trigger.threshold), trigger.criterion, trigger.scope,
+                      describe(scenario.conventions))

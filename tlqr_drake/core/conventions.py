@@ -12,11 +12,10 @@ can be measured alone (docs/results/reference-code.md):
   each control with the state it leads to, x_0 left out, x_T's state cost
   counted with W^x + W^x_f). The planner's objective follows (it differs from
   the paper's by the constant c(x_0, 0) and the terminal weight W^x + W^x_f).
-- ``reuse_nominal_across_eps``: the script runs its noise levels in increasing
-  order in one process and each starts from the plan the previous level's
-  last run left (the nominal is replanned in place). A sweep's runs are
-  independent, so this one is a property of a driver, not of a run
-  (``montecarlo.reference_code``); the scenario only records it.
+
+The script's third departure, reusing its nominal in place across noise
+levels (each level starts from the plan the previous level's last run left),
+is a property of a sequential driver, not of a run; it is not reproduced here.
 """
 
 
@@ -34,7 +33,6 @@ class ConventionsSpec:
 
     gain_linearization: str = "paper"
     cost_pairing: str = "paper"
-    reuse_nominal_across_eps: bool = False
 
 
 def check_conventions(spec: ConventionsSpec) -> None:
@@ -68,5 +66,4 @@ def describe(spec: ConventionsSpec) -> str:
     linearization = ("LQR linearized at (xbar_{t+1}, ubar_t)"
                      if spec.gain_linearization == "reference_code"
                      else "LQR linearized at (xbar_t, ubar_t)")
-    reuse = "; nominal reused across eps" if spec.reuse_nominal_across_eps else ""
-    return f"{pairing}; {linearization}{reuse}"
+    return f"{pairing}; {linearization}"

@@ -5,6 +5,7 @@
 epsilon_tolerance: 0.026      # a claim at 0.05 takes a stored 0.05 (not 0 or 0.1)
 claims:
   - claim: "T-LQR's J/J̄ within 1% of MPC's"
+    quote: "the decoupled feedback law (T-LQR and MT-LQR) shows near-optimal performance compared to MPC and does not require any replanning operations"
     epsilon: 0.05
     algorithm: tlqr
     versus: mpc
@@ -13,12 +14,14 @@ claims:
     test: within
     bound: 0.01
   - claim: "no replanning needed (T-LQR2's trigger)"
+    quote: "does not require any replanning operations"
     epsilon: 0.05
     algorithm: tlqr2
     metric: replans
     test: mean_below
     bound: 1
   - claim: "T-LQR2 well below T-LQR's cost"
+    quote: "Beyond a limit replanning (T-LQR2 and MT-LQR2) is essential to constrain the cost from deviating away from the optimal and we call this as the medium noise regime"
     epsilon: 0.4
     algorithm: tlqr2
     versus: tlqr
@@ -26,6 +29,7 @@ claims:
     test: below
     bound: 0
   - claim: "far fewer replans than MPC's one per step"
+    quote: "the significant difference in the number of replanning operations, which determines the computational effort, taken by the decoupled approach compared to MPC"
     epsilon: 0.4
     algorithm: tlqr2
     metric: replans
@@ -33,6 +37,7 @@ claims:
     bound: 0.5
     per_step: true
   - claim: "a fraction of MPC's compute time"
+    quote: "The significant difference in computational time between MPC and T-LQR2"
     epsilon: 0.4
     algorithm: tlqr2
     versus: mpc
@@ -40,6 +45,7 @@ claims:
     test: ratio_below
     bound: 0.5
   - claim: "MPC-SH close to full-horizon MPC"
+    quote: "In the high noise regime, T-LQR2, MT-LQR2 and even MPC-SH perform on a par with MPC"
     epsilon: 1.0
     algorithm: mpc-sh
     versus: mpc

@@ -5,6 +5,7 @@
 epsilon_tolerance: 0.026
 claims:
   - claim: "T-LQR2 close to MPC"
+    quote: "T-LQR2 performs similar to MPC in the medium and high noise regime"
     epsilon: 0.4
     algorithm: tlqr2
     versus: mpc
@@ -13,6 +14,7 @@ claims:
     test: within
     bound: 0.05
   - claim: "far fewer replans than MPC's one per step"
+    quote: "the significant difference in the number of replanning operations, which determines the computational effort, taken by the decoupled approach compared to MPC"
     epsilon: 0.4
     algorithm: tlqr2
     metric: replans
@@ -20,6 +22,7 @@ claims:
     bound: 0.5
     per_step: true
   - claim: "a fraction of MPC's compute time"
+    quote: "The significant difference in computational time between MPC and T-LQR2"
     epsilon: 0.4
     algorithm: tlqr2
     versus: mpc

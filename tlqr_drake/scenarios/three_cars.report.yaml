@@ -7,6 +7,7 @@
 epsilon_tolerance: 0.026
 claims:
   - claim: "MT-LQR's J/J̄ within 1% of MPC's"
+    quote: "the decoupled feedback law (T-LQR and MT-LQR) shows near-optimal performance compared to MPC and does not require any replanning operations"
     epsilon: 0.1
     algorithm: tlqr
     versus: mpc
@@ -15,6 +16,7 @@ claims:
     test: within
     bound: 0.01
   - claim: "far fewer replans (communication rounds) than MPC's one per step"
+    quote: "the significant difference in the number of replanning operations, which determines the computational effort, taken by the decoupled approach compared to MPC"
     epsilon: 0.4
     algorithm: tlqr2
     metric: communication_rounds
@@ -22,6 +24,7 @@ claims:
     bound: 0.5
     per_step: true
   - claim: "a fraction of MPC's compute time"
+    quote: "The significant difference in computational time between MPC and T-LQR2"
     epsilon: 0.4
     algorithm: tlqr2
     versus: mpc
@@ -29,6 +32,7 @@ claims:
     test: ratio_below
     bound: 0.5
   - claim: "MT-LQR2 on a par with MPC"
+    quote: "In the high noise regime, T-LQR2, MT-LQR2 and even MPC-SH perform on a par with MPC"
     epsilon: 1.0
     algorithm: tlqr2
     versus: mpc
@@ -37,6 +41,7 @@ claims:
     test: within
     bound: 0.05
   - claim: "MPC-SH outperforms full-horizon MPC"
+    quote: "MPC-SH with H_c=7 outperforms MPC with H_c=35 at high noise levels"
     epsilon: 1.0
     algorithm: mpc-sh
     versus: mpc

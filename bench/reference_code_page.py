@@ -1,0 +1,190 @@
+"""docs/results/reference-code.md: the authors' code's conventions, one at a time.
+
+For the car and the three cars at eps 0.1, 0.4, 0.7, 1.0, every algorithm of
+the paper runs under the paper's conventions, under each reference-code
+convention alone (``conventions:`` in the scenario, core/conventions.py) and
+under both; run k of every setting sees the same noise, so the differences
+are paired. MPC and MPC-SH have no feedback gains, so the gain linearization
+leaves them unchanged: their runs are shared between the settings that
+differ only in it.
+
+  .venv/bin/python bench/reference_code_page.py run --runs 10 --out results/reference-code.json
+  .venv/bin/python bench/reference_code_page.py page results/reference-code.json \\
+      --markdown docs/results/reference-code.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import tlqr_drake as td
+from tlqr_drake.montecarlo.grid import run_seed
+
+EPSILONS = (0.1, 0.4, 0.7, 1.0)
+ALGORITHMS = ("tlqr", "tlqr2", "mpc", "mpc-sh")
+#: Setting name -> the scenario's ``conventions:`` section.
+SETTINGS = {
+    "paper": {},
+    "gain linearization": {"gain_linearization": "reference_code"},
+    "cost pairing": {"cost_pairing": "reference_code"},
+    "both": {"gain_linearization": "reference_code", "cost_pairing": "reference_code"},
+}
+#: The setting whose MPC / MPC-SH runs a setting shares (no gains, same runs).
+SAME_WITHOUT_GAINS = {"gain linearization": "paper", "both": "cost pairing"}
+TRACKING = ("tlqr", "tlqr2")
+
+
+def run(scenarios: list[str], runs: dict[str, int], base_seed: int) -> dict:
+    """Every (scenario, setting, algorithm, eps, run): J/Jbar and replans."""
+    rows = []
+    for name in scenarios:
+        base = td.load_scenario(name)
+        for setting, switches in SETTINGS.items():
+            scenario = base.replace(conventions=switches) if switches else base
+            for algorithm in ALGORITHMS:
+                if algorithm not in TRACKING and setting in SAME_WITHOUT_GAINS:
+                    continue
+                for epsilon in EPSILONS:
+                    for k in range(runs[name]):
+                        result = td.simulate(scenario, algorithm, epsilon,
+                                             run_seed(base_seed, epsilon, k))
+                        rows.append({"scenario": name, "setting": setting,
+                                     "algorithm": algorithm, "epsilon": epsilon, "run": k,
+                                     "J": result.J, "Jbar": result.Jbar,
+                                     "cost_ratio": result.J / result.Jbar,
+                                     "replans": len(result.attempt_steps),
+                                     "failures": len(result.solver_failures)})
+    return {"runs_per_cell": runs, "base_seed": base_seed, "load": os.getloadavg(),
+            "rows": rows}
+
+
+def _cell(rows, scenario, setting, algorithm, epsilon):
+    if algorithm not in TRACKING:
+        setting = SAME_WITHOUT_GAINS.get(setting, setting)
+    return sorted((r for r in rows if (r["scenario"], r["setting"], r["algorithm"])
+                   == (scenario, setting, algorithm) and r["epsilon"] == epsilon),
+                  key=lambda r: r["run"])
+
+
+def _mean_ci(values: np.ndarray) -> str:
+    from scipy import stats
+    if len(values) < 2:
+        return f"{values.mean():.3f}"
+    half = stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
+    return f"{values.mean():.3f} [{values.mean() - half:.3f}, {values.mean() + half:.3f}]"
+
+
+def decomposition_table(data: dict, scenario: str) -> str:
+    """J/Jbar mean [95% t CI] and mean replans per setting; paired change against the paper."""
+    rows = data["rows"]
+    lines = ["| algorithm | eps | " + " | ".join(f"{s}: J/J̄" for s in SETTINGS)
+             + " | T-LQR2 replans: " + " / ".join(SETTINGS) + " |",
+             "|---|---|" + "---|" * len(SETTINGS) + "---|"]
+    for algorithm in ALGORITHMS:
+        for epsilon in EPSILONS:
+            paper = np.array([r["cost_ratio"] for r in _cell(rows, scenario, "paper",
+                                                              algorithm, epsilon)])
+            cells = []
+            for setting in SETTINGS:
+                values = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
+                                                                   algorithm, epsilon)])
+                text = _mean_ci(values)
+                if setting != "paper" and len(values) == len(paper):
+                    text += f" (Δ {np.mean(values - paper):+.3f})"
+                cells.append(text)
+            replans = ""
+            if algorithm == "tlqr2":
+                replans = " / ".join(
+                    f"{np.mean([r['replans'] for r in _cell(rows, scenario, s, algorithm, epsilon)]):.1f}"
+                    for s in SETTINGS)
+            label = td.get_algorithm(algorithm).display_name(3 if scenario == "three_cars" else 1)
+            lines.append(f"| {label} | {epsilon:g} | " + " | ".join(cells) + f" | {replans} |")
+    return "\n".join(lines)
+
+
+def high_noise_lines(data: dict, scenario: str) -> list[str]:
+    """The paper's high-noise statements, paired against MPC, per setting, at eps 0.7 and 1."""
+    rows, out = data["rows"], []
+    for setting in ("paper", "both"):
+        for epsilon in (0.7, 1.0):
+            mpc = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting, "mpc",
+                                                            epsilon)])
+            parts = []
+            for algorithm in ("tlqr2", "mpc-sh"):
+                values = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
+                                                                   algorithm, epsilon)])
+                if len(values) == len(mpc) and len(mpc):
+                    parts.append(f"{algorithm} − MPC {_mean_ci(values - mpc)}")
+            out.append(f"- {setting}, ε {epsilon:g}: " + "; ".join(parts))
+    return out
+
+
+def page(data: dict, command: str) -> str:
+    runs = data["runs_per_cell"]
+    load = data["load"]
+    failures = sum(r["failures"] for r in data["rows"])
+    lines = [
+        f"*Generated by `{command}` from the JSON it names; regenerate, do not edit.*", "",
+        "# The authors' code's conventions, measured one by one", "",
+        f"**Partial: {', '.join(f'{n} {k} runs a cell' for n, k in runs.items())} "
+        "(fewer than 100; 2 shared cores). Read the intervals, not the digits.**", "",
+        "The paper's rules are the package's defaults: the cost J = Σ_{t<T} c(x_t, u_t) + "
+        "c_T(x_T) and the LQR linearized at (x̄_t, ū_t). The authors' car script "
+        "(`car_like/MT_LQR_2.py`) departs from them in two ways a scenario can switch on "
+        "(`conventions:`, `tlqr_drake/core/conventions.py`):", "",
+        "- **gain linearization** `reference_code`: A_t, B_t of the LQR at (x̄_{t+1}, ū_t) "
+        "(an index shift in the script's Riccati recursion);",
+        "- **cost pairing** `reference_code`: J = Σ_{t<T} c(x_{t+1}, u_t) + e_T' W^x_f e_T, "
+        "each control with the state it leads to, x_0 left out (J̄ 16984 against the "
+        "paper's 17709 on the car), x_T's state cost counted with W^x + W^x_f (the planner "
+        "optimizes that objective too).", "",
+        "A third, its in-place reuse of the nominal across noise levels (each level "
+        "starting from the plan the previous level's last run left), is not reproduced: "
+        "the runs here, as in every sweep, start from the nominal. The trigger follows "
+        "the authors' indexing in every setting (docs/triggers.md). MPC and MPC-SH have "
+        "no gains, so the gain linearization does not change them.", "",
+        f"Replan solver: each scenario's default (car: converged SQP; three cars: SNOPT). "
+        f"Runs with a failed re-solve: {failures}. Load average when the runs were made: "
+        f"{load[0]:.1f}.", ""]
+    for scenario in runs:
+        lines += [f"## {scenario}", "",
+                  "J/J̄ mean [95% t interval] per setting; (Δ ...) the paired mean change "
+                  "against the paper's conventions (same noise, run by run).", "",
+                  decomposition_table(data, scenario), "",
+                  "High-noise statements, paired differences with MPC (J/J̄):", "",
+                  *high_noise_lines(data, scenario), ""]
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    runner = sub.add_parser("run")
+    runner.add_argument("--runs", type=int, default=10, help="car runs a cell")
+    runner.add_argument("--team-runs", type=int, default=5, help="three-car runs a cell")
+    runner.add_argument("--seed", type=int, default=0)
+    runner.add_argument("--out", type=Path, required=True)
+    writer = sub.add_parser("page")
+    writer.add_argument("data", type=Path)
+    writer.add_argument("--markdown", type=Path, required=True)
+    args = parser.parse_args()
+    if args.command == "run":
+        data = run(["car", "three_cars"], {"car": args.runs, "three_cars": args.team_runs},
+                   args.seed)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(data))
+        return 0
+    command = f"python bench/reference_code_page.py page {args.data} --markdown {args.markdown}"
+    args.markdown.write_text(page(json.loads(args.data.read_text()), command))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
