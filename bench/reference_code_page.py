@@ -108,20 +108,48 @@ def decomposition_table(data: dict, scenario: str) -> str:
     return "\n".join(lines)
 
 
+def _interval(values: np.ndarray) -> tuple[float, float, float]:
+    from scipy import stats
+    half = (stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
+            if len(values) > 1 else np.inf)
+    return values.mean(), values.mean() - half, values.mean() + half
+
+
+#: The paper's high-noise statements: (algorithm, what the paired gap to MPC must show).
+STATEMENTS = {
+    "car": [("tlqr2", "par", "“T-LQR2 ... perform[s] on a par with MPC”"),
+            ("mpc-sh", "par", "“even MPC-SH perform[s] on a par with MPC”")],
+    "three_cars": [("tlqr2", "par", "“MT-LQR2 ... perform[s] on a par with MPC”"),
+                   ("mpc-sh", "better", "“MPC-SH with H_c=7 outperforms MPC with H_c=35”")],
+}
+
+
 def high_noise_lines(data: dict, scenario: str) -> list[str]:
-    """The paper's high-noise statements, paired against MPC, per setting, at eps 0.7 and 1."""
-    rows, out = data["rows"], []
-    for setting in ("paper", "both"):
+    """The paper's high-noise statements at eps 0.7 and 1: the paired J/J̄ gap to MPC
+    per setting, and whether it shows the statement (on a par: the 95% interval holds
+    0; outperforms: it lies below 0; else not, or inconclusive when it straddles)."""
+    rows = data["rows"]
+    out = ["| statement | ε | " + " | ".join(f"{s}: gap to MPC" for s in SETTINGS) + " |",
+           "|---|---|" + "---|" * len(SETTINGS)]
+    for algorithm, kind, words in STATEMENTS[scenario]:
         for epsilon in (0.7, 1.0):
-            mpc = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting, "mpc",
-                                                            epsilon)])
-            parts = []
-            for algorithm in ("tlqr2", "mpc-sh"):
-                values = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
-                                                                   algorithm, epsilon)])
-                if len(values) == len(mpc) and len(mpc):
-                    parts.append(f"{algorithm} − MPC {_mean_ci(values - mpc)}")
-            out.append(f"- {setting}, ε {epsilon:g}: " + "; ".join(parts))
+            cells = []
+            for setting in SETTINGS:
+                mpc = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting, "mpc",
+                                                                epsilon)])
+                ours = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
+                                                                 algorithm, epsilon)])
+                if not len(mpc) or len(ours) != len(mpc):
+                    cells.append("—")
+                    continue
+                mean, low, high = _interval(ours - mpc)
+                if kind == "par":
+                    verdict = "shown" if low <= 0 <= high else "not shown"
+                else:
+                    verdict = ("shown" if high < 0 else "not shown" if low >= 0
+                               else "inconclusive")
+                cells.append(f"{mean:+.3f} [{low:+.3f}, {high:+.3f}] {verdict}")
+            out.append(f"| {words} | {epsilon:g} | " + " | ".join(cells) + " |")
     return out
 
 
@@ -157,7 +185,9 @@ def page(data: dict, command: str) -> str:
                   "J/J̄ mean [95% t interval] per setting; (Δ ...) the paired mean change "
                   "against the paper's conventions (same noise, run by run).", "",
                   decomposition_table(data, scenario), "",
-                  "High-noise statements, paired differences with MPC (J/J̄):", "",
+                  "The paper's high-noise statements: the paired J/J̄ gap to MPC [95% t "
+                  "interval] under each setting. With a handful of runs a cell, \"on a par\" "
+                  "(the interval holds 0) is easy to show and weak evidence.", "",
                   *high_noise_lines(data, scenario), ""]
     return "\n".join(lines)
 
