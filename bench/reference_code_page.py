@@ -124,6 +124,47 @@ STATEMENTS = {
 }
 
 
+def _statement_verdict(kind: str, low: float, high: float) -> str:
+    """On a par: not ruled out while the interval holds 0 (weak with few runs);
+    outperforms: the interval below 0."""
+    if kind == "par":
+        return "not ruled out" if low <= 0 <= high else "not on a par"
+    return "shown" if high < 0 else "not shown" if low >= 0 else "inconclusive"
+
+
+def verdict_changes(data: dict, scenario: str) -> list[str]:
+    """The statements whose verdict differs between the paper's and all the code's conventions."""
+    rows, changes = data["rows"], []
+    for algorithm, kind, words in STATEMENTS[scenario]:
+        for epsilon in (0.7, 1.0):
+            verdicts = []
+            for setting in ("paper", "both"):
+                mpc = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting, "mpc",
+                                                                epsilon)])
+                ours = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
+                                                                 algorithm, epsilon)])
+                _, low, high = _interval(ours - mpc)
+                verdicts.append(_statement_verdict(kind, low, high))
+            if verdicts[0] != verdicts[1]:
+                changes.append(f"{words} at ε {epsilon:g}: {verdicts[0]} → {verdicts[1]}")
+    return changes
+
+
+def largest_change(data: dict, scenario: str) -> tuple[float, str, float]:
+    """The largest paired |Δ J/J̄| of all conventions together: (value, algorithm, eps)."""
+    best = (0.0, "", 0.0)
+    for algorithm in ALGORITHMS:
+        for epsilon in EPSILONS:
+            paper = np.array([r["cost_ratio"] for r in _cell(data["rows"], scenario, "paper",
+                                                              algorithm, epsilon)])
+            both = np.array([r["cost_ratio"] for r in _cell(data["rows"], scenario, "both",
+                                                             algorithm, epsilon)])
+            change = float(np.mean(both - paper))
+            if abs(change) > abs(best[0]):
+                best = (change, algorithm, epsilon)
+    return best
+
+
 def high_noise_lines(data: dict, scenario: str) -> list[str]:
     """The paper's high-noise statements at eps 0.7 and 1: the paired J/J̄ gap to MPC
     per setting, and whether it shows the statement (on a par: the 95% interval holds
@@ -143,12 +184,8 @@ def high_noise_lines(data: dict, scenario: str) -> list[str]:
                     cells.append("—")
                     continue
                 mean, low, high = _interval(ours - mpc)
-                if kind == "par":
-                    verdict = "shown" if low <= 0 <= high else "not shown"
-                else:
-                    verdict = ("shown" if high < 0 else "not shown" if low >= 0
-                               else "inconclusive")
-                cells.append(f"{mean:+.3f} [{low:+.3f}, {high:+.3f}] {verdict}")
+                cells.append(f"{mean:+.3f} [{low:+.3f}, {high:+.3f}] "
+                             f"{_statement_verdict(kind, low, high)}")
             out.append(f"| {words} | {epsilon:g} | " + " | ".join(cells) + " |")
     return out
 
@@ -189,6 +226,29 @@ def page(data: dict, command: str) -> str:
                   "interval] under each setting. With a handful of runs a cell, \"on a par\" "
                   "(the interval holds 0) is easy to show and weak evidence.", "",
                   *high_noise_lines(data, scenario), ""]
+    lines += ["## Reading", ""]
+    for scenario in runs:
+        change, algorithm, epsilon = largest_change(data, scenario)
+        changed = verdict_changes(data, scenario)
+        raised = all(np.mean(
+            [r["cost_ratio"] for r in _cell(data["rows"], scenario, "both", a, e)])
+            >= np.mean([r["cost_ratio"] for r in _cell(data["rows"], scenario, "paper", a, e)])
+            - 1e-3 for a in ALGORITHMS for e in EPSILONS)
+        lines.append(
+            f"- {scenario}: all conventions together move J/J̄ by at most {change:+.3f} "
+            f"(paired mean; {algorithm} at ε {epsilon:g})"
+            + (", never down by more than 0.001 (the cost pairing divides by a smaller J̄)"
+               if raised else "") + ". "
+            + ("They change no high-noise verdict." if not changed else
+               "Verdicts that change: " + "; ".join(changed) + "."))
+    lines += ["", "The gaps to MPC barely move with the conventions (compare the columns "
+              "above): what separates the paper's high-noise statements from these runs, "
+              "where they are not reproduced, is not the cost pairing or the gain "
+              "linearization. Candidates this "
+              "page does not measure: the script's reuse of the nominal across noise levels "
+              "(above), its per-run reuse of replanned plans (the working copies alias the "
+              "nominal, so one run's replans leak into the next), its Ipopt replans, and the "
+              "paper's own run counts and noise draws.", ""]
     return "\n".join(lines)
 
 
