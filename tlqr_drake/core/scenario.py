@@ -206,6 +206,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         _yaml(yaml_checks.check_structure, self.text, self.name)
+        _yaml(lambda text: yaml_checks.check_schema(text, ScenarioSpec), self.text, self.name)
         try:
             # A map the text gives replaces the default map (solver options
             # included), so what the text says is all there is.
@@ -247,8 +248,8 @@ class Scenario:
         return np.maximum(np.abs(self.control_lower), np.abs(self.control_upper))
 
 
-#: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
-QP_SOLVERS = ("clarabel", "osqp")
+#: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``; the first is the default).
+QP_SOLVERS = ("condensed", "clarabel", "osqp")
 
 
 def list_scenarios() -> list[str]:
