@@ -22,9 +22,12 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from tlqr_drake.core import conventions as reference_conventions
 from tlqr_drake.core import model_check, yaml_checks
+from tlqr_drake.core.conventions import ConventionsSpec
 from tlqr_drake.core.errors import ScenarioError
 from tlqr_drake.core.models import Integrator, RobotModel, plant_model, resolve_model
+from tlqr_drake.core.solver_labels import ITERATION_CAP, SOLVERS, parse_solver_choice
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 from tlqr_drake.core.triggers import TriggerSpec, check_trigger
@@ -98,10 +101,11 @@ def _default_initial_solver() -> SolverSpec:
 
 
 def _default_replan_solver() -> SolverSpec:
-    # Two SQP iterations from the shifted plan: the fastest replan setting whose
-    # MPC J/Jbar stays within 0.5% of SNOPT's on the same noise (car, 100 runs
-    # at eps 0.1-1; one iteration, rti, misses it at eps >= 0.7). docs/performance.md.
-    return SolverSpec("sqp", {"max_iterations": 2})
+    # SQP iterated to its tolerance from the shifted plan (warm started): MPC is
+    # the reference every algorithm is compared with, so it is solved exactly
+    # (per run J equal to SNOPT's with tight tolerances, docs/performance.md).
+    # A capped SQP (``sqp:N``) or ``rti`` is an opt-in approximation.
+    return SolverSpec("sqp", {})
 
 
 @dataclass
@@ -156,6 +160,8 @@ class ScenarioSpec:
     trigger: TriggerSpec = field(default_factory=TriggerSpec)
     control_horizon: int = 7
     solvers: SolverSettings = field(default_factory=SolverSettings)
+    #: The paper's rules unless a switch names the authors' code's (core/conventions.py).
+    conventions: ConventionsSpec = field(default_factory=ConventionsSpec)
 
 
 #: What one entry of a list section is, for ``Scenario.replace`` given dicts.
@@ -219,6 +225,7 @@ class Scenario:
     trigger: TriggerSpec = field(init=False)
     control_horizon: int = field(init=False)
     solvers: SolverSettings = field(init=False)
+    conventions: ConventionsSpec = field(init=False)
 
     def __post_init__(self) -> None:
         _yaml(yaml_checks.check_structure, self.text, self.name)
@@ -264,7 +271,6 @@ class Scenario:
         return np.maximum(np.abs(self.control_lower), np.abs(self.control_upper))
 
 
-SOLVERS = ("ipopt", "snopt", "sqp", "rti")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``; the first is the default).
 QP_SOLVERS = ("condensed", "clarabel", "osqp")
 
@@ -440,6 +446,11 @@ def _validate(spec: ScenarioSpec, name: str, resolve=None) -> dict[str, Any]:
     wx = _weight("cost.state_weight", spec.cost.state_weight, n, definite=False)
     wu = _weight("cost.control_weight", spec.cost.control_weight, m, definite=True)
     wf = _weight("cost.terminal_weight", spec.cost.terminal_weight, n, definite=False)
+    try:
+        reference_conventions.check_conventions(spec.conventions)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    wf = reference_conventions.terminal_weight(spec.conventions, wx, wf)
     q = _weight("lqr.Q", spec.lqr.Q, n, definite=False)
     r = _weight("lqr.R", spec.lqr.R, m, definite=True)
     qf = _weight("lqr.Qf", spec.lqr.Qf, n, definite=False)
@@ -473,7 +484,8 @@ def _validate(spec: ScenarioSpec, name: str, resolve=None) -> dict[str, Any]:
         obstacle_scale=float(spec.obstacles.scale), obstacles=tuple(obstacles),
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
-        trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
+        trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers,
+        conventions=spec.conventions)
 
 
 def resolve_robot(reference: "RobotSpec | str") -> RobotModel:
@@ -495,25 +507,40 @@ def _robot_model(spec: ScenarioSpec, resolve) -> RobotModel:
 
 def with_solvers(scenario: Scenario, initial: str | None = None,
                  replan: str | None = None) -> Scenario:
-    """The scenario with its initial and/or replan solver replaced, as new text.
+    """The scenario with its initial and/or replan solver set, as new text.
 
-    The override is written into the scenario's YAML (so workers, which
-    rebuild scenarios from text, and the manifest's hash see it). A solver
-    other than the current one gets its default options (Ipopt's tuned
-    SPRAL settings, none for the others).
+    A choice is ``snopt``, ``ipopt``, ``sqp`` (iterated to its tolerance),
+    ``sqp:N`` (at most N iterations) or ``rti`` (``solver_labels``). The
+    override is written into the scenario's YAML (so workers, which rebuild
+    scenarios from text, and the manifest's hash see it). The same solver as
+    the scenario's keeps the scenario's other options (e.g. tuned Ipopt
+    settings) and takes the choice's iteration cap, none for ``sqp``; another
+    solver gets its default options (Ipopt's tuned SPRAL settings, none for
+    the others).
 
     Raises:
-        ScenarioError: an unknown solver name.
+        ScenarioError: an unknown solver name or a malformed cap.
     """
-    spec = yaml_load_typed(schema=ScenarioSpec, data=scenario.text, retain_map_defaults=False)
-    for role, name in (("initial", initial), ("replan", replan)):
-        if name is None or getattr(spec.solvers, role).solver == name:
-            continue
-        replacement = _default_initial_solver() if name == "ipopt" else SolverSpec(name, {})
-        check_solver(f"--{role}-solver", replacement)
-        setattr(spec.solvers, role, replacement)
     if initial is None and replan is None:
         return scenario
+    spec = yaml_load_typed(schema=ScenarioSpec, data=scenario.text, retain_map_defaults=False)
+    for role, choice in (("initial", initial), ("replan", replan)):
+        if choice is None:
+            continue
+        try:
+            name, cap = parse_solver_choice(choice, f"--{role}-solver")
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
+        current = getattr(spec.solvers, role)
+        if current.solver == name:
+            options = {k: v for k, v in current.options.items() if k != ITERATION_CAP}
+        else:
+            options = dict(_default_initial_solver().options) if name == "ipopt" else {}
+        if cap is not None:
+            options[ITERATION_CAP] = cap
+        replacement = SolverSpec(name, options)
+        check_solver(f"--{role}-solver", replacement)
+        setattr(spec.solvers, role, replacement)
     return parse_scenario(yaml_dump_typed(spec), name=scenario.name)
 
 
