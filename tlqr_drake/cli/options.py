@@ -39,6 +39,10 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+class DescribedHelpFormatter(HelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """``HelpFormatter`` that keeps a multi-paragraph description's line breaks."""
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with the package's help (defaults shown) and one-line errors, status 2."""
 
