@@ -40,7 +40,7 @@ def time_sweep(scenario, request: SweepRequest, store: Path, **executor_options)
 def throughput(scenario, request: SweepRequest, repeats: int,
                dask: bool = True) -> dict[str, float]:
     """Median runs/s for each backend, interleaved so drift hits all alike."""
-    runs = len(request.grid(scenario))
+    runs = len(request.grid(scenario).specs)
     times: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
     if dask:
         times["Dask 2 workers"] = []
@@ -81,7 +81,7 @@ def main() -> int:
     load = os.getloadavg()[0]
     rates = throughput(scenario, request, args.repeats, dask=not args.no_dask)
     out = {"scenario": scenario.name, "replan_solver": scenario.solvers.replan.solver,
-           "sub_sweep_runs": len(request.grid(scenario)), "repeats": args.repeats,
+           "sub_sweep_runs": len(request.grid(scenario).specs), "repeats": args.repeats,
            "runs_per_s": rates, "speedup_2_vs_1": rates["2 workers"] / rates["1 worker"]}
     if args.full is not None:
         full = SweepRequest(algorithms=ALGORITHMS, runs=100,
@@ -91,7 +91,7 @@ def main() -> int:
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"sub-sweep: {len(request.grid(scenario))} runs "
+    print(f"sub-sweep: {len(request.grid(scenario).specs)} runs "
           f"({', '.join(ALGORITHMS)} x eps {args.epsilons} x {args.runs}), "
           f"median of {args.repeats}")
     for name, rate in rates.items():

@@ -14,13 +14,13 @@ from functools import lru_cache
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import (LogVectorOutput, RandomSource,
+from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, RandomSource,
                                         VectorLogSink, ZeroOrderHold)
 
 from tlqr_drake.core.algorithms import TERMINALS, Algorithm, get_algorithm
 from tlqr_drake.core.gains import design_gains, tpfc_cost_to_go
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlannerCache
-from tlqr_drake.core.scenario import Scenario, ScenarioError
+from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.systems.noise_scale import NoiseScale
 from tlqr_drake.core.triggers import check_trigger, make_trigger
 from tlqr_drake.systems.plan_coordinator import PlanCoordinator
@@ -44,8 +44,6 @@ class ClosedLoop:
     diagram: Diagram
     scenario: Scenario
     algorithm: Algorithm
-    epsilon: float
-    seed: int
     nominal: Plan
     initial_plan_time_s: float
     coordinator: PlanCoordinator
@@ -58,53 +56,25 @@ class ClosedLoop:
     running_cost: RunningCost
     cost_log: VectorLogSink
     trigger: ReplanTrigger
-    noise_scales: list[NoiseScale] = dataclasses.field(default_factory=list)
+    #: eps's one home: a constant source whose value (a context parameter)
+    #: feeds every noise gain and the trigger.
+    noise_level: ConstantVectorSource
 
-    def new_context(self, epsilon: float | None = None, seed: int | None = None) -> Context:
-        """A fresh context: eps set, noise sources seeded (common random numbers).
+    def new_context(self, epsilon: float, seed: int) -> Context:
+        """A fresh context of this run: eps set, noise sources seeded.
 
-        Args:
-            epsilon: the noise level of this run (default: the one built with).
-            seed: its noise seed (default: the one built with). One Diagram
-                thus runs any (eps, seed) with the numbers of a fresh build.
+        The only place a run's eps and seed enter the Diagram, checked here
+        once; one built Diagram thus runs any (eps, seed) with the numbers of
+        a fresh build, and equal seeds give every algorithm the same noise
+        (common random numbers).
         """
-        epsilon = self.epsilon if epsilon is None else epsilon
-        seed = self.seed if seed is None else seed
         check_run_arguments(epsilon, seed)
         context = self.diagram.CreateDefaultContext()
         self.diagram.SetRandomContext(context, RandomGenerator(int(seed)))
         # After SetRandomContext, which also resets parameters to defaults.
-        for scale in self.noise_scales:
-            scale.set_epsilon(scale.GetMyMutableContextFromRoot(context), epsilon)
-        # The trigger's predicted covariance (mahalanobis) scales with eps too.
-        self.trigger.set_epsilon(self.trigger.GetMyMutableContextFromRoot(context), epsilon)
+        self.noise_level.get_mutable_source_value(
+            self.noise_level.GetMyMutableContextFromRoot(context)).SetAtIndex(0, float(epsilon))
         return context
-
-
-def with_overrides(scenario: Scenario, threshold: float | None = None,
-                   control_horizon: int | None = None, trigger: str | None = None,
-                   trigger_scope: str | None = None) -> Scenario:
-    """The scenario with its trigger (rule, threshold, scope) and/or H_c replaced.
-
-    The trigger is checked by the registry (rule name, the threshold's range
-    for the rule, a scope the rule has): one ScenarioError naming the field.
-    A changed value makes a variant through ``Scenario.replace`` (its text
-    and hash follow); an unchanged one keeps the scenario itself.
-    """
-    current = scenario.trigger
-    wanted = {"rule": trigger, "threshold": None if threshold is None else float(threshold),
-              "scope": trigger_scope}
-    trigger_changes = {k: v for k, v in wanted.items()
-                       if v is not None and v != getattr(current, k)}
-    check_trigger(dataclasses.replace(current, **trigger_changes))
-    changes: dict = {"trigger": trigger_changes} if trigger_changes else {}
-    if control_horizon is not None:
-        if int(control_horizon) != control_horizon or control_horizon < 1:
-            raise ScenarioError(
-                f"control_horizon: H_c must be an integer >= 1, got {control_horizon}")
-        if int(control_horizon) != scenario.control_horizon:
-            changes["control_horizon"] = int(control_horizon)
-    return scenario.replace(**changes) if changes else scenario
 
 
 #: This process's planners, one per (thread, scenario, terminal): a solve
@@ -168,47 +138,40 @@ def check_run_arguments(epsilon: float, seed: int) -> None:
         raise ValueError(f"seed: must be an integer in [0, {MAX_SEED}], got {seed!r}")
 
 
-def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: float,
-                      seed: int, *, threshold: float | None = None,
-                      control_horizon: int | None = None, trigger: str | None = None,
-                      trigger_scope: str | None = None) -> ClosedLoop:
-    """Build the closed-loop Diagram of ``algorithm`` on ``scenario``.
+def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm) -> ClosedLoop:
+    """Build the closed-loop Diagram of ``algorithm`` on ``scenario``, for any eps and seed.
+
+    A run's noise level and seed are not part of the build: they enter the
+    Context (``ClosedLoop.new_context``). A variant (another threshold, H_c,
+    weight) is another scenario: ``scenario.replace(...)``.
 
     Args:
         scenario: a validated scenario.
         algorithm: a registry name (``tlqr``, ``tlqr2``, ``mpc``, ``mpc-sh``) or entry.
-        epsilon: noise level; w = eps * u_max * N(0, I) on the actuators.
-        seed: seeds the noise sources; equal seeds give equal noise for every algorithm.
-        threshold: overrides the scenario's trigger threshold (J_thresh).
-        control_horizon: overrides the scenario's H_c (MPC-SH's plan horizon).
-        trigger: overrides the trigger rule (``tlqr-drake triggers`` lists them).
-        trigger_scope: overrides the trigger's scope, ``team`` or ``agent``.
 
     Raises:
-        ValueError: bad algorithm, epsilon, seed, trigger, threshold or H_c
+        ValueError: an unknown algorithm, or a trigger the registry refuses
             (before anything is solved).
     """
     if not isinstance(algorithm, Algorithm):
         algorithm = get_algorithm(algorithm)
-    check_run_arguments(epsilon, seed)
-    base = scenario
-    scenario = with_overrides(scenario, threshold, control_horizon, trigger, trigger_scope)
+    check_trigger(scenario.trigger)
     horizon_cap = scenario.control_horizon if algorithm.short_horizon else scenario.horizon
-    # Overrides change only the trigger and H_c: plans are cached per base scenario.
-    nominal = nominal_plan(base)
-    first = first_plan(base, horizon_cap, algorithm.feedback, algorithm.terminal)
+    nominal = nominal_plan(scenario)
+    first = first_plan(scenario, horizon_cap, algorithm.feedback, algorithm.terminal)
 
     model, dt, M = scenario.model, scenario.dt, scenario.num_agents
     n, m = model.num_states, model.num_inputs
     builder = DiagramBuilder()
     coordinator = builder.AddNamedSystem("coordinator", PlanCoordinator(
-        shared_planner(base, algorithm.terminal), first, horizon_cap, algorithm.feedback))
+        shared_planner(scenario, algorithm.terminal), first, horizon_cap, algorithm.feedback))
     running_cost = builder.AddNamedSystem("running_cost", RunningCost(scenario))
     trigger = builder.AddNamedSystem("replan_trigger", ReplanTrigger(
-        algorithm.replan, make_trigger(scenario.trigger, scenario, nominal), dt,
-        nominal, epsilon))
+        algorithm.replan, make_trigger(scenario.trigger, scenario, nominal), dt, nominal))
+    # eps: set per run in the context (new_context); 0 until then.
+    noise_level = builder.AddNamedSystem("noise_level", ConstantVectorSource([0.0]))
+    builder.Connect(noise_level.get_output_port(), trigger.get_epsilon_input_port())
     robots, controllers, state_logs, control_logs, noise_logs, holds = [], [], [], [], [], []
-    noise_scales = []
     for j in range(M):
         robot = builder.AddNamedSystem(f"robot_{j}", Robot(
             model, scenario.parameters, dt, scenario.starts[j]))
@@ -217,10 +180,9 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
             first.agent(j)))
         noise = builder.AddNamedSystem(
             f"noise_{j}", RandomSource(RandomDistribution.kGaussian, m, dt))
-        scale = builder.AddNamedSystem(
-            f"noise_gain_{j}", NoiseScale(scenario.noise_scale, epsilon))
-        noise_scales.append(scale)
+        scale = builder.AddNamedSystem(f"noise_gain_{j}", NoiseScale(scenario.noise_scale))
         builder.Connect(noise.get_output_port(0), scale.get_standard_noise_input_port())
+        builder.Connect(noise_level.get_output_port(), scale.get_epsilon_input_port())
         builder.Connect(scale.get_actuator_noise_output_port(), robot.get_actuator_noise_input_port())
         builder.Connect(controller.get_control_output_port(), robot.get_control_input_port())
         builder.Connect(robot.get_state_output_port(), controller.get_state_input_port())
@@ -260,6 +222,6 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm, epsilon: f
     # The nominal, plus MPC-SH's own short first plan when there is one.
     initial_time = nominal.solve_time_s + (
         first.solve_time_s if horizon_cap < scenario.horizon else 0.0)
-    return ClosedLoop(diagram, scenario, algorithm, float(epsilon), int(seed), nominal,
-                      initial_time, coordinator, robots, controllers, state_logs, control_logs,
-                      noise_logs, holds, running_cost, cost_log, trigger, noise_scales)
+    return ClosedLoop(diagram, scenario, algorithm, nominal, initial_time, coordinator, robots,
+                      controllers, state_logs, control_logs, noise_logs, holds, running_cost,
+                      cost_log, trigger, noise_level)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import collections
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -9,7 +11,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from tlqr_drake.core import costs, metrics
-from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop
+from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop, check_run_arguments
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.core.triggers import message_count
 from tlqr_drake.systems.plan_coordinator import PlanEvent
@@ -142,21 +144,19 @@ class SimulationResult:
         return out
 
 
-def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
-                    seed: int | None = None) -> SimulationResult:
+def run_closed_loop(loop: ClosedLoop, epsilon: float, seed: int) -> SimulationResult:
     """Simulate a built closed loop over the scenario's horizon.
 
     Args:
         loop: the built Diagram and its handles.
-        epsilon, seed: this run's noise level and seed (default: the ones the
-            loop was built with); a fresh context carries them, so reusing one
-            loop for many runs gives the numbers of one build per run.
+        epsilon, seed: this run's noise level and seed; a fresh context
+            carries them, so reusing one loop for many runs gives the numbers
+            of one build per run.
     """
     scenario = loop.scenario
     T, dt = scenario.horizon, scenario.dt
-    epsilon = loop.epsilon if epsilon is None else float(epsilon)
-    seed = loop.seed if seed is None else int(seed)
     context = loop.new_context(epsilon, seed)
+    epsilon, seed = float(epsilon), int(seed)
     simulator = Simulator(loop.diagram, context)
     start = time.perf_counter()
     # Events fire at k dt for k = 0 .. T-1; stop half a step later.
@@ -196,12 +196,44 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
                                   if loop.algorithm.replan == "threshold" else 0))
 
 
-def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int, *,
-             threshold: float | None = None, control_horizon: int | None = None,
-             trigger: str | None = None,
-             trigger_scope: str | None = None) -> SimulationResult:
-    """Build and run one closed loop (see ``build_closed_loop`` for the arguments)."""
-    return run_closed_loop(build_closed_loop(scenario, algorithm, epsilon, seed,
-                                             threshold=threshold,
-                                             control_horizon=control_horizon,
-                                             trigger=trigger, trigger_scope=trigger_scope))
+class ClosedLoopCache:
+    """Built closed loops per (thread, scenario, algorithm), the most recent few kept.
+
+    eps and the seed are not part of the key: they are set per run in a fresh
+    context. Each thread builds its own (the planner inside a Diagram is not
+    shared across threads).
+    """
+
+    def __init__(self, size: int = 16):
+        self._local = threading.local()
+        self._size = size
+
+    def get(self, scenario: Scenario, algorithm: str) -> ClosedLoop:
+        loops: collections.OrderedDict = self._local.__dict__.setdefault(
+            "loops", collections.OrderedDict())
+        key = (scenario, algorithm)
+        if key in loops:
+            loops.move_to_end(key)
+        else:
+            loops[key] = build_closed_loop(scenario, algorithm)
+            while len(loops) > self._size:
+                loops.popitem(last=False)
+        return loops[key]
+
+
+#: This process's built closed loops.
+LOOPS = ClosedLoopCache()
+
+
+def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int) -> SimulationResult:
+    """One closed-loop run of ``algorithm`` on ``scenario`` at noise level eps with ``seed``.
+
+    The Diagram is built once per (scenario, algorithm) and thread and reused
+    (a fresh context a run gives the numbers of a fresh build). A variant
+    (threshold, H_c, weights, ...) is another scenario: ``scenario.replace(...)``.
+
+    Raises:
+        ValueError: a bad algorithm, trigger, epsilon or seed, before any simulation.
+    """
+    check_run_arguments(epsilon, seed)
+    return run_closed_loop(LOOPS.get(scenario, algorithm), epsilon, seed)

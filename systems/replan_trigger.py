@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from tlqr_drake.core.planner import Plan
 from tlqr_drake.core.triggers import Trigger
@@ -37,13 +37,13 @@ class ReplanTrigger(LeafSystem):
         - plan
         - agent_state_0
         - agent_control_0
+        - epsilon
         output_ports:
         - replan_requested
         - statistic
     """
 
-    def __init__(self, policy: str, trigger: Trigger, time_step: float, nominal: Plan,
-                 epsilon: float = 0.0):
+    def __init__(self, policy: str, trigger: Trigger, time_step: float, nominal: Plan):
         super().__init__()
         if policy not in REPLAN_POLICIES:
             raise ValueError(f"policy: {policy!r} not in {REPLAN_POLICIES}")
@@ -53,14 +53,14 @@ class ReplanTrigger(LeafSystem):
         self._dt = float(time_step)
         scenario = trigger.scenario
         n, m = scenario.model.num_states, scenario.model.num_inputs
-        # eps is a parameter (set per run, as the noise gain's): one Diagram, any eps.
-        self._epsilon = self.DeclareNumericParameter(BasicVector([float(epsilon)]))
         self._cost_port = self.DeclareVectorInputPort("accumulated_cost", 1)
         self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(nominal))
         self._state_ports = [self.DeclareVectorInputPort(f"agent_state_{j}", n)
                              for j in range(scenario.num_agents)]
         self._control_ports = [self.DeclareVectorInputPort(f"agent_control_{j}", m)
                                for j in range(scenario.num_agents)]
+        # eps comes from the loop's noise-level source (set per run): one Diagram, any eps.
+        self._epsilon_port = self.DeclareVectorInputPort("epsilon", 1)
         self._plan_data = self.DeclareCacheEntry(
             "the rule's plan data", ValueProducer(
                 allocate=lambda: AbstractValue.Make(object()), calc=self._calc_plan_data),
@@ -78,9 +78,8 @@ class ReplanTrigger(LeafSystem):
     def trigger(self) -> Trigger:
         return self._trigger
 
-    def set_epsilon(self, context, epsilon: float) -> None:
-        """Set this run's noise level in this system's (sub)context."""
-        context.get_mutable_numeric_parameter(self._epsilon).SetAtIndex(0, float(epsilon))
+    def get_epsilon_input_port(self):
+        return self._epsilon_port
 
     def get_accumulated_cost_input_port(self):
         return self._cost_port
@@ -134,7 +133,7 @@ class ReplanTrigger(LeafSystem):
             self._memory_of(context), step, plan,
             self._plan_data.Eval(context), self._states(context),
             float(self._cost_port.Eval(context)[0]),
-            float(context.get_numeric_parameter(self._epsilon).GetAtIndex(0)))
+            float(self._epsilon_port.Eval(context)[0]))
         return float(np.max(statistic - limit))
 
     def _calc_statistic(self, context, output):

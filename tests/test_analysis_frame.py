@@ -12,6 +12,8 @@ from tlqr_drake.analysis.sweep_data import load_sweep_data, read_runs
 from tlqr_drake.montecarlo.grid import RunSpec
 from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord, StoreError
 
+from store_rows import setting_variant
+
 HASH = "f" * 64
 
 
@@ -28,8 +30,9 @@ def _store(path, runs):
             metrics = {} if status == "failed" else {
                 "J": 10 * ratio, "Jbar": 10.0, "cost_ratio": ratio, "replans": run + 1,
                 "planning_time_s": 0.25}
+            variant = setting_variant(store, HASH, threshold=threshold)
             store.add_run(sweep, HASH, RunRecord(
-                spec=RunSpec(algorithm, epsilon, run, 100 + run, threshold, 7), status=status,
+                spec=RunSpec(algorithm, epsilon, run, 100 + run, variant), status=status,
                 metrics=metrics, series={}, wall_time_s=1.0,
                 error="PlanningError: x" if status == "failed" else None))
     return path

@@ -28,7 +28,7 @@ def test_threshold_and_horizon_overrides_reach_the_run(car, tmp_path, capsys):
     main(["simulate", "--algorithm", "mpc-sh", "--epsilon", "0.3", "--seed", "1",
           "--control-horizon", "3", "--json", "--plot", str(tmp_path / "b.png")])
     assert json.loads(capsys.readouterr().out)["J"] == simulate(
-        car, "mpc-sh", 0.3, 1, control_horizon=3).J
+        car.replace(control_horizon=3), "mpc-sh", 0.3, 1).J
 
 
 def test_human_readable_output(tmp_path, capsys):
@@ -41,7 +41,7 @@ def test_human_readable_output(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--epsilon", "-1"], "epsilon: noise level must be a finite number >= 0"),
     (["--scenario", "nowhere"], "unknown scenario 'nowhere'"),
-    (["--horizon", "0"], "control_horizon: H_c must be an integer >= 1"),
+    (["--horizon", "0"], "control_horizon: must be >= 1 steps, got 0"),
 ])
 def test_bad_input_exits_with_one_message(argv, message, capsys):
     assert main(["simulate", *argv]) == 2

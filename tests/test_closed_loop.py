@@ -58,7 +58,7 @@ def _deviations(result, nominal_stage_costs):
 
 
 def test_zero_threshold_replans_wherever_the_cost_deviates(car):
-    result = simulate(car, "tlqr2", 0.3, seed=4, threshold=0.0, trigger="initial")
+    result = simulate(car.replace(trigger={"threshold": 0.0, "rule": "initial"}), "tlqr2", 0.3, seed=4)
     deviation = _deviations(result, result.nominal_stage_costs)
     # The trigger at step k looks at J_{0:k-1}, the deviation after step k-1.
     expected = [k for k in range(1, car.horizon) if deviation[k - 1] > 0]
@@ -69,7 +69,7 @@ def test_zero_threshold_replans_wherever_the_cost_deviates(car):
 
 
 def test_infinite_threshold_never_replans_and_equals_tlqr(car):
-    result = simulate(car, "tlqr2", 1.0, seed=4, threshold=np.inf)
+    result = simulate(car.replace(trigger={"threshold": np.inf}), "tlqr2", 1.0, seed=4)
     assert result.replan_steps == []
     np.testing.assert_array_equal(result.states, simulate(car, "tlqr", 1.0, seed=4).states)
 
@@ -110,11 +110,15 @@ def test_failing_replans_keep_the_previous_plan_and_are_recorded(car):
     (dict(control_horizon=0), "control_horizon"),
     (dict(threshold=-0.01), "threshold"),
 ])
-def test_bad_run_arguments_fail_before_anything_is_built(car, kwargs, field):
+def test_bad_run_arguments_fail_before_anything_is_simulated(car, kwargs, field):
     arguments = dict(algorithm="tlqr2", epsilon=0.1, seed=0) | kwargs
     with pytest.raises(ValueError, match=field):
-        build_closed_loop(car, arguments.pop("algorithm"), arguments.pop("epsilon"),
-                          arguments.pop("seed"), **arguments)
+        scenario = car
+        if "control_horizon" in arguments:
+            scenario = car.replace(control_horizon=arguments.pop("control_horizon"))
+        if "threshold" in arguments:
+            scenario = car.replace(trigger={"threshold": arguments.pop("threshold")})
+        simulate(scenario, **arguments)
 
 
 def test_metrics_keys_and_values(car):

@@ -27,8 +27,9 @@ def test_without_noise_mpc_sh_ctg_reproduces_the_full_nominal(name, control_hori
     # optimum, not about a solver stopped after a fixed number of iterations.
     scenario = load_scenario(name).replace(
         solvers={"replan": SolverSpec(replan_solver, {})})
-    goal = simulate(scenario, "mpc-sh", 0.0, 0, control_horizon=control_horizon)
-    ctg = simulate(scenario, "mpc-sh-ctg", 0.0, 0, control_horizon=control_horizon)
+    scenario = scenario.replace(control_horizon=control_horizon)
+    goal = simulate(scenario, "mpc-sh", 0.0, 0)
+    ctg = simulate(scenario, "mpc-sh-ctg", 0.0, 0)
     # The goal terminal makes short plans greedy; the cost-to-go one does not.
     assert goal.J / goal.Jbar > 1.03
     assert ctg.J / ctg.Jbar == pytest.approx(1.0, abs=1e-7)
@@ -45,8 +46,8 @@ def test_without_noise_mpc_sh_ctg_reproduces_the_full_nominal(name, control_hori
 @pytest.mark.parametrize("control_horizon", [1, 3, 7, 15])
 @pytest.mark.parametrize("algorithm", ["mpc-sh-ctg", "tlqr2-sh-ctg"])
 def test_every_scenario_and_horizon_reproduces_the_nominal(name, control_horizon, algorithm):
-    scenario = load_scenario(name)
-    result = simulate(scenario, algorithm, 0.0, 0, control_horizon=control_horizon)
+    scenario = load_scenario(name).replace(control_horizon=control_horizon)
+    result = simulate(scenario, algorithm, 0.0, 0)
     assert result.J / result.Jbar == pytest.approx(1.0, abs=1e-6)
 
 

@@ -15,6 +15,8 @@ from tlqr_drake.analysis.report import write_report
 from tlqr_drake.analysis.sweep_data import load_sweep_data
 from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord
 
+from store_rows import setting_variant
+
 ALGORITHMS = ["tlqr2", "mpc"]
 EPSILONS = [0.0, 0.2, 0.4, 0.7, 1.0]
 T = 5
@@ -35,8 +37,10 @@ def fill_store(path, *, thresholds=(0.02,), control_horizons=(7,), algorithms=AL
                 for control_horizon in control_horizons:
                     for epsilon in EPSILONS:
                         for run in range(2):
+                            variant = setting_variant(store, "c" * 64, threshold=threshold,
+                                                      control_horizon=control_horizon)
                             spec = RunSpec(algorithm, epsilon, run, run_seed(0, epsilon, run),
-                                           threshold, control_horizon)
+                                           variant)
                             ratio = 1 + epsilon * (1.2 if triggered else 1) + 0.01 * run
                             path_xy = np.stack([np.linspace(3, 3.5 + epsilon, T + 1),
                                                 np.linspace(1, 7, T + 1)], axis=-1)[:, None, :]

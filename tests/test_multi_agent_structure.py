@@ -15,7 +15,7 @@ from tlqr_drake.core.scenario import load_scenario
 
 @pytest.fixture(scope="module", params=["tlqr", "tlqr2", "mpc"])
 def wiring(request):
-    loop = build_closed_loop(load_scenario("three_cars"), request.param, 0.3, seed=1)
+    loop = build_closed_loop(load_scenario("three_cars"), request.param)
     edges = defaultdict(set)  # (destination, input port) -> {(source, output port)}
     for (dst, i), (src, o) in loop.diagram.connection_map().items():
         edges[(dst.get_name(), dst.get_input_port(i).get_name())].add(

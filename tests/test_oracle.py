@@ -33,7 +33,7 @@ def test_trigger_options_match_the_oracle(car, criterion, rule):
                              shared_planner(variant))
     assert result.replan_steps == oracle.replan_steps
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
-    initial = simulate(car, "tlqr2", 0.4, seed=3, trigger="initial")
+    initial = simulate(car.replace(trigger={"rule": "initial"}), "tlqr2", 0.4, seed=3)
     # Same first trigger (the current plan is the nominal until then, and this
     # run's cost rises above the nominal); a reset curve then replans less.
     assert result.replan_steps[0] == initial.replan_steps[0]

@@ -11,7 +11,8 @@ from tlqr_drake import ScenarioError, parse_scenario
 from tlqr_drake.core.scenario import ScenarioSpec
 from tlqr_drake.montecarlo.executors import make_executor
 from tlqr_drake.montecarlo.grid import RunSpec, run_seed
-from tlqr_drake.montecarlo.worker import ScenarioSource, run_task
+from tlqr_drake.core.fields import with_fields
+from tlqr_drake.montecarlo.worker import ScenarioSource, rebuild_scenario, run_task
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +52,7 @@ def test_a_bad_change_is_refused_naming_the_field(car):
 
 def test_a_variants_runs_are_equal_in_process_and_in_a_worker_process(variant):
     source = ScenarioSource.from_scenario(variant)
-    specs = [RunSpec("tlqr2", 0.4, k, run_seed(0, 0.4, k), 0.05, 7) for k in (0,)]
+    specs = [RunSpec("tlqr2", 0.4, k, run_seed(0, 0.4, k), variant.hash) for k in (0,)]
     here = [run_task(source, spec) for spec in specs]
     with make_executor(workers=1) as (executor, _):
         there = [f.result() for f in [executor.submit(run_task, source, s) for s in specs]]
@@ -61,3 +62,20 @@ def test_a_variants_runs_are_equal_in_process_and_in_a_worker_process(variant):
         assert (a.metrics["J"], a.metrics["cost_ratio"], a.metrics["replans"]) == \
             (b.metrics["J"], b.metrics["cost_ratio"], b.metrics["replans"])
         assert a.noise_sha256 == b.noise_sha256 and a.series["path"] == b.series["path"]
+
+
+def rebuilt_identity(source):
+    """What a worker process rebuilds from a variant's source (a top-level, picklable task)."""
+    scenario = rebuild_scenario(source)
+    return scenario.text, scenario.hash, scenario.lqr_R.tolist(), scenario.goals.tolist()
+
+
+def test_a_variant_made_by_field_paths_is_rebuilt_in_a_worker_with_its_text_and_hash(car):
+    variant = with_fields(car, {"lqr.R": [100, 1000], "agents[0].goal": [3.0, 6.5, 1.5, 0.0],
+                                "trigger.threshold": 0.05})
+    assert variant.hash != car.hash
+    source = ScenarioSource.from_scenario(variant)
+    with make_executor(workers=1) as (executor, _):
+        text, digest, R, goals = executor.submit(rebuilt_identity, source).result()
+    assert (text, digest) == (variant.text, variant.hash)
+    assert R == [[100.0, 0.0], [0.0, 1000.0]] and goals == [[3.0, 6.5, 1.5, 0.0]]

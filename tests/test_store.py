@@ -17,8 +17,11 @@ def _manifest():
         base_seed=3, grid={"runs": 2}, command="tlqr-drake sweep ...")
 
 
+VARIANT = "v" * 64
+
+
 def _record(run=0, status="ok", J=2.0, epsilon=0.4):
-    spec = RunSpec("tlqr2", epsilon, run, 1234 + run, 0.02, 7)
+    spec = RunSpec("tlqr2", epsilon, run, 1234 + run, VARIANT)
     return RunRecord(
         spec=spec, status=status,
         metrics={"J": J, "Jbar": 1.0, "cost_ratio": J, "replans": 3,
@@ -31,6 +34,7 @@ def _record(run=0, status="ok", J=2.0, epsilon=0.4):
 def test_a_run_and_its_series_read_back_with_the_manifest(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
+        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
         assert store.add_run(sweep, "h" * 64, _record())
         (row,) = store.runs()
         manifest = store.latest_manifest()
@@ -52,14 +56,14 @@ def test_the_journal_is_wal(tmp_path):
 def test_a_second_insert_of_the_same_run_is_ignored_and_the_first_kept(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
+        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
         assert store.add_run(sweep, "h" * 64, _record(J=2.0))
         assert not store.add_run(sweep, "h" * 64, _record(J=5.0))
         assert store.add_run(sweep, "h" * 64, _record(run=1))
         rows = store.runs()
         assert [r["J"] for r in rows] == [2.0, 2.0]
         assert store.finished_keys("h" * 64) == {
-            ("tlqr2", 400_000, 0, 20_000, 7, "spliced", "team"),
-            ("tlqr2", 400_000, 1, 20_000, 7, "spliced", "team")}
+            (VARIANT, "tlqr2", 400_000, 0), (VARIANT, "tlqr2", 400_000, 1)}
         with sqlite3.connect(tmp_path / "r.sqlite") as db:
             assert db.execute("SELECT COUNT(*) FROM series").fetchone()[0] == 2
 
@@ -67,6 +71,7 @@ def test_a_second_insert_of_the_same_run_is_ignored_and_the_first_kept(tmp_path)
 def test_non_finite_costs_are_kept_as_inf_or_null(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
+        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
         store.add_run(sweep, "h" * 64, _record(run=0, status="diverged", J=math.inf))
         store.add_run(sweep, "h" * 64, _record(run=1, status="diverged", J=math.nan))
         first, second = store.runs()
@@ -77,6 +82,7 @@ def test_non_finite_costs_are_kept_as_inf_or_null(tmp_path):
 def test_failed_runs_can_be_dropped_for_a_retry(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
+        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
         store.add_run(sweep, "h" * 64, _record(run=0))
         store.add_run(sweep, "h" * 64, _record(run=1, status="failed"))
         assert store.delete_failed("h" * 64) == 1
@@ -118,3 +124,24 @@ def test_a_store_of_another_schema_version_is_refused(tmp_path):
         db.execute("UPDATE meta SET value = '99' WHERE key = 'schema_version'")
     with pytest.raises(StoreError, match="schema version 99"):
         ResultsStore(path, readonly=True)
+
+
+def test_a_variant_is_stored_once_and_a_later_study_adds_its_axis_values(tmp_path):
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {"trigger.threshold": 0.05})])
+        store.add_variants("h" * 64, [(VARIANT, "ignored", {"dt": 0.1}),
+                                      ("w" * 64, "robot: car\ndt: 0.2\n", {"dt": 0.2})])
+        variants = store.variants("h" * 64)
+    assert variants == {
+        VARIANT: {"text": "robot: car\n", "axes": {"trigger.threshold": 0.05, "dt": 0.1}},
+        "w" * 64: {"text": "robot: car\ndt: 0.2\n", "axes": {"dt": 0.2}}}
+
+
+def test_a_schema_4_store_is_refused_with_the_command_that_migrates_it(tmp_path):
+    path = tmp_path / "my results" / "results.sqlite"
+    ResultsStore(path).close()
+    with sqlite3.connect(path) as db:
+        db.execute("UPDATE meta SET value = '4' WHERE key = 'schema_version'")
+    with pytest.raises(StoreError) as refused:
+        ResultsStore(path, readonly=True)
+    assert f"`tlqr-drake migrate '{path.parent}'`" in str(refused.value)

@@ -58,7 +58,7 @@ def test_a_trigger_threshold_or_scope_the_rule_lacks_stops_before_any_file(
         tmp_path, capsys, argv, message):
     code, err = _error(capsys, ["sweep", "--scenario", "car", "--out", str(tmp_path / "o"),
                                 *argv])
-    assert code != 0 and "tlqr-drake sweep: error: --triggers/--thresholds" in err
+    assert code != 0 and "tlqr-drake sweep: error: " in err
     assert message in err
     assert not (tmp_path / "o").exists()
 

@@ -66,7 +66,7 @@ def test_every_algorithm_sees_the_same_noise_for_the_same_epsilon_and_run(car):
     records = {(algorithm, run): worker.run_task(
                    worker.ScenarioSource.from_scenario(car), spec)
                for spec in SweepRequest(algorithms=["tlqr", "mpc-sh", "mpc"], epsilons=[0.4],
-                                        runs=2).grid(car)
+                                        runs=2).grid(car).specs
                for algorithm, run in [(spec.algorithm, spec.run)]}
     assert {r.status for r in records.values()} == {"ok"}
     for run in range(2):
@@ -74,7 +74,7 @@ def test_every_algorithm_sees_the_same_noise_for_the_same_epsilon_and_run(car):
         assert len(digests) == 1
     assert records[("tlqr", 0)].noise_sha256 != records[("tlqr", 1)].noise_sha256
     # and the digest is the noise itself: same seed, same array from simulate
-    spec = next(s for s in TINY.grid(car) if s.epsilon == 0.7 and s.run == 1)
+    spec = next(s for s in TINY.grid(car).specs if s.epsilon == 0.7 and s.run == 1)
     from tlqr_drake.diagrams.simulate import simulate
     first = simulate(car, "tlqr", 0.7, spec.seed).noise
     second = simulate(car, "tlqr2", 0.7, spec.seed).noise

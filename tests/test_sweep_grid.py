@@ -1,16 +1,20 @@
-"""The sweep grid: seeds from (base seed, epsilon, run) only, and --epsilons parsing."""
+"""The sweep grid: variants x algorithms x eps x runs, seeds from (base seed, eps, run) only,
+--epsilons and --vary parsing."""
 
 import numpy as np
 import pytest
 
-from tlqr_drake.montecarlo.grid import build_grid, canonical, parse_float_list, parse_int_list, run_seed
+from tlqr_drake.core.scenario import ScenarioError, load_scenario
+from tlqr_drake.montecarlo.grid import (
+    Axis, build_grid, canonical, parse_axis, parse_float_list, parse_int_list, run_seed)
+
+CAR = load_scenario("car")
 
 
 def _grid(**overrides):
-    arguments = dict(algorithms=["tlqr", "mpc"], epsilons=[0.0, 0.4], runs=3,
-                     base_seed=7, thresholds=[0.02], control_horizons=[7])
+    arguments = dict(algorithms=["tlqr", "mpc"], epsilons=[0.0, 0.4], runs=3, base_seed=7)
     arguments.update(overrides)
-    return build_grid(**arguments)
+    return build_grid(CAR, **arguments).specs
 
 
 def test_seed_follows_the_documented_seedsequence_rule():
@@ -21,7 +25,8 @@ def test_seed_follows_the_documented_seedsequence_rule():
 
 def test_every_algorithm_gets_the_same_seed_for_the_same_epsilon_and_run():
     seeds = {}
-    for spec in _grid(algorithms=["tlqr", "tlqr2", "mpc", "mpc-sh"]):
+    for spec in _grid(algorithms=["tlqr", "tlqr2", "mpc", "mpc-sh"],
+                      axes=[Axis("trigger.threshold", (0.02, 0.05)), Axis("dt", (0.1, 0.12))]):
         seeds.setdefault((spec.epsilon, spec.run), set()).add(spec.seed)
     assert all(len(s) == 1 for s in seeds.values())
     distinct = {next(iter(s)) for s in seeds.values()}
@@ -81,25 +86,84 @@ def test_horizons_must_be_positive_integers():
         parse_int_list("7.5", option="--control-horizons")
 
 
-def test_an_algorithm_blind_to_a_knob_runs_once_at_its_default():
-    specs = build_grid(algorithms=["tlqr2", "mpc"], epsilons=[0.1], runs=1, base_seed=0,
-                       thresholds=[0.0, 0.05], control_horizons=[3, 35],
-                       default_threshold=0.02, default_control_horizon=7,
-                       uses_threshold=lambda a: a == "tlqr2", uses_control_horizon=lambda a: a == "mpc")
-    assert sorted((s.algorithm, s.threshold, s.control_horizon) for s in specs) == [
-        ("mpc", 0.02, 3), ("mpc", 0.02, 35), ("tlqr2", 0.0, 7), ("tlqr2", 0.05, 7)]
+def _settings(grid):
+    """(algorithm, threshold, H_c, rule, scope, dt) of each distinct setting of a grid."""
+    out = set()
+    for spec in grid.specs:
+        variant = grid.variants[spec.variant].scenario
+        out.add((spec.algorithm, variant.trigger.threshold, variant.control_horizon,
+                 variant.trigger.rule, variant.trigger.scope, variant.dt))
+    return sorted(out)
 
 
-def test_triggers_are_an_axis_of_the_triggered_algorithms_only():
-    specs = build_grid(algorithms=["tlqr2", "mpc"], epsilons=[0.4], runs=2, base_seed=0,
-                       thresholds=[0.02, 0.05], control_horizons=[7],
-                       default_threshold=0.02, uses_threshold=lambda a: a == "tlqr2",
-                       triggers=["spliced", "state"], default_trigger="spliced",
-                       trigger_scope="agent")
-    settings = sorted({(s.algorithm, s.trigger, s.threshold, s.trigger_scope) for s in specs})
-    assert settings == [("mpc", "spliced", 0.02, "agent"),
-                        ("tlqr2", "spliced", 0.02, "agent"), ("tlqr2", "spliced", 0.05, "agent"),
-                        ("tlqr2", "state", 0.02, "agent"), ("tlqr2", "state", 0.05, "agent")]
-    # Paired: every setting of run k sees run k's seed; keys tell the settings apart.
-    assert len({s.seed for s in specs if s.run == 1}) == 1
-    assert len({s.key for s in specs}) == len(specs) == 10
+def test_an_algorithm_runs_once_over_an_axis_it_ignores_at_the_scenarios_value():
+    grid = build_grid(CAR, algorithms=["tlqr2", "mpc", "mpc-sh"], epsilons=[0.1], runs=1,
+                      base_seed=0, axes=[Axis("trigger.threshold", (0.0, 0.05)),
+                                         Axis("control_horizon", (3, 35))])
+    assert _settings(grid) == [
+        ("mpc", 0.02, 7, "spliced", "team", 0.1),
+        ("mpc-sh", 0.02, 3, "spliced", "team", 0.1), ("mpc-sh", 0.02, 35, "spliced", "team", 0.1),
+        ("tlqr2", 0.0, 7, "spliced", "team", 0.1), ("tlqr2", 0.05, 7, "spliced", "team", 0.1)]
+    # MPC ignores both axes: its variant is the scenario itself, shared with a plain sweep.
+    (mpc,) = {s.variant for s in grid.specs if s.algorithm == "mpc"}
+    assert mpc == CAR.hash and grid.variants[mpc].scenario is CAR
+
+
+def test_the_grid_is_the_product_of_the_axes_and_every_run_is_paired_by_seed():
+    grid = build_grid(CAR, algorithms=["tlqr2", "mpc"], epsilons=[0.4], runs=2, base_seed=0,
+                      axes=[Axis("trigger.rule", ("spliced", "state")),
+                            Axis("trigger.threshold", (0.02, 0.05)),
+                            Axis("trigger.scope", ("agent",)), Axis("dt", (0.1, 0.12))])
+    settings = _settings(grid)
+    assert len(settings) == 2 * 2 * 2 + 2  # tlqr2 over every axis, MPC over dt only
+    assert ("mpc", 0.02, 7, "spliced", "team", 0.12) in settings
+    assert ("tlqr2", 0.05, 7, "state", "agent", 0.12) in settings
+    assert len({s.seed for s in grid.specs if s.run == 1}) == 1
+    assert len({s.key for s in grid.specs}) == len(grid.specs) == 2 * 10
+    # A variant's recorded axis values are the ones it was made with.
+    variant = next(v for v in grid.variants.values() if v.scenario.dt == 0.12
+                   and v.scenario.trigger.rule == "state" and v.scenario.trigger.threshold == 0.05)
+    assert dict(variant.values) == {"trigger.rule": "state", "trigger.threshold": 0.05,
+                                    "trigger.scope": "agent", "dt": 0.12}
+
+
+@pytest.mark.parametrize("axes, message", [
+    ([Axis("lqr.R", ([1000, 10000], [0, 1]))], "lqr.R: must be positive definite"),
+    ([Axis("parameters.wheelbase", (0.5, -1.0))], "parameters.wheelbase: must be > 0"),
+    ([Axis("trigger.rule", ("spliced", "nope"))], "trigger.rule: unknown 'nope'"),
+    ([Axis("control_horizon", (7, 2.5))], "control_horizon: expected an integer"),
+    ([Axis("agents[1].goal", ([1, 2, 0, 0],))], "agents[1].goal: agents has 1 entries"),
+    ([Axis("lqr.W", (1,))], "lqr.W: not a scenario field"),
+    ([Axis("trigger.rule", ("cost-to-go",)), Axis("trigger.scope", ("agent",))],
+     "trigger.scope: rule 'cost-to-go' has no per-agent form"),
+])
+def test_a_bad_axis_value_is_refused_naming_the_field_even_for_algorithms_that_ignore_it(
+        axes, message):
+    with pytest.raises(ScenarioError) as refused:
+        build_grid(CAR, algorithms=["mpc"], epsilons=[0.1], runs=1, base_seed=0, axes=axes)
+    assert message in str(refused.value)
+
+
+def test_vary_values_are_json_scalars_names_or_semicolon_separated_lists():
+    assert parse_axis("trigger.threshold=0.01,0.02") == Axis("trigger.threshold", (0.01, 0.02))
+    assert parse_axis("trigger.rule=initial,spliced") == Axis("trigger.rule",
+                                                             ("initial", "spliced"))
+    assert parse_axis("lqr.R=[1000,10000];[100,1000]") == Axis(
+        "lqr.R", ([1000, 10000], [100, 1000]))
+    assert parse_axis("obstacles.ellipsoids[1].matrix=[[1,0],[0,2]]") == Axis(
+        "obstacles.ellipsoids[1].matrix", ([[1, 0], [0, 2]],))
+
+
+@pytest.mark.parametrize("text, message", [
+    ("trigger.threshold", "expected FIELD=V1,V2,..."),
+    ("trigger.threshold=", "trigger.threshold: no values"),
+    ("trigger.threshold=0.1,0.1", "trigger.threshold: repeated value"),
+    ("trigger.threshold=0.1,,0.2", "trigger.threshold: empty value"),
+    ("lqr.R=[1,2],[3,4]", "lqr.R: '[1,2],[3,4]' is not a JSON list"),
+    ("dt=NaN", "dt: 'NaN' is not finite"),
+    ("agents[x].goal=1", "agents[x].goal: not a field path"),
+])
+def test_malformed_vary_options_name_the_field(text, message):
+    with pytest.raises(ValueError) as refused:
+        parse_axis(text)
+    assert message in str(refused.value)

@@ -6,7 +6,7 @@ import pytest
 from oracle import run_algorithm_1
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.scenario import load_scenario
-from tlqr_drake.diagrams.closed_loop import shared_planner, with_overrides
+from tlqr_drake.diagrams.closed_loop import shared_planner
 from tlqr_drake.diagrams.simulate import simulate
 
 #: (rule, threshold, scope): thresholds at which these seeds replan a few times.
@@ -42,9 +42,8 @@ def team():
 
 
 def _agree(scenario, rule, threshold, scope, epsilon, seed, dwell=0):
-    variant = with_overrides(scenario, threshold=threshold, trigger=rule, trigger_scope=scope)
-    if dwell:
-        variant = variant.replace(trigger={"dwell": dwell})
+    variant = scenario.replace(trigger={"threshold": threshold, "rule": rule, "scope": scope,
+                                        "dwell": dwell})
     result = simulate(variant, "tlqr2", epsilon, seed)
     oracle = run_algorithm_1(variant, ALGORITHMS["tlqr2"], epsilon, result.noise,
                              shared_planner(scenario))

@@ -8,6 +8,7 @@ from tlqr_drake.core.models import RobotModel, register_model
 from tlqr_drake.core.planner import Plan
 from tlqr_drake.core.scenario import ScenarioError, TriggerSpec, load_scenario, parse_scenario
 from tlqr_drake.core.triggers import TRIGGERS, make_trigger
+from tlqr_drake.core.fields import with_fields
 from tlqr_drake.diagrams.closed_loop import build_closed_loop
 from tlqr_drake.diagrams.simulate import run_closed_loop, simulate
 
@@ -112,9 +113,11 @@ def test_mahalanobis_statistic_uses_the_propagated_covariance_and_its_rank(linea
 def test_one_built_loop_runs_every_noise_level_of_the_mahalanobis_rule(car):
     from tlqr_drake.diagrams.closed_loop import build_closed_loop
 
-    loop = build_closed_loop(car, "tlqr2", 0.1, 3, trigger="mahalanobis", threshold=0.99)
+    variant = car.replace(trigger={"rule": "mahalanobis", "threshold": 0.99})
+    loop = build_closed_loop(variant, "tlqr2")
+    run_closed_loop(loop, 0.1, 3)
     reused = run_closed_loop(loop, 0.4, 3)
-    fresh = simulate(car, "tlqr2", 0.4, 3, trigger="mahalanobis", threshold=0.99)
+    fresh = run_closed_loop(build_closed_loop(variant, "tlqr2"), 0.4, 3)
     assert reused.replan_steps == fresh.replan_steps and fresh.replan_steps
     np.testing.assert_array_equal(reused.states, fresh.states)
 
@@ -123,14 +126,14 @@ def test_one_built_loop_runs_every_noise_level_of_the_mahalanobis_rule(car):
     ("initial", 0.0), ("spliced", 0.0), ("current", 0.0), ("cost-to-go", 1e-9),
     ("mahalanobis", 0.5), ("state", 0.0)])
 def test_without_noise_no_rule_fires(car, rule, threshold):
-    result = simulate(car, "tlqr2", 0.0, seed=2, trigger=rule, threshold=threshold)
+    result = simulate(car.replace(trigger={"rule": rule, "threshold": threshold}), "tlqr2", 0.0, seed=2)
     assert result.replan_steps == []
     assert result.J == pytest.approx(result.Jbar, rel=1e-9)
 
 
 def test_spliced_equals_initial_until_the_first_replan_then_differs(car):
-    initial = simulate(car, "tlqr2", 0.4, seed=3, trigger="initial")
-    spliced = simulate(car, "tlqr2", 0.4, seed=3, trigger="spliced")
+    initial = simulate(car.replace(trigger={"rule": "initial"}), "tlqr2", 0.4, seed=3)
+    spliced = simulate(car.replace(trigger={"rule": "spliced"}), "tlqr2", 0.4, seed=3)
     first = initial.replan_steps[0]
     assert spliced.replan_steps[0] == first
     np.testing.assert_array_equal(spliced.states[:first + 1], initial.states[:first + 1])
@@ -143,9 +146,10 @@ def test_spliced_equals_initial_until_the_first_replan_then_differs(car):
                                              ("initial", 0.02), ("state", 0.2),
                                              ("mahalanobis", 0.99)])
 def test_agent_scope_of_one_agent_is_team_scope(car, rule, threshold):
-    team = simulate(car, "tlqr2", 0.4, seed=6, trigger=rule, threshold=threshold)
-    agent = simulate(car, "tlqr2", 0.4, seed=6, trigger=rule, threshold=threshold,
-                     trigger_scope="agent")
+    team = simulate(car.replace(trigger={"rule": rule, "threshold": threshold}), "tlqr2", 0.4,
+                    seed=6)
+    agent = simulate(car.replace(trigger={"rule": rule, "threshold": threshold,
+                                          "scope": "agent"}), "tlqr2", 0.4, seed=6)
     assert agent.replan_steps == team.replan_steps and team.replan_steps
     np.testing.assert_allclose(agent.states, team.states, rtol=0, atol=1e-9)
 
@@ -161,8 +165,10 @@ def test_agent_scope_of_one_agent_is_team_scope(car, rule, threshold):
     ({"trigger_scope": "crowd"}, "trigger.scope: 'crowd' not in ('team', 'agent')"),
 ])
 def test_bad_trigger_is_one_clear_error_before_anything_runs(car, kwargs, message):
+    fields = {"trigger": "trigger.rule", "threshold": "trigger.threshold",
+              "trigger_scope": "trigger.scope"}
     with pytest.raises(ScenarioError) as error:
-        build_closed_loop(car, "tlqr2", 0.4, 0, **kwargs)
+        simulate(with_fields(car, {fields[k]: v for k, v in kwargs.items()}), "tlqr2", 0.4, 0)
     assert message in str(error.value)
 
 
@@ -190,9 +196,9 @@ def test_registry_names_and_shipped_defaults_follow_the_reference_code():
 
 
 def test_trigger_memory_is_in_the_context_not_the_system(car):
-    loop = build_closed_loop(car, "tlqr2", 0.4, 3, trigger="current", trigger_scope="agent")
+    loop = build_closed_loop(car.replace(trigger={"rule": "current", "scope": "agent"}), "tlqr2")
     # Two runs of one built diagram: the second inherits nothing from the first.
-    a, b = run_closed_loop(loop), run_closed_loop(loop)
+    a, b = run_closed_loop(loop, 0.4, 3), run_closed_loop(loop, 0.4, 3)
     assert a.replan_steps == b.replan_steps and a.replan_steps
     np.testing.assert_array_equal(a.states, b.states)
 

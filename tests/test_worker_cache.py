@@ -6,26 +6,22 @@ import numpy as np
 import pytest
 from pydrake.systems.primitives import Gain
 
-from tlqr_drake.core.scenario import with_solvers
-from tlqr_drake.diagrams.closed_loop import shared_planner
-from tlqr_drake.diagrams.simulate import simulate
-from tlqr_drake.montecarlo import worker
+from tlqr_drake.core.scenario import load_scenario, with_solvers
+from tlqr_drake.diagrams.closed_loop import build_closed_loop, shared_planner
+from tlqr_drake.diagrams.simulate import LOOPS, run_closed_loop, simulate
 from tlqr_drake.montecarlo.executors import make_executor
 from tlqr_drake.montecarlo.store import ResultsStore
 from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
 from tlqr_drake.systems.noise_scale import NoiseScale
 
-NO_OVERRIDES = {"threshold": None, "control_horizon": None}
-
 
 @pytest.mark.parametrize("algorithm", ["tlqr2", "mpc-sh"])
 def test_a_reused_diagram_gives_the_numbers_of_a_fresh_build(car, algorithm):
     runs = [(0.2, 4), (0.9, 17), (0.0, 4), (0.5, 99)]  # eps and seed change between runs
-    reused = [worker.simulate(car, algorithm, e, s, **NO_OVERRIDES) for e, s in runs]
-    assert worker.LOOPS.get(car, algorithm, 0.3, 1, **NO_OVERRIDES) is worker.LOOPS.get(
-        car, algorithm, 0.7, 2, **NO_OVERRIDES)
+    reused = [simulate(car, algorithm, e, s) for e, s in runs]
+    assert LOOPS.get(car, algorithm) is LOOPS.get(car, algorithm)
     for (epsilon, seed), result in zip(runs, reused):
-        fresh = simulate(car, algorithm, epsilon, seed)
+        fresh = run_closed_loop(build_closed_loop(car, algorithm), epsilon, seed)
         assert (result.epsilon, result.seed) == (epsilon, seed)
         np.testing.assert_array_equal(result.states, fresh.states)
         np.testing.assert_array_equal(result.noise, fresh.noise)
@@ -77,14 +73,14 @@ def test_dask_with_two_threads_per_worker_stores_the_pool_numbers(car, tmp_path)
     assert len(pool) == 6 and pool == dask
 
 
-def test_the_noise_gain_parameter_gives_drakes_gain_bit_for_bit(car):
+def test_the_noise_gain_gives_drakes_gain_bit_for_bit(car):
     rng = np.random.default_rng(0)
-    scale = NoiseScale(car.noise_scale, 0.3)
+    scale = NoiseScale(car.noise_scale)
     context = scale.CreateDefaultContext()
     for epsilon in (0.05, 0.1, 0.7, 1.0):
         gain = Gain(epsilon * car.noise_scale)
         gain_context = gain.CreateDefaultContext()
-        scale.set_epsilon(context, epsilon)
+        scale.get_epsilon_input_port().FixValue(context, [epsilon])
         for _ in range(50):
             nu = rng.standard_normal(len(car.noise_scale))
             gain.get_input_port().FixValue(gain_context, nu)
@@ -92,3 +88,21 @@ def test_the_noise_gain_parameter_gives_drakes_gain_bit_for_bit(car):
             np.testing.assert_array_equal(
                 scale.get_actuator_noise_output_port().Eval(context),
                 gain.get_output_port().Eval(gain_context))
+
+
+def test_eps_is_one_parameter_of_the_loop_that_every_noise_gain_and_the_trigger_read():
+    loop = build_closed_loop(load_scenario("three_cars"), "tlqr2")
+    context = loop.new_context(0.35, 1)
+    gains = [loop.diagram.GetSubsystemByName(f"noise_gain_{j}") for j in range(3)]
+
+    def seen():
+        return [g.get_epsilon_input_port().Eval(g.GetMyContextFromRoot(context))[0]
+                for g in [*gains, loop.trigger]]
+
+    assert seen() == [0.35] * 4
+    # One parameter: changing the source's value changes what every reader sees.
+    loop.noise_level.get_mutable_source_value(
+        loop.noise_level.GetMyMutableContextFromRoot(context)).SetAtIndex(0, 0.8)
+    assert seen() == [0.8] * 4
+    with pytest.raises(ValueError, match="epsilon"):
+        loop.new_context(-0.1, 1)

@@ -24,9 +24,16 @@ TEAM_COLUMNS = ("min_interagent_distance", "close_steps", "communication_rounds"
 
 
 def export_frame(store_path: Path | str) -> pd.DataFrame:
-    """Every stored run (all scenarios), ordered by id, in the export's columns."""
+    """Every stored run (all scenarios), ordered by id, in the export's columns.
+
+    After the base columns: the run's variant (hash) and one column per
+    scenario field a sweep varied, named by its path (``parameters.wheelbase``;
+    a list value as JSON text), then the team columns.
+    """
     frame = read_runs(store_path)
-    columns = list(BASE_COLUMNS) + [c for c in TEAM_COLUMNS if frame[c].notna().any()]
+    axes = [c for c in frame.attrs["axes"] if c not in BASE_COLUMNS]
+    columns = list(BASE_COLUMNS) + ["variant_hash", *axes] + [
+        c for c in TEAM_COLUMNS if frame[c].notna().any()]
     return frame[columns].reset_index(drop=True)
 
 

@@ -7,6 +7,7 @@ the store's own column declarations, so INTEGER columns stay integers
 
 from __future__ import annotations
 
+import json
 import sqlite3
 from contextlib import closing
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ import pandas as pd
 from tlqr_drake.analysis.aggregate import CellSummary, summarize
 from tlqr_drake.analysis.cells import DefaultCell
 from tlqr_drake.core.algorithms import ALGORITHMS
-from tlqr_drake.montecarlo.store import ResultsStore, check_store
+from tlqr_drake.montecarlo.store import SETTING_COLUMNS, ResultsStore, check_store, variant_columns
 
 
 def algorithm_label(name: str, num_agents: int = 1) -> str:
@@ -30,6 +31,10 @@ def algorithm_label(name: str, num_agents: int = 1) -> str:
 def read_runs(store_path: Path | str, scenario_hash: str | None = None) -> pd.DataFrame:
     """Every stored run (one row each, ordered by id), optionally of one scenario.
 
+    Besides the runs table's columns, each row has its variant's value of
+    every field a stored sweep varied, in a column named by the field's path
+    (``parameters.wheelbase``; list values as JSON text), and the store's
+    ``SETTING_COLUMNS`` (threshold, control_horizon, trigger, trigger_scope). ``frame.attrs["axes"]`` lists the varied paths.
     Read-only; raises StoreError for a file that is not a tlqr-drake store.
     The ``metrics`` column stays the JSON text the store holds.
     """
@@ -41,11 +46,21 @@ def read_runs(store_path: Path | str, scenario_hash: str | None = None) -> pd.Da
     with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as connection:
         frame = pd.read_sql(query + " ORDER BY id", connection, params=params)
         declared = {row[1]: row[2] for row in connection.execute("PRAGMA table_info(runs)")}
+        variants = {h: (text, json.loads(axes)) for h, text, axes in
+                    connection.execute("SELECT hash, text, axes FROM variants")}
     for column, kind in declared.items():
         if kind == "INTEGER":
             frame[column] = frame[column].astype("Int64")
         elif kind == "REAL":
             frame[column] = frame[column].astype("float64")
+    used = list(dict.fromkeys(frame["variant_hash"]))
+    axes = list(dict.fromkeys(p for h in used for p in variants[h][1]))
+    columns = variant_columns({h: variants[h][0] for h in used}, axes)
+    for column in [*SETTING_COLUMNS, *axes]:
+        frame[column] = frame["variant_hash"].map({h: columns[h][column] for h in used})
+    frame["control_horizon"] = frame["control_horizon"].astype("int64")
+    frame["threshold"] = frame["threshold"].astype("float64")
+    frame.attrs["axes"] = axes
     return frame
 
 

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
@@ -108,9 +109,11 @@ def simulated_runs(scenario: Scenario, algorithms: Sequence[str], epsilon: float
                    control_horizon: int | None = None) -> list[AnimatedRun]:
     """Simulate each algorithm on the same noise (same seed): one pane each."""
     out = []
+    scenario = with_fields(scenario, {field: value for field, value in (
+        ("trigger.threshold", threshold), ("control_horizon", control_horizon))
+        if value is not None})
     for name in algorithms:
-        result: SimulationResult = simulate(scenario, name, epsilon, seed, threshold=threshold,
-                                            control_horizon=control_horizon)
+        result: SimulationResult = simulate(scenario, name, epsilon, seed)
         out.append(AnimatedRun.from_result(
             result, get_algorithm(name).display_name(scenario.num_agents)))
     return out

@@ -12,6 +12,7 @@ from tlqr_drake.cli import predict as predict_command
 from tlqr_drake.cli import sweep as sweep_commands
 from tlqr_drake.cli.errors import EXIT_INPUT, CommandError, check_writable_folder, run_command
 from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import predict, tracking_algorithm
 from tlqr_drake.core.scenario import list_scenarios, load_scenario, with_solvers
@@ -59,10 +60,12 @@ def _simulate(args: argparse.Namespace) -> int:
                                         f"eps{args.epsilon:g}-seed{args.seed}.png")
         if args.tube:
             tracking_algorithm(args.algorithm)
-        result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
-                          threshold=args.threshold,
-                          control_horizon=args.control_horizon, trigger=args.trigger,
-                          trigger_scope=args.trigger_scope)
+        scenario = with_fields(scenario, {
+            field: value for field, value in (
+                ("trigger.threshold", args.threshold), ("control_horizon", args.control_horizon),
+                ("trigger.rule", args.trigger), ("trigger.scope", args.trigger_scope))
+            if value is not None})
+        result = simulate(scenario, args.algorithm, args.epsilon, args.seed)
     except PlanningError as error:
         print(f"tlqr-drake simulate: the nominal plan failed: {error}", file=sys.stderr)
         return 1

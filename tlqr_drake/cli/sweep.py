@@ -24,13 +24,15 @@ from tlqr_drake.cli.errors import (
     check_writable_folder, run_command)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
 from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
-from tlqr_drake.core.size_limits import SizeLimits
+from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 from tlqr_drake.core.triggers import get_trigger_rule
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
-from tlqr_drake.montecarlo.grid import MAX_SEED, parse_float_list, parse_int_list
+from tlqr_drake.montecarlo.grid import (
+    MAX_SEED, Axis, parse_axis, parse_float_list, parse_int_list)
+from tlqr_drake.montecarlo.migrate import migrate_store
 from tlqr_drake.montecarlo.store import (
-    ResultsStore, StoreBusy, StoreError, check_store, store_lock)
+    SCHEMA_VERSION, ResultsStore, StoreBusy, StoreError, check_store, store_lock)
 from tlqr_drake.montecarlo.sweep import (
     RESULTS_FILE, ExecutorLost, SweepRequest, check_resumable, run_sweep)
 from tlqr_drake.plotting.figures import write_figures
@@ -79,16 +81,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="base seed in [0, 2^63 - 1]; a run's seed derives from "
                             "(seed, epsilon, run); one seed a results folder")
     add_solver_arguments(sweep)
+    sweep.add_argument("--vary", action="append", default=[], metavar="FIELD=V1,V2,...",
+                       help="a study axis over any scenario field (repeatable; the runs are "
+                            "the product of the axes): FIELD a dotted path such as "
+                            "trigger.threshold, control_horizon, parameters.wheelbase, dt, "
+                            "agents[0].goal; values JSON, separated by commas, list values "
+                            "by semicolons: --vary 'lqr.R=[1000,10000];[100,1000]' "
+                            "(docs/sweeps.md)")
     sweep.add_argument("--thresholds", default=None,
-                       help="J_thresh values for a study, e.g. 0,0.02,0.05")
+                       help="J_thresh values for a study, e.g. 0,0.02,0.05 (short for "
+                            "--vary trigger.threshold=...)")
     sweep.add_argument("--triggers", type=_option_type(_triggers, "--triggers"), default=None,
                        help="trigger rules for a study, e.g. initial,spliced,current "
-                            "(`tlqr-drake triggers`; default: the scenario's)")
+                            "(`tlqr-drake triggers`; default: the scenario's; short for "
+                            "--vary trigger.rule=...)")
     sweep.add_argument("--trigger-scope", choices=("team", "agent"), default=None,
-                       help="scope of every trigger of this sweep (default: the scenario's)")
+                       help="scope of every trigger of this sweep (default: the scenario's; "
+                            "short for --vary trigger.scope=...)")
     sweep.add_argument("--control-horizons", "--horizons", dest="control_horizons",
                        default=None, help="H_c values for a study, e.g. 3,7,35 "
-                                          "(--horizons is the old name)")
+                                          "(--horizons is the old name; short for "
+                                          "--vary control_horizon=...)")
     add_limit_option(sweep)
     sweep.add_argument("--retry-failed", action="store_true",
                        help="rerun runs stored as failed (default: skip them)")
@@ -125,6 +138,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     export.add_argument("--force", action="store_true",
                         help="overwrite an existing file that is not a previous export")
     export.set_defaults(func=export_command)
+
+    migrate = subparsers.add_parser(
+        "migrate", help="bring a results folder of an older schema to this version's",
+        description="Rewrite DIR/results.sqlite of schema version 4 (runs keyed by "
+                    "threshold, H_c, trigger and scope) to version 5 (runs keyed by "
+                    "scenario variant), in place; the old file is kept beside it as "
+                    "results.sqlite.schema-4.bak. Nothing stored is lost.")
+    migrate.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
+    migrate.set_defaults(func=migrate_command)
 
 
 def _option_type(parse, option: str):
@@ -187,6 +209,26 @@ def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
             message = str(error).removeprefix(f"{option}: ")
             shown = option + ("/--horizons" if name == "control_horizons" else "")
             args.parser.error(f"argument {shown}: {message}")
+    axes = []
+    for text in args.vary:
+        try:
+            axes.append(parse_axis(text, max_count=limits.grid_values))
+        except ValueError as error:
+            args.parser.error(f"argument --vary: {error}")
+    for name, field in SHORT_AXES.items():
+        values = getattr(args, name)
+        if values is None:
+            continue
+        if field in {axis.path for axis in axes}:
+            args.parser.error(f"argument --{name.replace('_', '-')}: {field} is also given "
+                              f"with --vary; give it once")
+        axes.append(Axis(field, tuple(values) if isinstance(values, list) else (values,)))
+    args.axes = axes
+
+
+#: The options that are short forms of an axis: option dest -> scenario field.
+SHORT_AXES = {"thresholds": "trigger.threshold", "control_horizons": "control_horizon",
+              "triggers": "trigger.rule", "trigger_scope": "trigger.scope"}
 
 
 def _positive_seconds(text: str, option: str) -> float:
@@ -277,22 +319,19 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise _fail("sweep", f"--out {args.out}: {problem}")
     store_path = args.out / RESULTS_FILE
     request = SweepRequest(algorithms=args.algorithms, epsilons=args.epsilons,
-                           runs=args.runs, base_seed=args.seed,
-                           thresholds=args.thresholds,
-                           control_horizons=args.control_horizons, max_runs=limits.runs,
-                           triggers=args.triggers, trigger_scope=args.trigger_scope)
+                           runs=args.runs, base_seed=args.seed, axes=args.axes,
+                           max_runs=limits.runs, limits=limits)
     try:
-        request.check(scenario)
+        total = len(request.grid(scenario).specs)
+    except LimitExceeded as error:
+        raise _fail("sweep", str(error)) from None
     except ValueError as error:
-        raise _fail("sweep", f"--triggers/--thresholds/--trigger-scope: {error}") from None
+        raise _fail("sweep", f"{_axis_options(args)}{error}") from None
     try:
         check_store(store_path)
         check_resumable(scenario, request, store_path)
-        total = len(request.grid(scenario))
     except StoreError as error:
         raise _fail("sweep", f"--out: {error}") from None
-    except ValueError as error:
-        raise _fail("sweep", str(error)) from None
     command = shlex.join(["tlqr-drake", *sys.argv[1:]])
     try:
         # Pools start their processes on the first submit; the lock comes after
@@ -307,6 +346,13 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise _fail("sweep", str(error)) from None
     except StoreBusy as error:
         raise _fail("sweep", str(error), EXIT_BUSY) from None
+
+
+def _axis_options(args: argparse.Namespace) -> str:
+    """The options that gave the axes, as an error's prefix ('--vary: ')."""
+    given = (["--vary"] if args.vary else []) + [
+        "--" + name.replace("_", "-") for name in SHORT_AXES if getattr(args, name) is not None]
+    return "/".join(given) + ": " if given else ""
 
 
 def _sweep_locked(args, scenario, request, store_path: Path, total: int, command: str,
@@ -406,6 +452,26 @@ def export_command(args: argparse.Namespace) -> int:
     for option, path, kind in targets:
         export.write_table(path, kind, frame)
     print(f"{len(frame)} run(s) exported", file=sys.stderr)
+    return 0
+
+
+def migrate_command(args: argparse.Namespace) -> int:
+    """Migrate DIR's store in place (holding its lock) and print the backup's path."""
+    path = args.dir / RESULTS_FILE
+    if not path.is_file():
+        raise _fail("migrate", f"{args.dir}: no {RESULTS_FILE}")
+    problem = check_writable_folder(args.dir)
+    if problem:
+        raise _fail("migrate", f"{args.dir}: {problem}")
+    try:
+        with store_lock(path):
+            backup = migrate_store(path)
+    except StoreBusy as error:
+        raise _fail("migrate", str(error), EXIT_BUSY) from None
+    except StoreError as error:
+        raise _fail("migrate", str(error)) from None
+    print(f"migrated {path} to schema version {SCHEMA_VERSION}; the old file is {backup}",
+          file=sys.stderr)
     return 0
 
 

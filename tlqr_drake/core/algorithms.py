@@ -42,6 +42,26 @@ class Algorithm:
     def display_name(self, num_agents: int) -> str:
         return self.team_label if num_agents > 1 else self.label
 
+    @property
+    def ignored_fields(self) -> tuple[str, ...]:
+        """Scenario fields (dotted paths, a section covering its fields) the loop never reads.
+
+        The trigger section matters only to an algorithm that replans on the
+        trigger's test, ``control_horizon`` only to short-horizon plans. A
+        sweep runs an algorithm once over the values of an axis it ignores.
+        """
+        ignored = []
+        if self.replan != "threshold":
+            ignored.append("trigger")
+        if not self.short_horizon:
+            ignored.append("control_horizon")
+        return tuple(ignored)
+
+    def ignores(self, path: str) -> bool:
+        """Whether the field at ``path`` (e.g. ``trigger.threshold``) cannot change a run."""
+        return any(path == field or path.startswith(field + ".") or
+                   path.startswith(field + "[") for field in self.ignored_fields)
+
 
 ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
     Algorithm("tlqr", "T-LQR", "MT-LQR", short_horizon=False, replan="never", feedback="lqr"),

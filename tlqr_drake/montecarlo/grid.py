@@ -9,13 +9,18 @@ valid.
 
 from __future__ import annotations
 
+import itertools
+import json
 import math
 from dataclasses import dataclass
-from typing import Callable, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from tlqr_drake.core.size_limits import LimitExceeded
+from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.fields import field_value, parse_path, plain, with_fields
+from tlqr_drake.core.scenario import Scenario, ScenarioError
+from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 
 #: Epsilons, thresholds are keyed in millionths so that 0.1 typed twice (or
 #: computed as 3 * 0.1 / 3) is the same grid point.
@@ -68,113 +73,133 @@ def run_seed(base_seed: int, epsilon: float, run: int) -> int:
 
 @dataclass(frozen=True, order=True)
 class RunSpec:
-    """One cell of the grid: everything a worker needs besides the scenario.
+    """One cell of the grid: (scenario variant, algorithm, epsilon, run) and its seed.
 
-    ``threshold``, ``control_horizon``, ``trigger`` and ``trigger_scope`` are the
-    effective values (the scenario's unless a ``--thresholds`` /
-    ``--control-horizons`` / ``--triggers`` study overrides them), so a default
-    sweep and a study that includes the defaults share runs.
+    ``variant`` is the hash of the scenario variant the run simulates (the
+    base scenario with the sweep's axis values written in); the worker gets
+    its text beside the spec.
     """
 
     algorithm: str
     epsilon: float
     run: int
     seed: int
-    threshold: float
-    control_horizon: int
-    trigger: str = "spliced"
-    trigger_scope: str = "team"
+    variant: str
 
     @property
-    def key(self) -> tuple[str, int, int, int, int, str, str]:
-        """Identity inside one scenario (the store adds the scenario hash)."""
-        return (self.algorithm, value_key(self.epsilon), self.run,
-                value_key(self.threshold), int(self.control_horizon), self.trigger,
-                self.trigger_scope)
+    def key(self) -> tuple[str, str, int, int]:
+        """A run's identity in a store: (variant hash, algorithm, epsilon key, run)."""
+        return (self.variant, self.algorithm, value_key(self.epsilon), self.run)
+
+
+@dataclass(frozen=True)
+class Axis:
+    """A study axis: a scenario field (dotted path) and the values it takes."""
+
+    path: str
+    values: tuple[Any, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"path": self.path, "values": [plain(v) for v in self.values]}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A scenario variant of a sweep and the value of each axis in it."""
+
+    scenario: Scenario
+    values: Mapping[str, Any]
+
+    @property
+    def hash(self) -> str:
+        return self.scenario.hash
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Every run of a sweep, in order, and the variants they simulate (by hash)."""
+
+    specs: list[RunSpec]
+    variants: Mapping[str, Variant]
 
 
 def build_grid(
+    scenario: Scenario,
     *,
     algorithms: Sequence[str],
     epsilons: Sequence[float],
     runs: int,
     base_seed: int,
-    thresholds: Sequence[float],
-    control_horizons: Sequence[int],
-    default_threshold: float | None = None,
-    default_control_horizon: int | None = None,
-    uses_threshold: Callable[[str], bool] = lambda algorithm: True,
-    uses_control_horizon: Callable[[str], bool] = lambda algorithm: True,
+    axes: Sequence[Axis] = (),
     max_runs: int | None = None,
-    triggers: Sequence[str] = ("spliced",),
-    default_trigger: str | None = None,
-    trigger_scope: str = "team",
-) -> list[RunSpec]:
-    """Every run of a sweep, in a fixed order (epsilon, run, then the rest).
+    limits: SizeLimits | None = None,
+) -> Grid:
+    """Every run of a sweep, in a fixed order (epsilon, run, then the settings).
 
-    Ordered by run index before algorithm so that a sweep interrupted midway has
-    complete algorithm pairs for the runs it finished. An algorithm that ignores
-    a knob (MPC has no trigger threshold) runs only at the knob's default, not
-    once per value with identical results.
+    A setting is an algorithm and a variant: the product of the axes' values
+    written into the scenario. Every combination is validated before any run
+    (one ScenarioError naming the field). An algorithm that ignores an axis
+    (``Algorithm.ignores``, e.g. MPC and the trigger threshold) runs only at
+    the scenario's own value of it, so its runs are shared, not repeated with
+    identical results. Ordered by run index before the settings so that a
+    sweep interrupted midway has complete algorithm pairs for the runs it
+    finished.
 
     Args:
+        scenario: the base scenario.
         algorithms: algorithm names (registry keys).
         epsilons: noise levels, >= 0.
         runs: runs per cell, >= 1.
         base_seed: the sweep's seed, >= 0.
-        thresholds: J_thresh values (relative, 0.02 = 2%).
-        control_horizons: H_c values (steps).
-        default_threshold: J_thresh of algorithms that ignore it (default: the
-            first of ``thresholds``).
-        default_control_horizon: H_c of algorithms that ignore it (default: the first
-            of ``control_horizons``).
-        uses_threshold: whether an algorithm's result depends on J_thresh.
-        uses_control_horizon: whether an algorithm's result depends on H_c.
-        max_runs: refuse (before building anything) a grid with more runs.
-        triggers: trigger rules (registry names); an axis like ``thresholds``,
-            which the algorithms that use a threshold also use.
-        default_trigger: the rule of algorithms that ignore it (default: the
-            first of ``triggers``).
-        trigger_scope: ``team`` or ``agent``, for every run of this grid.
+        axes: the study's axes (none: the scenario alone).
+        max_runs: refuse (before building any variant) a grid with more runs.
+        limits: size limits each variant is checked against (None: none).
 
     Raises:
         LimitExceeded: the grid has more than ``max_runs`` runs.
-        ValueError: runs < 1, or a seed or grid value out of range.
+        ScenarioError: an axis value the scenario's validation refuses.
+        ValueError: runs < 1, a repeated axis, or a seed or epsilon out of range.
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1 (got {runs})")
     if not 0 <= base_seed <= MAX_SEED:
         raise ValueError(f"base seed: must be in [0, {MAX_SEED}] (got {base_seed})")
-    threshold_values = _unique(canonical(t) for t in thresholds)
-    control_horizon_values = _unique(int(h) for h in control_horizons)
-    blind_threshold = [canonical(threshold_values[0] if default_threshold is None
-                                 else default_threshold)]
-    blind_control_horizon = [int(control_horizon_values[0] if default_control_horizon is None else default_control_horizon)]
-    trigger_values = _unique(triggers)
-    blind_trigger = [trigger_values[0] if default_trigger is None else default_trigger]
-    settings = [
-        (algorithm, threshold, control_horizon, trigger)
-        for algorithm in _unique(algorithms)
-        for trigger in (trigger_values if uses_threshold(algorithm) else blind_trigger)
-        for threshold in (threshold_values if uses_threshold(algorithm) else blind_threshold)
-        for control_horizon in (control_horizon_values if uses_control_horizon(algorithm) else blind_control_horizon)
-    ]
+    paths = [axis.path for axis in axes]
+    if len(set(paths)) != len(paths):
+        raise ValueError(f"axes: a field is varied twice in {paths}")
+    names = _unique(algorithms)
+    entries = [get_algorithm(name) for name in names]
     epsilon_values = _unique(canonical(e) for e in epsilons)
+    per_algorithm = [math.prod(len(a.values) for a in axes if not entry.ignores(a.path))
+                     for entry in entries]
     if max_runs is not None:
-        total = len(epsilon_values) * runs * len(settings)
+        total = len(epsilon_values) * runs * sum(per_algorithm)
         if total > max_runs:
             raise LimitExceeded(
-                f"grid: {len(epsilon_values)} epsilon(s) x {runs} run(s) x {len(settings)} "
-                f"setting(s) = {total} runs exceeds the limit {max_runs} "
-                f"(raise it with --limit runs=N)")
+                f"grid: {len(epsilon_values)} epsilon(s) x {runs} run(s) x "
+                f"{sum(per_algorithm)} setting(s) = {total} runs exceeds the limit "
+                f"{max_runs} (raise it with --limit runs=N)")
+    base_values = {axis.path: field_value(scenario, axis.path) for axis in axes}
+    combinations = [dict(zip(paths, values))
+                    for values in itertools.product(*(a.values for a in axes))]
+    for combination in combinations:
+        with_fields(scenario, combination, limits=limits)
+    variants: dict[str, Variant] = {}
+    settings: dict[tuple[str, str], None] = {}
+    for name, entry in zip(names, entries):
+        for combination in combinations:
+            values = {path: base_values[path] if entry.ignores(path) else plain(value)
+                      for path, value in combination.items()}
+            variant = with_fields(scenario, values, limits=limits)
+            variants.setdefault(variant.hash, Variant(variant, values))
+            settings.setdefault((name, variant.hash), None)
     specs = []
     for epsilon in epsilon_values:
         for run in range(runs):
             seed = run_seed(base_seed, epsilon, run)
-            specs.extend(RunSpec(algorithm, epsilon, run, seed, threshold, control_horizon,
-                                 trigger, trigger_scope)
-                         for algorithm, threshold, control_horizon, trigger in settings)
-    return specs
+            specs.extend(RunSpec(name, epsilon, run, seed, variant)
+                         for name, variant in settings)
+    return Grid(specs, variants)
 
 
 def _unique(values: Iterable) -> list:
@@ -277,3 +302,53 @@ def parse_int_list(text: str, *, option: str, minimum: int = 1,
     if len(set(values)) != len(values):
         raise ValueError(f"{option}: repeated value in {text!r}")
     return values
+
+
+def parse_axis(text: str, *, max_count: int | None = None) -> Axis:
+    """``FIELD=V1,V2,...`` (``--vary``) as an Axis; values are JSON.
+
+    Scalars are separated by commas (``trigger.threshold=0.01,0.02``,
+    ``trigger.rule=initial,spliced``: a word that is not JSON is a name);
+    list values are JSON lists separated by semicolons
+    (``lqr.R=[1000,10000];[100,1000]``). Whether a value fits its field is
+    the scenario's validation's to say (``build_grid``).
+
+    Raises:
+        ValueError: naming the field (LimitExceeded beyond ``max_count`` values).
+    """
+    path, equals, values_text = text.partition("=")
+    path = path.strip()
+    if not equals or not path:
+        raise ValueError(f"expected FIELD=V1,V2,... (e.g. trigger.threshold=0.01,0.02), "
+                         f"got {text!r}")
+    try:
+        parse_path(path)
+    except ScenarioError as error:
+        raise ValueError(str(error)) from None
+    values_text = values_text.strip()
+    if not values_text:
+        raise ValueError(f"{path}: no values after '='")
+    parts = values_text.split(";") if values_text.startswith("[") else values_text.split(",")
+    _check_count(len(parts), path, max_count)
+    values = tuple(_axis_value(part.strip(), path) for part in parts)
+    shown = [json.dumps(v) for v in values]
+    if len(set(shown)) != len(shown):
+        raise ValueError(f"{path}: repeated value in {values_text!r}")
+    return Axis(path, values)
+
+
+def _axis_value(part: str, path: str) -> Any:
+    if not part:
+        raise ValueError(f"{path}: empty value")
+    try:
+        value = json.loads(part)
+    except json.JSONDecodeError:
+        if part.startswith("["):
+            raise ValueError(f"{path}: {part!r} is not a JSON list (list values are "
+                             f"separated by ';', e.g. [1,2];[3,4])") from None
+        return part
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{path}: {part!r} is not finite")
+    if isinstance(value, (dict, type(None))):
+        raise ValueError(f"{path}: {part!r} is not a number, a name or a list")
+    return value

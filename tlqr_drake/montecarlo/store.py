@@ -3,9 +3,11 @@
 Why SQLite: one file a user can copy, query and version, with atomic commits.
 The parent process is the only writer and commits each run (its row and its
 series together) in one transaction as it finishes, so a sweep killed at any
-instant leaves only whole runs behind; the unique key (scenario hash,
-algorithm, epsilon, run, threshold, control_horizon, trigger, scope) lets a rerun skip them and makes a
-second insert of the same run a no-op, never a duplicate.
+instant leaves only whole runs behind; the unique key (variant hash,
+algorithm, epsilon, run) lets a rerun skip them and makes a second insert of
+the same run a no-op, never a duplicate. A variant is the sweep's scenario
+with its study axes' values written in: its text is stored once, in the
+``variants`` table, with the axis values as JSON.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import fcntl
 import json
 import math
 import os
+import shlex
 import sqlite3
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -22,10 +25,13 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 from urllib.parse import quote
 
+from tlqr_drake.core.fields import text_field_value
 from tlqr_drake.montecarlo.grid import RunSpec, value_key
 
 FORMAT_NAME = "tlqr-drake-results"
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
+#: The schema ``tlqr-drake migrate`` turns into this one (montecarlo/migrate.py).
+MIGRATABLE_SCHEMA = 4
 STATUSES = ("ok", "failed", "diverged")
 
 #: Scalar metric columns of the runs table, in export order.
@@ -60,19 +66,21 @@ CREATE TABLE sweeps (
     grid TEXT NOT NULL,
     command TEXT NOT NULL
 );
+CREATE TABLE variants (
+    hash TEXT PRIMARY KEY,
+    scenario_hash TEXT NOT NULL,
+    text TEXT NOT NULL,
+    axes TEXT NOT NULL
+);
 CREATE TABLE runs (
     id INTEGER PRIMARY KEY,
     sweep_id INTEGER NOT NULL REFERENCES sweeps(id),
     scenario_hash TEXT NOT NULL,
+    variant_hash TEXT NOT NULL REFERENCES variants(hash),
     algorithm TEXT NOT NULL,
     epsilon REAL NOT NULL,
     epsilon_key INTEGER NOT NULL,
     run INTEGER NOT NULL,
-    threshold REAL NOT NULL,
-    threshold_key INTEGER NOT NULL,
-    control_horizon INTEGER NOT NULL,
-    trigger TEXT NOT NULL,
-    trigger_scope TEXT NOT NULL,
     seed INTEGER NOT NULL,
     status TEXT NOT NULL CHECK (status IN {STATUSES!r}),
     {", ".join(f"{c} {'INTEGER' if c in _INTEGER_METRICS else 'REAL'}" for c in METRIC_COLUMNS)},
@@ -80,8 +88,7 @@ CREATE TABLE runs (
     metrics TEXT,
     error TEXT,
     finished_at TEXT NOT NULL,
-    UNIQUE (scenario_hash, algorithm, epsilon_key, run, threshold_key, control_horizon,
-            trigger, trigger_scope)
+    UNIQUE (variant_hash, algorithm, epsilon_key, run)
 );
 CREATE TABLE series (
     run_id INTEGER PRIMARY KEY REFERENCES runs(id),
@@ -189,6 +196,10 @@ def _check_meta(connection: sqlite3.Connection, path: Path) -> None:
     if meta.get("format") != FORMAT_NAME:
         raise StoreError(f"{path} is not a tlqr-drake results store "
                          f"(format {meta.get('format')!r})")
+    if meta.get("schema_version") == str(MIGRATABLE_SCHEMA):
+        raise StoreError(f"{path} has schema version {MIGRATABLE_SCHEMA}, this version reads "
+                         f"{SCHEMA_VERSION}: migrate it in place (a backup is kept beside "
+                         f"it) with `tlqr-drake migrate {shlex.quote(str(path.parent))}`")
     if meta.get("schema_version") != str(SCHEMA_VERSION):
         raise StoreError(f"{path} has schema version {meta.get('schema_version')}, "
                          f"this version reads {SCHEMA_VERSION}")
@@ -287,6 +298,34 @@ class ResultsStore:
             "GROUP BY sweeps.code_digest", (scenario_hash,)).fetchall()
         return {digest: int(count) for digest, count in rows}
 
+    def add_variants(self, scenario_hash: str,
+                     variants: Sequence[tuple[str, str, Mapping[str, Any]]]) -> None:
+        """Record (hash, text, axis values) of a sweep's variants of scenario ``scenario_hash``.
+
+        A variant already stored keeps its text; axis values of a later study
+        are added to its record (a variant can be on several sweeps' axes).
+        """
+        with self._db:
+            for variant_hash, text, axes in variants:
+                row = self._db.execute("SELECT axes FROM variants WHERE hash = ?",
+                                       (variant_hash,)).fetchone()
+                if row is None:
+                    self._db.execute("INSERT INTO variants VALUES (?, ?, ?, ?)",
+                                     (variant_hash, scenario_hash, text,
+                                      _dumps(_jsonable(dict(axes)))))
+                else:
+                    merged = {**json.loads(row[0]), **_jsonable(dict(axes))}
+                    self._db.execute("UPDATE variants SET axes = ? WHERE hash = ?",
+                                     (_dumps(merged), variant_hash))
+
+    def variants(self, scenario_hash: str | None = None) -> dict[str, dict[str, Any]]:
+        """hash -> {"text", "axes"} of the stored variants (optionally of one scenario)."""
+        query, args = "SELECT hash, text, axes FROM variants", ()
+        if scenario_hash is not None:
+            query, args = query + " WHERE scenario_hash = ?", (scenario_hash,)
+        return {h: {"text": text, "axes": json.loads(axes)}
+                for h, text, axes in self._db.execute(query, args)}
+
     def add_run(self, sweep_id: int, scenario_hash: str, record: RunRecord) -> bool:
         """Store one finished run and its series atomically.
 
@@ -301,16 +340,13 @@ class ResultsStore:
         values = [_scalar(metrics.get(c)) for c in METRIC_COLUMNS]
         with self._db:
             cursor = self._db.execute(
-                "INSERT INTO runs (sweep_id, scenario_hash, algorithm, epsilon, "
-                "epsilon_key, run, threshold, threshold_key, control_horizon, trigger, "
-                "trigger_scope, seed, status, "
+                "INSERT INTO runs (sweep_id, scenario_hash, variant_hash, algorithm, epsilon, "
+                "epsilon_key, run, seed, status, "
                 f"{', '.join(METRIC_COLUMNS)}, noise_sha256, metrics, error, finished_at) "
-                f"VALUES ({', '.join('?' * (17 + len(METRIC_COLUMNS)))}) "
+                f"VALUES ({', '.join('?' * (13 + len(METRIC_COLUMNS)))}) "
                 "ON CONFLICT DO NOTHING",
-                (sweep_id, scenario_hash, spec.algorithm, spec.epsilon,
-                 value_key(spec.epsilon), spec.run, spec.threshold,
-                 value_key(spec.threshold), spec.control_horizon, spec.trigger,
-                 spec.trigger_scope, spec.seed, record.status,
+                (sweep_id, scenario_hash, spec.variant, spec.algorithm, spec.epsilon,
+                 value_key(spec.epsilon), spec.run, spec.seed, record.status,
                  *values, record.noise_sha256, _dumps(_jsonable(record.metrics)),
                  record.error, _now()))
             if cursor.rowcount != 1:
@@ -335,11 +371,11 @@ class ResultsStore:
 
     # -- reading ---------------------------------------------------------------
 
-    def finished_keys(self, scenario_hash: str) -> set[tuple[str, int, int, int, int, str, str]]:
-        """Keys (as RunSpec.key) of every stored run of a scenario."""
+    def finished_keys(self, scenario_hash: str) -> set[tuple[str, str, int, int]]:
+        """Keys (as RunSpec.key) of every stored run of a scenario's variants."""
         rows = self._db.execute(
-            "SELECT algorithm, epsilon_key, run, threshold_key, control_horizon, trigger, "
-            "trigger_scope FROM runs WHERE scenario_hash = ?", (scenario_hash,))
+            "SELECT variant_hash, algorithm, epsilon_key, run FROM runs "
+            "WHERE scenario_hash = ?", (scenario_hash,))
         return {tuple(row) for row in rows}
 
     def latest_manifest(self) -> dict[str, Any]:
@@ -353,15 +389,21 @@ class ResultsStore:
         return manifest
 
     def runs(self, scenario_hash: str | None = None) -> list[dict[str, Any]]:
-        """Every run row (as dicts, ordered by id), optionally of one scenario."""
+        """Every run row (as dicts, ordered by id), optionally of one scenario.
+
+        Each row also has its variant's ``SETTING_COLUMNS`` (threshold, H_c,
+        trigger rule and scope, read from the variant's text).
+        """
         query = "SELECT * FROM runs"
         args: tuple = ()
         if scenario_hash is not None:
             query += " WHERE scenario_hash = ?"
             args = (scenario_hash,)
         rows = [dict(r) for r in self._db.execute(query + " ORDER BY id", args)]
+        settings = variant_columns({h: v["text"] for h, v in self.variants().items()})
         for row in rows:
             row["metrics"] = json.loads(row["metrics"]) if row["metrics"] else {}
+            row.update(settings[row["variant_hash"]])
         return rows
 
     def series(self, run_id: int) -> dict[str, Any]:
@@ -376,6 +418,29 @@ class ResultsStore:
     def iter_series(self, run_ids: Sequence[int]) -> Iterator[tuple[int, dict[str, Any]]]:
         for run_id in run_ids:
             yield run_id, self.series(run_id)
+
+
+#: Columns a run row gets from its variant: name -> the scenario field it shows.
+SETTING_COLUMNS = {"threshold": "trigger.threshold", "control_horizon": "control_horizon",
+                   "trigger": "trigger.rule", "trigger_scope": "trigger.scope"}
+
+
+def variant_columns(texts: Mapping[str, str], fields: Sequence[str] = ()
+                    ) -> dict[str, dict[str, Any]]:
+    """hash -> {column: value} of each variant text: the SETTING_COLUMNS and ``fields``.
+
+    A field's column is named by its path; a list value is JSON text (so
+    that it can be compared and grouped by).
+    """
+    columns = [*SETTING_COLUMNS.items(), *((f, f) for f in fields if f not in SETTING_COLUMNS)]
+    out = {}
+    for variant_hash, text in texts.items():
+        values = {}
+        for column, field in columns:
+            value = text_field_value(text, field)
+            values[column] = json.dumps(value) if isinstance(value, (list, dict)) else value
+        out[variant_hash] = values
+    return out
 
 
 def _create(path: Path) -> None:

@@ -25,16 +25,14 @@ import importlib.metadata
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from tqdm import tqdm
 
 from tlqr_drake import diagrams, systems
-from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.montecarlo.executors import future_error
-from tlqr_drake.core.triggers import check_trigger
-from tlqr_drake.montecarlo.grid import RunSpec, build_grid, canonical
+from tlqr_drake.montecarlo.grid import Axis, Grid, RunSpec, build_grid, canonical
 from tlqr_drake.montecarlo.store import Manifest, ResultsStore, RunRecord, store_lock
 from tlqr_drake.montecarlo.worker import ScenarioSource, run_task
 
@@ -51,65 +49,37 @@ class ExecutorLost(RuntimeError):
 
 @dataclass(frozen=True)
 class SweepRequest:
-    """What the user asked for. None thresholds / control_horizons mean the scenario's.
+    """What the user asked for: algorithms x epsilons x runs over the study's axes.
 
     Args:
         algorithms: registry names, e.g. ("tlqr", "tlqr2", "mpc", "mpc-sh").
         epsilons: noise levels, >= 0.
-        runs: Monte Carlo runs per (algorithm, epsilon, threshold, control_horizon).
+        runs: Monte Carlo runs per (variant, algorithm, epsilon).
         base_seed: the seed every run's seed derives from.
-        thresholds: J_thresh values (relative) for a threshold study.
-        control_horizons: H_c values (steps) for an H_c study.
+        axes: scenario fields and their values (``Axis("trigger.threshold",
+            (0.02, 0.05))``); the variants are their product. None: the
+            scenario alone.
         max_runs: refuse a grid with more runs (``--limit runs=N``).
-        triggers: trigger rules (registry names) for a trigger study; None: the
-            scenario's.
-        trigger_scope: ``team`` or ``agent`` for every run; None: the scenario's.
+        limits: size limits every variant is checked against.
     """
 
     algorithms: Sequence[str]
     epsilons: Sequence[float]
     runs: int
     base_seed: int = 0
-    thresholds: Sequence[float] | None = None
-    control_horizons: Sequence[int] | None = None
+    axes: Sequence[Axis] = ()
     max_runs: int | None = SizeLimits().runs
-    triggers: Sequence[str] | None = None
-    trigger_scope: str | None = None
+    limits: SizeLimits | None = None
 
     def check(self, scenario: Any) -> None:
-        """One ScenarioError naming the field unless every trigger setting is valid."""
-        for rule in self.triggers or [scenario.trigger.rule]:
-            for threshold in self.thresholds or [scenario.trigger.threshold]:
-                check_trigger(dataclasses.replace(
-                    scenario.trigger, rule=rule, threshold=float(threshold),
-                    scope=self.trigger_scope or scenario.trigger.scope))
+        """One error naming the field unless every run of the grid can be made."""
+        self.grid(scenario)
 
-    def grid(self, scenario: Any) -> list[RunSpec]:
-        """Every run of the sweep, with the scenario's defaults filled in.
-
-        Algorithms that ignore a knob (per the registry) run once, at the
-        scenario's J_thresh or H_c.
-        """
-        return build_grid(
-            algorithms=self.algorithms, epsilons=self.epsilons, runs=self.runs,
-            base_seed=self.base_seed,
-            thresholds=self.thresholds or [scenario.trigger.threshold],
-            control_horizons=self.control_horizons or [scenario.control_horizon],
-            default_threshold=scenario.trigger.threshold,
-            default_control_horizon=scenario.control_horizon,
-            uses_threshold=_uses_threshold, uses_control_horizon=_uses_control_horizon,
-            max_runs=self.max_runs,
-            triggers=self.triggers or [scenario.trigger.rule],
-            default_trigger=scenario.trigger.rule,
-            trigger_scope=self.trigger_scope or scenario.trigger.scope)
-
-
-def _uses_threshold(algorithm: str) -> bool:
-    return get_algorithm(algorithm).replan == "threshold"
-
-
-def _uses_control_horizon(algorithm: str) -> bool:
-    return bool(get_algorithm(algorithm).short_horizon)
+    def grid(self, scenario: Any) -> Grid:
+        """Every run of the sweep and its variants (``build_grid``)."""
+        return build_grid(scenario, algorithms=self.algorithms, epsilons=self.epsilons,
+                          runs=self.runs, base_seed=self.base_seed, axes=self.axes,
+                          max_runs=self.max_runs, limits=self.limits)
 
 
 @dataclass
@@ -142,10 +112,7 @@ def build_manifest(scenario: Any, request: SweepRequest, command: str) -> Manife
         "runs": request.runs,
         "num_agents": int(scenario.num_agents),
         "horizon": int(scenario.horizon),
-        "thresholds": list(request.thresholds or [scenario.trigger.threshold]),
-        "control_horizons": list(request.control_horizons or [scenario.control_horizon]),
-        "triggers": list(request.triggers or [scenario.trigger.rule]),
-        "trigger_scope": request.trigger_scope or scenario.trigger.scope,
+        "axes": [axis.as_dict() for axis in request.axes],
         "default_trigger": scenario.trigger.rule,
         "default_trigger_scope": scenario.trigger.scope,
         "seed_rule": "SeedSequence([base_seed, round(epsilon*1e6), run]) -> uint32",
@@ -215,28 +182,30 @@ def run_sweep(
         progress: show a tqdm bar with an ETA on stderr.
         retry_failed: rerun runs stored as 'failed' instead of skipping them.
         lock: take the store's lock (False: the caller holds it).
-        task: what a worker runs for one run, a picklable top-level function
-            (the fault-injection tests wrap ``run_task`` with one that dies).
+        task: what a worker runs for one run, given the run's variant (a
+            ScenarioSource) and its spec: a picklable top-level function (the
+            fault-injection tests wrap ``run_task`` with one that dies).
 
     Raises:
         ExecutorLost: the executor failed for good (finished runs are stored).
         StoreBusy, StoreConflict: see ``store_lock``, ``check_compatible``.
     """
-    request.check(scenario)
     grid = request.grid(scenario)
-    source = ScenarioSource.from_scenario(scenario)
+    sources = {h: ScenarioSource.from_scenario(v.scenario) for h, v in grid.variants.items()}
     start = time.perf_counter()
     with (store_lock(store_path) if lock else contextlib.nullcontext()), \
             ResultsStore(store_path) as store:
         store.check_compatible(scenario.name, scenario.hash, request.base_seed)
         manifest = build_manifest(scenario, request, command)
         sweep_id = store.add_manifest(manifest)
+        store.add_variants(scenario.hash, [(h, v.scenario.text, v.values)
+                                           for h, v in grid.variants.items()])
         if retry_failed:
             store.delete_failed(scenario.hash)
         stored = store.finished_keys(scenario.hash)
-        pending = [spec for spec in grid if spec.key not in stored]
+        pending = [spec for spec in grid.specs if spec.key not in stored]
         by_code = store.runs_by_code_digest(scenario.hash)
-        outcome = SweepOutcome(total=len(grid), skipped=len(grid) - len(pending),
+        outcome = SweepOutcome(total=len(grid.specs), skipped=len(grid.specs) - len(pending),
                                executor=executor_description,
                                reused_from_other_code=sum(
                                    n for d, n in by_code.items() if d != manifest.code_digest))
@@ -249,7 +218,7 @@ def run_sweep(
                 if record.status != "ok":
                     bar.set_postfix(not_ok=outcome.completed - outcome.statuses["ok"])
 
-            _Dispatcher(executor, task, source, pending, store_record, outcome).run()
+            _Dispatcher(executor, task, sources, pending, store_record, outcome).run()
     outcome.wall_time_s = time.perf_counter() - start
     return outcome
 
@@ -262,11 +231,11 @@ class _Dispatcher:
     """
 
     def __init__(self, executor: concurrent.futures.Executor, task: Callable,
-                 source: ScenarioSource, pending: Sequence[RunSpec], store_record,
-                 outcome: SweepOutcome) -> None:
+                 sources: Mapping[str, ScenarioSource], pending: Sequence[RunSpec],
+                 store_record, outcome: SweepOutcome) -> None:
         self._executor = executor
         self._task = task
-        self._source = source
+        self._sources = sources
         self._queue = collections.deque(pending)
         self._suspects: collections.deque = collections.deque()
         self._store = store_record
@@ -302,7 +271,8 @@ class _Dispatcher:
         return bool(self._in_flight)
 
     def _submit(self, spec: RunSpec, alone: bool) -> None:
-        self._in_flight[self._executor.submit(self._task, self._source, spec)] = (spec, alone)
+        future = self._executor.submit(self._task, self._sources[spec.variant], spec)
+        self._in_flight[future] = (spec, alone)
 
     def _settle(self, future: concurrent.futures.Future, spec: RunSpec, alone: bool) -> None:
         error = future_error(future)

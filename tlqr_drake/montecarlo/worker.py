@@ -1,10 +1,11 @@
 """What a worker process does with one run: rebuild, simulate, summarize.
 
-Only plain data crosses process (and machine) boundaries: the scenario's YAML
-text and hash, and a RunSpec of primitives. Each worker rebuilds the scenario
-from the text (cached per process) and builds each closed-loop Diagram once
-per (scenario, algorithm, overrides) and thread; a run sets eps and the noise
-seed in a fresh context of it, which gives the numbers of a fresh build. No
+Only plain data crosses process (and machine) boundaries: the YAML text and
+hash of the run's scenario variant, and a RunSpec of primitives. Each worker
+rebuilds the variant from the text (cached per process) and ``simulate``
+builds each closed-loop Diagram once per (variant, algorithm) and thread; a
+run sets eps and the noise seed in a fresh context of it, which gives the
+numbers of a fresh build. No
 Drake object is ever pickled and a remote Dask worker needs nothing but the
 installed package.
 """
@@ -14,7 +15,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
-import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -24,8 +24,7 @@ from typing import Any
 import numpy as np
 
 from tlqr_drake.core.scenario import parse_scenario
-from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop, check_run_arguments
-from tlqr_drake.diagrams.simulate import run_closed_loop
+from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.montecarlo.grid import RunSpec
 from tlqr_drake.montecarlo.store import RunRecord
 
@@ -48,7 +47,7 @@ class ScenarioSource:
         return cls(name=scenario.name, text=scenario.text, hash=scenario.hash)
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=32)
 def rebuild_scenario(source: ScenarioSource) -> Any:
     """Parse the scenario from its text once per process and check its hash.
 
@@ -71,15 +70,13 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
     sweep goes on and the run is stored.
 
     Args:
-        source: the scenario as shipped to workers.
+        source: the run's scenario variant as shipped to workers.
         spec: which run.
     """
     start = time.perf_counter()
     try:
         scenario = rebuild_scenario(source)
-        result = _simulate(scenario, spec.algorithm, spec.epsilon, spec.seed,
-                          threshold=spec.threshold, control_horizon=spec.control_horizon,
-                          trigger=spec.trigger, trigger_scope=spec.trigger_scope)
+        result = _simulate(scenario, spec.algorithm, spec.epsilon, spec.seed)
         metrics = dict(result.metrics())
         series = {name: metrics.pop(name, None) for name in SERIES_METRICS}
         series["path"] = _positions(result.states)
@@ -99,40 +96,9 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
                      noise_sha256=noise_sha256)
 
 
-class ClosedLoopCache:
-    """Built closed loops per (thread, scenario, algorithm, overrides).
-
-    eps and the seed are not part of the key: they are set per run in a fresh
-    context. Each thread builds its own (the planner inside a Diagram is not
-    shared across threads).
-    """
-
-    def __init__(self):
-        self._local = threading.local()
-
-    def get(self, scenario: Any, algorithm: str, epsilon: float, seed: int,
-            **overrides: Any) -> ClosedLoop:
-        loops = self._local.__dict__.setdefault("loops", {})
-        key = (scenario, algorithm, tuple(sorted(overrides.items())))
-        if key not in loops:
-            loops[key] = build_closed_loop(scenario, algorithm, epsilon, seed, **overrides)
-        return loops[key]
-
-
-#: This process's built closed loops.
-LOOPS = ClosedLoopCache()
-
-
-def simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
-    """One closed-loop run on this thread's cached Diagram (the numbers of a fresh build)."""
-    check_run_arguments(epsilon, seed)
-    loop = LOOPS.get(scenario, algorithm, epsilon, seed, **overrides)
-    return run_closed_loop(loop, epsilon, seed)
-
-
-def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int, **overrides: Any):
-    """The run the worker makes, through the module's ``simulate`` (a seam tests replace)."""
-    return simulate(scenario, algorithm, epsilon, seed, **overrides)
+def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int):
+    """The run the worker makes, through the package's ``simulate`` (a seam tests replace)."""
+    return simulate(scenario, algorithm, epsilon, seed)
 
 
 def noise_digest(noise: np.ndarray) -> str:
