@@ -11,7 +11,8 @@ of two independent means.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -107,12 +108,15 @@ class CellSummary:
     versus_reference: Mapping[str, Estimate]
     #: runs (of any status) in which at least one re-solve failed
     n_solver_failures: int = 0
+    #: the grouping field's value, {path: value} (``summarize(by=...)``), else empty
+    setting: Mapping[str, Any] = field(default_factory=dict)
 
     def flat(self) -> dict[str, Any]:
         """One row for CSV: estimates spread into ``<metric>_<field>`` columns."""
         row: dict[str, Any] = {
             "algorithm": self.algorithm, "epsilon": self.epsilon,
             "threshold": self.threshold, "control_horizon": self.control_horizon,
+            **self.setting,
             "n_ok": self.n_ok, "n_failed": self.n_failed, "n_diverged": self.n_diverged,
             "n_solver_failures": self.n_solver_failures,
         }
@@ -126,16 +130,22 @@ class CellSummary:
         return row
 
 
-#: The columns that identify a cell, as keys (grid values in millionths).
-CELL_KEYS = ("algorithm", "epsilon_key", "threshold_key", "control_horizon")
+#: The columns that identify a cell, as keys (grid values in millionths;
+#: ``setting``: the value of the field the cells are grouped by, if any).
+CELL_KEYS = ("algorithm", "epsilon_key", "threshold_key", "control_horizon", "setting")
 
 
-def as_frame(rows: pd.DataFrame | Sequence[Mapping[str, Any]]) -> pd.DataFrame:
-    """Run rows as a DataFrame with the cell keys computed (a frame is not modified)."""
+def as_frame(rows: pd.DataFrame | Sequence[Mapping[str, Any]],
+             by: str | None = None) -> pd.DataFrame:
+    """Run rows as a DataFrame with the cell keys computed (a frame is not modified).
+
+    ``by``: a varied field's column (its path) whose values split cells.
+    """
     frame = rows.copy() if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows))
     frame["epsilon_key"] = value_keys(frame["epsilon"])
     frame["threshold_key"] = value_keys(frame["threshold"])
     frame["control_horizon"] = frame["control_horizon"].astype("int64")
+    frame["setting"] = frame[by] if by is not None else ""
     return frame
 
 
@@ -154,6 +164,7 @@ def summarize(
     algorithm_order: Sequence[str] = (),
     reference: str = REFERENCE_ALGORITHM,
     confidence: float = 0.95,
+    by: str | None = None,
 ) -> list[CellSummary]:
     """Summaries of every cell in ``rows`` (a runs frame, or run rows as dicts).
 
@@ -169,22 +180,26 @@ def summarize(
         algorithm_order: preferred order of algorithms in the output.
         reference: algorithm the paired differences are taken against.
         confidence: coverage of the intervals.
+        by: a varied scenario field (its path, a column of ``rows``): cells are
+            also split by its value, and paired with the reference's cell at
+            the same value unless the reference ignores the field.
     """
-    frame = as_frame(rows)
+    frame = as_frame(rows, by)
     if frame.empty:
         return []
     cells = {key: cell for key, cell in frame.groupby(list(CELL_KEYS), sort=False)}
     order = {name: i for i, name in enumerate(algorithm_order)}
     summaries = []
-    for key in sorted(cells, key=lambda k: (k[2], k[3], order.get(k[0], len(order)), k[0], k[1])):
-        algorithm, epsilon_key, threshold_key, control_horizon = key
+    for key in sorted(cells, key=lambda k: (_sortable(k[4]), k[2], k[3],
+                                            order.get(k[0], len(order)), k[0], k[1])):
+        algorithm, epsilon_key, threshold_key, control_horizon, setting = key
         cell = cells[key]
         statuses = cell["status"].value_counts()
         present = [m for m in TEAM_METRICS if m in cell and cell[m].notna().any()]
         metrics = {m: estimate(by_run(cell, m), confidence)
                    for m in (*SUMMARY_METRICS, *present)}
         versus: dict[str, Estimate] = {}
-        reference_cell = _reference_cell(cells, key, reference)
+        reference_cell = _reference_cell(cells, key, reference, by)
         if reference_cell is not None and algorithm != reference:
             versus = {m: paired_difference(by_run(cell, m), by_run(reference_cell, m), confidence)
                       for m in PAIRED_METRICS}
@@ -193,8 +208,14 @@ def summarize(
             threshold=threshold_key / KEY_SCALE, control_horizon=int(control_horizon),
             n_ok=int(statuses.get("ok", 0)), n_failed=int(statuses.get("failed", 0)),
             n_diverged=int(statuses.get("diverged", 0)), metrics=metrics,
-            versus_reference=versus, n_solver_failures=_runs_with_solver_failures(cell)))
+            versus_reference=versus, n_solver_failures=_runs_with_solver_failures(cell),
+            setting={by: getattr(setting, "item", lambda: setting)()} if by is not None else {}))
     return summaries
+
+
+def _sortable(value: Any) -> tuple:
+    """Numbers before text, each in its order (a field's values may be either)."""
+    return (0, value, "") if isinstance(value, numbers.Real) else (1, 0, str(value))
 
 
 def _runs_with_solver_failures(cell: pd.DataFrame) -> int:
@@ -204,12 +225,14 @@ def _runs_with_solver_failures(cell: pd.DataFrame) -> int:
 
 
 def _reference_cell(cells: Mapping[tuple, pd.DataFrame], key: tuple,
-                    reference: str) -> pd.DataFrame | None:
-    algorithm, epsilon_key, threshold_key, control_horizon = key
-    exact = cells.get((reference, epsilon_key, threshold_key, control_horizon))
+                    reference: str, by: str | None) -> pd.DataFrame | None:
+    algorithm, epsilon_key, threshold_key, control_horizon, setting = key
+    exact = cells.get((reference, epsilon_key, threshold_key, control_horizon, setting))
     if exact is not None:
         return exact
-    candidates = [cell for k, cell in cells.items() if k[0] == reference and k[1] == epsilon_key]
+    blind = by is None or (reference in ALGORITHMS and ALGORITHMS[reference].ignores(by))
+    candidates = [cell for k, cell in cells.items() if k[0] == reference and k[1] == epsilon_key
+                  and (blind or k[4] == setting)]
     return max(candidates, key=len) if candidates else None
 
 
@@ -237,8 +260,9 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
     labels = labels or {}
     reference = labels.get(REFERENCE_ALGORITHM, ALGORITHMS[REFERENCE_ALGORITHM].label)
     studied = len({(s.threshold, s.control_horizon) for s in summaries}) > 1
+    by = list(dict.fromkeys(path for s in summaries for path in s.setting))
     team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
-    head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
+    head = ["algorithm", "eps"] + by + (["J_thresh", "H_c"] if studied else []) + [
         "runs ok", "runs with solver failures", "J/Jbar mean ± std", "J/Jbar 95% CI",
         "replans mean", "planning s mean [95% CI]", f"J/Jbar − {reference} [95% CI]"]
     if team:
@@ -251,6 +275,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         runs_ok = f"{s.n_ok}" + (f" ({s.n_failed} failed)" if s.n_failed else "") + \
             (f" ({s.n_diverged} diverged)" if s.n_diverged else "")
         cells = [labels.get(s.algorithm, s.algorithm), f"{s.epsilon:g}"]
+        cells += [_shown(s.setting.get(path)) for path in by]
         if studied:
             cells += [f"{s.threshold:g}", f"{s.control_horizon}"]
         cells += [runs_ok, f"{s.n_solver_failures}",
@@ -262,6 +287,10 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
                       for m in TEAM_METRICS]
         rows.append(cells)
     return to_markdown(pd.DataFrame(rows, columns=head))
+
+
+def _shown(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def _num(value: float, digits: int = 4) -> str:

@@ -1,7 +1,7 @@
 """The replans-versus-cost frontier of a trigger study, and its cheapest MPC-equivalent setting.
 
-A point is one setting (algorithm, trigger rule, scope, threshold) at one
-epsilon: its mean replans (and, for a team, messages) and its mean J/Jbar with
+A point is one setting (algorithm, trigger rule, scope, threshold, and the
+value of any other field the sweeps varied, e.g. ``lqr.R``) at one epsilon: its mean replans (and, for a team, messages) and its mean J/Jbar with
 a 95% t interval, plus its paired difference to MPC (same runs' noise). A
 setting is *MPC-equivalent* at an epsilon when the 95% upper bound of that
 paired difference is within ``MARGIN`` (2%) of MPC's mean J/Jbar; the
@@ -24,15 +24,18 @@ from tlqr_drake.montecarlo.grid import KEY_SCALE
 
 #: MPC-equivalent: paired difference's 95% upper bound <= MARGIN * MPC's mean J/Jbar.
 MARGIN = 0.02
-#: The columns that make a setting.
-SETTING = ("algorithm", "trigger", "trigger_scope", "threshold_key")
+#: The columns that make a setting (``other``: the other varied fields' values).
+SETTING = ("algorithm", "trigger", "trigger_scope", "threshold_key", "other")
+#: Varied fields the trigger columns already show.
+TRIGGER_FIELDS = ("trigger.threshold", "trigger.rule", "trigger.scope")
 
 
 @dataclass(frozen=True)
 class Frontier:
     """Every point of a store's frontier, one row a setting and epsilon.
 
-    Columns: epsilon, algorithm, trigger, trigger_scope, threshold, uses_trigger,
+    Columns: epsilon, algorithm, trigger, trigger_scope, threshold, other (the
+    values of the other varied fields the algorithm reads, "" if none), uses_trigger,
     n, replans, messages (NaN for one agent), cost_ratio, cost_low, cost_high,
     diff, diff_low, diff_high (paired with MPC; NaN for MPC), mpc_cost_ratio.
     """
@@ -46,9 +49,9 @@ class Frontier:
         return "messages" if self.team else "replans"
 
     def settings(self) -> int:
-        """How many trigger settings (rule, scope, threshold) the study holds."""
+        """How many trigger settings (rule, scope, threshold, other fields) the study holds."""
         triggered = self.points[self.points["uses_trigger"]]
-        return len(triggered.groupby(["trigger", "trigger_scope", "threshold"]))
+        return len(triggered.groupby(["trigger", "trigger_scope", "threshold", "other"]))
 
 
 def _uses_trigger(algorithm: str) -> bool:
@@ -69,16 +72,23 @@ def frontier(frame: pd.DataFrame, num_agents: int, confidence: float = 0.95) -> 
     frame["epsilon_key"] = value_keys(frame["epsilon"])
     frame["threshold_key"] = value_keys(frame["threshold"])
     frame["uses_trigger"] = frame["algorithm"].map(_uses_trigger)
+    frame["other"] = _other_fields(frame, frame["algorithm"])
+    # The reference's cell of a setting: MPC at the values of the fields it reads.
+    frame["reference_other"] = _other_fields(frame, [REFERENCE_ALGORITHM] * len(frame))
     # A trigger-blind algorithm is one setting whatever its runs recorded.
     for column, blank in (("trigger", ""), ("trigger_scope", ""), ("threshold_key", -1)):
         frame.loc[~frame["uses_trigger"], column] = blank
     rows = []
     for epsilon_key, at_epsilon in frame.groupby("epsilon_key"):
-        mpc = at_epsilon[at_epsilon["algorithm"] == REFERENCE_ALGORITHM]
-        mpc_cost = by_run(mpc, "cost_ratio")
-        mpc_mean = float(mpc_cost.mean()) if len(mpc_cost) else math.nan
+        references = {other: cell for other, cell in at_epsilon[
+            at_epsilon["algorithm"] == REFERENCE_ALGORITHM].groupby("other")}
         for setting, cell in at_epsilon.groupby(list(SETTING), sort=False):
-            algorithm, trigger, scope, threshold_key = setting
+            algorithm, trigger, scope, threshold_key, other = setting
+            # MPC at the same values of the fields it reads (the same noise, run by run).
+            mpc = references.get(cell["reference_other"].iloc[0])
+            mpc_cost = by_run(mpc, "cost_ratio") if mpc is not None else pd.Series(
+                dtype="float64")
+            mpc_mean = float(mpc_cost.mean()) if len(mpc_cost) else math.nan
             cost = estimate(by_run(cell, "cost_ratio"), confidence)
             diff = (paired_difference(by_run(cell, "cost_ratio"), mpc_cost, confidence)
                     if algorithm != REFERENCE_ALGORITHM and len(mpc_cost) else None)
@@ -89,6 +99,7 @@ def frontier(frame: pd.DataFrame, num_agents: int, confidence: float = 0.95) -> 
                 "epsilon": epsilon_key / KEY_SCALE, "algorithm": algorithm,
                 "trigger": trigger, "trigger_scope": scope,
                 "threshold": threshold_key / KEY_SCALE if threshold_key >= 0 else math.nan,
+                "other": other,
                 "uses_trigger": bool(cell["uses_trigger"].iloc[0]), "n": cost.n,
                 "replans": float(cell["replans"].astype("float64").mean()),
                 "messages": messages, "cost_ratio": cost.mean, "cost_low": cost.ci_low,
@@ -98,18 +109,35 @@ def frontier(frame: pd.DataFrame, num_agents: int, confidence: float = 0.95) -> 
                 "diff_high": diff.ci_high if diff else math.nan,
                 "mpc_cost_ratio": mpc_mean})
     points = pd.DataFrame(rows).sort_values(
-        ["epsilon", "uses_trigger", "trigger", "trigger_scope", "threshold"],
+        ["epsilon", "uses_trigger", "other", "trigger", "trigger_scope", "threshold"],
         ignore_index=True)
     return Frontier(points, team)
 
 
+def _other_fields(frame: pd.DataFrame, algorithms) -> pd.Series:
+    """Per row, "path=value, ..." of the varied fields besides the trigger's that the
+    row's algorithm (``algorithms``, one per row) reads; "" when there are none."""
+    fields = [f for f in frame.attrs.get("axes", []) if f not in TRIGGER_FIELDS]
+    labels = []
+    for k, algorithm in enumerate(algorithms):
+        entry = ALGORITHMS.get(algorithm)
+        labels.append(", ".join(f"{f}={_shown(frame[f].iloc[k])}" for f in fields
+                                if entry is None or not entry.ignores(f)))
+    return pd.Series(labels, index=frame.index, dtype=object)
+
+
+def _shown(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
 def is_frontier_study(frame: pd.DataFrame) -> bool:
-    """Whether a store holds several trigger settings (rules, scopes or thresholds)."""
+    """Whether a store holds several trigger settings (rules, scopes, thresholds or
+    values of another varied field)."""
     triggered = frame[frame["algorithm"].map(_uses_trigger)]
     if triggered.empty or "trigger" not in triggered:
         return False
-    return len(triggered.groupby(["trigger", "trigger_scope",
-                                  value_keys(triggered["threshold"])])) > 1
+    return len(triggered.groupby(["trigger", "trigger_scope", value_keys(triggered["threshold"]),
+                                  _other_fields(triggered, triggered["algorithm"])])) > 1
 
 
 def cheapest_equivalent(result: Frontier, margin: float = MARGIN) -> pd.DataFrame:
@@ -143,10 +171,11 @@ def _interval(low: float, high: float, signed: bool = False) -> str:
 
 
 def _setting_label(point: Mapping[str, Any]) -> str:
+    other = f", {point['other']}" if point.get("other") else ""
     if not point["uses_trigger"]:
-        return str(point["algorithm"])
+        return f"{point['algorithm']}{other}"
     scope = "" if point["trigger_scope"] == "team" else f" ({point['trigger_scope']})"
-    return f"{point['trigger']}{scope}"
+    return f"{point['trigger']}{scope}{other}"
 
 
 def frontier_markdown(result: Frontier, margin: float = MARGIN) -> str:

@@ -25,7 +25,8 @@ from tlqr_drake.analysis.scaling import (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON, s
                                          scaling_markdown)
 from tlqr_drake.analysis.frontier import (MARGIN, cheapest_markdown, frontier, frontier_markdown,
                                          is_frontier_study)
-from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data, read_runs
+from tlqr_drake.analysis.sweep_data import (
+    SweepData, algorithm_label, load_sweep_data, read_runs, varied_fields)
 from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
 from tlqr_drake.core.scenario import Scenario, ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
@@ -51,17 +52,22 @@ _FIGURE_CAPTIONS = {
 }
 
 
-def summary_cells(store_path: Path | str) -> tuple[list[CellSummary], dict[str, str]]:
-    """Every cell of the latest sweep's scenario, with the algorithms' labels."""
+def summary_cells(store_path: Path | str, by: str | None = None
+                  ) -> tuple[list[CellSummary], dict[str, str]]:
+    """Every cell of the latest sweep's scenario (grouped by the field ``by``), with labels."""
     with ResultsStore(store_path, readonly=True) as store:
-        inputs = load_sweep_data(store)
+        inputs = load_sweep_data(store, by)
     return inputs.summaries, {a: algorithm_label(a, inputs.num_agents) for a in inputs.algorithms}
 
 
-def write_summary(store_path: Path | str, out_dir: Path | str) -> str:
-    """Write summary.csv and summary.md next to the store; returns the Markdown."""
+def write_summary(store_path: Path | str, out_dir: Path | str, by: str | None = None) -> str:
+    """Write summary.csv and summary.md next to the store; returns the Markdown.
+
+    ``by``: a varied field whose values get rows of their own (a column named
+    by its path); without it the cells are at the scenario's own values.
+    """
     out_dir = Path(out_dir)
-    cells, labels = summary_cells(store_path)
+    cells, labels = summary_cells(store_path, by)
     write_csv(cells, out_dir / SUMMARY_CSV)
     table = markdown_table(cells, labels)
     (out_dir / SUMMARY_MD).write_text(table)
@@ -110,7 +116,7 @@ def _ci(e, digits: int) -> str:
 
 def report_markdown(store_path: Path | str, page_dir: Path | str,
                     figures: Sequence[Path] = (), report_spec: ReportSpec | None = None,
-                    header: Sequence[str] = ()) -> str:
+                    header: Sequence[str] = (), by: str | None = None) -> str:
     """The report page as text; figure links are relative to ``page_dir``.
 
     Args:
@@ -119,9 +125,10 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         figures: PNGs to show.
         report_spec: the scenario's claims (None: no claims section).
         header: lines put above the title (a results page's provenance).
+        by: a varied field the summary is grouped by.
     """
     with ResultsStore(store_path, readonly=True) as store:
-        data = load_sweep_data(store)
+        data = load_sweep_data(store, by)
         # data holds the scenario's own trigger; a trigger study stores others too.
         frame = read_runs(store.path, data.manifest["scenario_hash"])
     manifest = data.manifest
@@ -137,7 +144,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
              f"base seed {manifest['base_seed']}",
              f"- runs stored: {len(frame)} ({statuses.get('ok', 0)} ok, "
              f"{statuses.get('failed', 0)} failed, {statuses.get('diverged', 0)} diverged)",
-             f"- sweep command: `{manifest['command']}`", "",
+             f"- sweep command: `{manifest['command']}`",
+             *_varied_line(frame, by), "",
              f"## Summary (95% t intervals; differences paired with "
              f"{algorithm_label(REFERENCE_ALGORITHM, data.num_agents)} by run)", "",
              markdown_table(cells, labels)]
@@ -160,6 +168,15 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         relative = os.path.relpath(path, page_dir)
         lines += [f"![{path.stem}]({relative})", "", _FIGURE_CAPTIONS.get(path.name, ""), ""]
     return "\n".join(lines)
+
+
+def _varied_line(frame: pd.DataFrame, by: str | None) -> list[str]:
+    """Which fields the stored sweeps varied and what the summary shows of them."""
+    fields = varied_fields(frame)
+    if not fields:
+        return []
+    shown = f"grouped by `{by}`" if by else "at the scenario's own values (`--by FIELD` groups)"
+    return [f"- varied fields: {', '.join(f'`{f}`' for f in fields)}; the summary is {shown}"]
 
 
 def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
@@ -185,12 +202,13 @@ def stored_scenario(manifest: Mapping[str, Any]) -> Scenario | None:
 
 
 def write_report(store_path: Path | str, out_dir: Path | str,
-                 figures: Sequence[Path] = (), report_spec: ReportSpec | None = None) -> Path:
+                 figures: Sequence[Path] = (), report_spec: ReportSpec | None = None,
+                 by: str | None = None) -> Path:
     """Write summary.csv/md and DIR/report.md (table, claims, figures); returns its path."""
     out_dir = Path(out_dir)
-    write_summary(store_path, out_dir)
+    write_summary(store_path, out_dir, by)
     report = out_dir / REPORT_MD
-    report.write_text(report_markdown(store_path, out_dir, figures, report_spec))
+    report.write_text(report_markdown(store_path, out_dir, figures, report_spec, by=by))
     return report
 
 
@@ -220,7 +238,7 @@ def solver_failure_warning(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def write_results_page(store_path: Path | str, page: Path | str, figures: Sequence[Path],
                        report_spec: ReportSpec | None, command: str,
-                       note: str | None = None) -> Path:
+                       note: str | None = None, by: str | None = None) -> Path:
     """The report as a page of its own (e.g. docs/results/car.md), figures copied beside it.
 
     The figures go to ``<page folder>/img/<page name>/`` so that the page
@@ -235,7 +253,8 @@ def write_results_page(store_path: Path | str, page: Path | str, figures: Sequen
         shutil.copyfile(path, copies[-1])
     header = [f"*Generated by `{command}` from the store it names; regenerate, "
               "do not edit.*", ""] + ([f"**{note}**", ""] if note else [])
-    page.write_text(report_markdown(store_path, page.parent, copies, report_spec, header))
+    page.write_text(report_markdown(store_path, page.parent, copies, report_spec, header,
+                                    by))
     return page
 
 

@@ -12,7 +12,7 @@ import sqlite3
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import pandas as pd
 
@@ -74,11 +74,16 @@ class SweepData:
     default: DefaultCell
     algorithms: list[str]
     num_agents: int
+    #: the field the cells are grouped by (``load_sweep_data(by=...)``), or None
+    by: str | None = None
 
     @property
     def default_cells(self) -> list[CellSummary]:
-        """Summaries of the default (J_thresh, H_c) cell, one per algorithm and epsilon."""
-        return [c for c in self.summaries if self.default.matches(c.threshold, c.control_horizon)]
+        """Summaries of the default (J_thresh, H_c) cell, one per algorithm and epsilon
+        (and value of the ``by`` field: a threshold or H_c grouping keeps all of them)."""
+        return [c for c in self.summaries if self.default.matches(
+            self.default.threshold if self.by == "trigger.threshold" else c.threshold,
+            self.default.control_horizon if self.by == "control_horizon" else c.control_horizon)]
 
     @property
     def study(self) -> bool:
@@ -89,6 +94,13 @@ class SweepData:
     def rows(self) -> list[dict[str, Any]]:
         """The runs as plain dicts (NULL as None), for code that walks them."""
         return records(self.frame)
+
+    def at_base(self, row: Mapping[str, Any]) -> bool:
+        """Whether a run is at the scenario's own value of the ``by`` field (always without one)."""
+        if self.by is None:
+            return True
+        base = variant_columns({"": self.manifest["scenario_text"]}, [self.by])[""][self.by]
+        return row[self.by] == base
 
     def default_frame(self, ok_only: bool = True) -> pd.DataFrame:
         """Runs of the default cell (by default only those that finished 'ok')."""
@@ -118,12 +130,57 @@ def default_trigger_runs(frame: pd.DataFrame, manifest: Mapping[str, Any]) -> pd
     return frame[mask].reset_index(drop=True)
 
 
-def load_sweep_data(store: ResultsStore) -> SweepData:
-    """Runs and summaries of the latest sweep's scenario (its own trigger rule)."""
+#: Fields the tables show as columns of their own (J_thresh, H_c) whatever is varied.
+STUDY_FIELDS = ("trigger.threshold", "control_horizon")
+
+
+def varied_fields(frame: pd.DataFrame) -> list[str]:
+    """The scenario fields (paths) the stored sweeps varied, as ``read_runs`` found them."""
+    return list(frame.attrs.get("axes", []))
+
+
+def base_variant_runs(frame: pd.DataFrame, manifest: Mapping[str, Any],
+                      keep: Sequence[str] = ()) -> pd.DataFrame:
+    """Runs at the scenario's own value of every varied field but ``keep`` and J_thresh, H_c.
+
+    What tables and figures describe unless told to group by a field: a
+    wheelbase study's summary is at the scenario's wheelbase, the trigger
+    study's at its own rule and scope (``--by FIELD`` keeps FIELD's values).
+    """
+    fields = [f for f in varied_fields(frame) if f not in (*STUDY_FIELDS, *keep)]
+    if "trigger.rule" not in keep and "trigger.scope" not in keep:
+        frame = default_trigger_runs(frame, manifest)
+    if not fields:
+        return frame
+    base = variant_columns({"": manifest["scenario_text"]}, fields)[""]
+    mask = pd.Series(True, index=frame.index)
+    for path in fields:
+        mask &= frame[path] == base[path]
+    kept = frame[mask].reset_index(drop=True)
+    kept.attrs = dict(frame.attrs)
+    return kept
+
+
+def load_sweep_data(store: ResultsStore, by: str | None = None) -> SweepData:
+    """Runs and summaries of the latest sweep's scenario (its own trigger rule).
+
+    Args:
+        store: the open store.
+        by: a varied field (path) to group the cells by; without it the
+            runs are those at the scenario's own value of each varied field
+            (``base_variant_runs``).
+
+    Raises:
+        ValueError: ``by`` is not a field the store's sweeps varied.
+    """
     manifest = store.latest_manifest()
-    frame = default_trigger_runs(read_runs(store.path, manifest["scenario_hash"]), manifest)
+    every = read_runs(store.path, manifest["scenario_hash"])
+    if by is not None and by not in varied_fields(every):
+        raise ValueError(f"--by {by}: not a field the stored sweeps varied; they varied "
+                         f"{varied_fields(every) or 'none'}")
+    frame = base_variant_runs(every, manifest, keep=[by] if by else [])
     algorithms = list(manifest["grid"]["algorithms"])
     order = algorithms + sorted(set(frame["algorithm"]) - set(algorithms))
-    summaries = summarize(frame, algorithm_order=order)
+    summaries = summarize(frame, algorithm_order=order, by=by)
     return SweepData(manifest, frame, summaries, DefaultCell.of(manifest), order,
-                     int(manifest["grid"].get("num_agents", 1)))
+                     int(manifest["grid"].get("num_agents", 1)), by)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from tlqr_drake.analysis import export
 from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
+from tlqr_drake.analysis.sweep_data import load_sweep_data
 from tlqr_drake.analysis.report import (
     solver_failure_warning, write_report, write_results_page, write_summary)
 from tlqr_drake.cli.errors import (
@@ -113,6 +114,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     plot = subparsers.add_parser("plot", help="write the figures of a results folder")
     plot.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
+    add_by_option(plot)
     plot.set_defaults(func=plot_command)
 
     report = subparsers.add_parser(
@@ -128,6 +130,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="claims file (default: the .report.yaml beside the scenario)")
     report.add_argument("--note", default=None,
                         help="a line for the results page's top, e.g. 'Partial: 10 runs'")
+    add_by_option(report)
     report.set_defaults(func=report_command)
 
     export = subparsers.add_parser("export", help="one row a run as CSV / Parquet")
@@ -147,6 +150,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "results.sqlite.schema-4.bak. Nothing stored is lost.")
     migrate.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
     migrate.set_defaults(func=migrate_command)
+
+
+def add_by_option(parser: argparse.ArgumentParser) -> None:
+    """``--by FIELD``: group the summary table and the J/J̄ figures by a varied field."""
+    parser.add_argument("--by", metavar="FIELD", default=None,
+                        help="a field the sweeps varied (--vary), e.g. parameters.wheelbase: "
+                             "the summary gets a row per value and the J/J̄ and replans "
+                             "figures a line per algorithm and value (default: the "
+                             "scenario's own values)")
 
 
 def _option_type(parse, option: str):
@@ -401,10 +413,23 @@ def plot_command(args: argparse.Namespace) -> int:
     """Write the summary table and every figure the store supports."""
     store_path = _store_path(args.dir, "plot")
     spec = _report_spec(store_path, None, "plot")
-    write_summary(store_path, args.dir)
-    for path in write_figures(store_path, args.dir, settings=spec.figures if spec else None):
+    _check_by(store_path, args.by, "plot")
+    write_summary(store_path, args.dir, args.by)
+    for path in write_figures(store_path, args.dir, settings=spec.figures if spec else None,
+                              by=args.by):
         print(path)
     return 0
+
+
+def _check_by(store_path: Path, by: str | None, command: str) -> None:
+    """One error naming --by unless it is a field the stored sweeps varied."""
+    if by is None:
+        return
+    with ResultsStore(store_path, readonly=True) as store:
+        try:
+            load_sweep_data(store, by)
+        except ValueError as error:
+            raise _fail(command, str(error)) from None
 
 
 def _report_spec(store_path: Path, explicit: Path | None, command: str) -> ReportSpec | None:
@@ -422,14 +447,18 @@ def report_command(args: argparse.Namespace) -> int:
     if args.markdown is not None and args.markdown.suffix != ".md":
         raise _fail("report", f"--markdown {args.markdown}: expected a .md file")
     spec = _report_spec(store_path, args.claims, "report")
-    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None)
-    print(write_report(store_path, args.dir, figures, spec))
+    _check_by(store_path, args.by, "report")
+    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None,
+                            by=args.by)
+    print(write_report(store_path, args.dir, figures, spec, by=args.by))
     if args.markdown is not None:
         words = ["tlqr-drake", "report", str(args.dir), "--markdown", str(args.markdown)]
         words += ["--claims", str(args.claims)] if args.claims is not None else []
         words += ["--note", args.note] if args.note is not None else []
+        words += ["--by", args.by] if args.by is not None else []
         command = shlex.join(words)
-        print(write_results_page(store_path, args.markdown, figures, spec, command, args.note))
+        print(write_results_page(store_path, args.markdown, figures, spec, command, args.note,
+                                 args.by))
     return 0
 
 

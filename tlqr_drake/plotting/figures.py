@@ -21,7 +21,7 @@ from tlqr_drake.analysis.regimes import Regimes, measure_regimes
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
-from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data, read_runs
+from tlqr_drake.analysis.sweep_data import STUDY_FIELDS, algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
@@ -41,10 +41,27 @@ def _new_figure(columns: int = 1, rows: int = 1, width: float = 5.0, height: flo
 
 
 def _by_algorithm(summaries: Sequence[CellSummary]) -> dict[str, list[CellSummary]]:
+    """Cells per line: an algorithm, or an algorithm at one value of the grouping field."""
     groups: dict[str, list[CellSummary]] = {}
     for cell in summaries:
-        groups.setdefault(cell.algorithm, []).append(cell)
+        key = cell.algorithm + "".join(f"{SETTING_MARK}{path}={_value_text(value)}"
+                                       for path, value in cell.setting.items())
+        groups.setdefault(key, []).append(cell)
     return {a: sorted(cells, key=lambda c: c.epsilon) for a, cells in groups.items()}
+
+
+#: Separates the algorithm from the grouping field's value in a line's key.
+SETTING_MARK = "|"
+
+
+def _line_label(key: str, num_agents: int) -> str:
+    """A line's legend: the algorithm's name, then the grouping field's value."""
+    algorithm, *setting = key.split(SETTING_MARK)
+    return ", ".join([algorithm_label(algorithm, num_agents), *setting])
+
+
+def _value_text(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def _mean_band(ax, cells: Sequence[CellSummary], metric: str, label: str) -> None:
@@ -78,7 +95,7 @@ def cost_ratio_figure(summaries: Sequence[CellSummary], num_agents: int = 1,
         for algorithm, cells in _by_algorithm(summaries).items():
             shown = [c for c in cells if not detail or c.epsilon <= detail_max_epsilon + 1e-9]
             if shown:
-                _mean_band(ax, shown, "cost_ratio", algorithm_label(algorithm, num_agents))
+                _mean_band(ax, shown, "cost_ratio", _line_label(algorithm, num_agents))
         ax.set_xlabel(EPSILON_LABEL)
         ax.set_ylabel(COST_LABEL)
         ax.set_title(f"detail, ε ≤ {detail_max_epsilon:g}" if detail else "cost evolution")
@@ -191,7 +208,7 @@ def replans_figure(summaries: Sequence[CellSummary], num_agents: int = 1) -> Fig
     figure, axes = _new_figure()
     ax = axes[0, 0]
     for algorithm, cells in _by_algorithm(summaries).items():
-        _mean_band(ax, cells, "replans", algorithm_label(algorithm, num_agents))
+        _mean_band(ax, cells, "replans", _line_label(algorithm, num_agents))
     ax.set_xlabel(EPSILON_LABEL)
     ax.set_ylabel("replanning operations")
     ax.set_title("replanning against noise")
@@ -315,7 +332,7 @@ def _quantile_value(values: Sequence[float], q: float) -> float | None:
 
 def write_figures(store_path: Path | str, out_dir: Path | str, *,
                   settings: FigureSpec | None = None, run: int = 0,
-                  path_epsilons: int = 4) -> list[Path]:
+                  path_epsilons: int = 4, by: str | None = None) -> list[Path]:
     """Write every figure the stored sweep supports; returns the PNG paths.
 
     Args:
@@ -327,6 +344,9 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             for the threshold study).
         run: which run index the paths figure shows.
         path_epsilons: how many noise levels the paths figure shows.
+        by: a varied field: J/J̄ and replans get one line per algorithm and
+            value of it (the prediction figure and the regimes, which are
+            the scenario's own, are left out).
     """
     settings = settings or FigureSpec()
     out_dir = Path(out_dir)
@@ -339,10 +359,11 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         written.append(path)
 
     with ResultsStore(store_path, readonly=True) as store:
-        inputs = load_sweep_data(store)
+        inputs = load_sweep_data(store, by)
         m = inputs.num_agents
         manifest = store.latest_manifest()
-        default_rows = [r for r in inputs.rows
+        rows = [r for r in inputs.rows if inputs.at_base(r)]
+        default_rows = [r for r in rows
                         if inputs.default.matches(r["threshold"], r["control_horizon"])
                         and r["run"] == run and r["status"] == "ok"]
         stored = [c.epsilon for c in inputs.default_cells]
@@ -352,9 +373,10 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             scenario = _stored_scenario(manifest)
             save(cost_ratio_figure(inputs.default_cells, m,
                                    median if math.isnan(detail) else detail,
-                                   measure_regimes(inputs.default_cells, scenario)),
+                                   None if by else measure_regimes(inputs.default_cells,
+                                                                   scenario)),
                  "cost_ratio.png")
-            predicted = _predictions(inputs.default_cells, scenario)
+            predicted = {} if by else _predictions(inputs.default_cells, scenario)
             if predicted:
                 save(prediction_figure(inputs.default_cells, predicted, m), "prediction.png")
             fits = scaling_fits(inputs.default_frame(), _labels(inputs.algorithms, m))
@@ -365,10 +387,10 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         epsilon = nearest_value([r["epsilon"] for r in default_rows],
                                 median if math.isnan(wanted) and median is not None else wanted)
         compared = timing_algorithms(inputs.algorithms)
-        timing_run = _median_replans_run(inputs.rows, manifest, compared[-1], epsilon)
+        timing_run = _median_replans_run(rows, manifest, compared[-1], epsilon)
         times = {}
         for algorithm in compared:
-            match = [r for r in inputs.rows
+            match = [r for r in rows
                      if r["algorithm"] == algorithm and same_value(r["epsilon"], epsilon)
                      and r["run"] == timing_run and r["status"] == "ok"
                      and inputs.default.matches(r["threshold"], r["control_horizon"])]
@@ -380,7 +402,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         paths, nominal = _paths(store, default_rows, inputs.algorithms, path_epsilons)
         if paths:
             save(paths_figure(paths, nominal, m, _stored_scenario(manifest)), "paths.png")
-        if inputs.study:
+        if inputs.study and by in (None, *STUDY_FIELDS):
             available = [c.epsilon for c in inputs.summaries]
             targets = settings.study_epsilons or [
                 _quantile_value(available, 0.25), _quantile_value(available, 0.75)]

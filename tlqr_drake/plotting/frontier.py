@@ -31,30 +31,35 @@ def frontier_figure(result: Frontier, num_agents: int = 1, margin: float = MARGI
     FigureCanvasAgg(figure)
     axes = np.atleast_1d(figure.subplots(rows, columns, squeeze=False)).ravel()
     cost = result.cost_column
-    settings = points[points["uses_trigger"]][["trigger", "trigger_scope"]].drop_duplicates()
+    line_keys = ["trigger", "trigger_scope", "other"]
+    settings = points[points["uses_trigger"]][line_keys].drop_duplicates()
     colors = {tuple(s): f"C{i % 10}" for i, s in enumerate(settings.itertuples(index=False))}
     for ax, epsilon in zip(axes, epsilons):
         at = points[points["epsilon"] == epsilon]
-        for (trigger, scope), line in at[at["uses_trigger"]].groupby(
-                ["trigger", "trigger_scope"], sort=False):
+        for (trigger, scope, other), line in at[at["uses_trigger"]].groupby(
+                line_keys, sort=False):
             line = line.sort_values(cost)
-            label = trigger if scope == "team" else f"{trigger} ({scope})"
+            label = (trigger if scope == "team" else f"{trigger} ({scope})") + (
+                f", {other}" if other else "")
             ax.errorbar(line[cost], line["cost_ratio"],
                         yerr=[line["cost_ratio"] - line["cost_low"],
                               line["cost_high"] - line["cost_ratio"]],
                         marker="o", markersize=3.5, capsize=2, linewidth=1.2,
-                        color=colors[(trigger, scope)], label=label)
+                        color=colors[(trigger, scope, other)], label=label)
         singles = sorted(points.loc[~points["uses_trigger"], "algorithm"].unique())
         others = [a for a in singles if a != REFERENCE_ALGORITHM]
         markers = {a: _MARKERS[k % len(_MARKERS)] for k, a in enumerate(others)}
         markers[REFERENCE_ALGORITHM] = "*"
+        shades = {o: f"{0.55 * k / max(1, points['other'].nunique() - 1):.2f}"
+                  for k, o in enumerate(sorted(points["other"].unique()))}
         for _, p in at[~at["uses_trigger"]].iterrows():
             ax.errorbar([p[cost]], [p["cost_ratio"]],
                         yerr=[[p["cost_ratio"] - p["cost_low"]],
                               [p["cost_high"] - p["cost_ratio"]]],
-                        marker=markers[p["algorithm"]], markersize=9, color="k",
+                        marker=markers[p["algorithm"]], markersize=9, color=shades[p["other"]],
                         capsize=2, linestyle="none",
-                        label=algorithm_label(p["algorithm"], num_agents))
+                        label=algorithm_label(p["algorithm"], num_agents) + (
+                            f", {p['other']}" if p["other"] else ""))
             if p["algorithm"] == REFERENCE_ALGORITHM:
                 ax.axhspan(p["cost_ratio"], p["cost_ratio"] * (1 + margin), color="0.85",
                            zorder=0)
