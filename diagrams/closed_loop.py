@@ -22,7 +22,7 @@ from tlqr_drake.core.gains import design_gains, tpfc_cost_to_go
 from tlqr_drake.core.planner import NominalPlanner, Plan, PlannerCache
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.systems.noise_scale import NoiseScale
-from tlqr_drake.core.triggers import check_trigger, make_trigger
+from tlqr_drake.core.triggers import make_trigger
 from tlqr_drake.systems.plan_coordinator import PlanCoordinator
 from tlqr_drake.systems.replan_trigger import ReplanTrigger
 from tlqr_drake.systems.robot import Robot
@@ -127,8 +127,8 @@ def _first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
                                                           horizon=horizon_cap)
     nominal = nominal_plan(scenario)
     M, m = scenario.num_agents, scenario.model.num_inputs
-    return dataclasses.replace(nominal, gains=design_gains(
-        feedback, scenario, nominal.states, nominal.controls, np.zeros((M, m))))
+    law = design_gains(feedback, scenario, nominal.states, nominal.controls, np.zeros((M, m)))
+    return dataclasses.replace(nominal, gains=law.gains, previous_gains=law.previous_gains)
 
 
 def check_run_arguments(epsilon: float, seed: int) -> None:
@@ -150,12 +150,10 @@ def build_closed_loop(scenario: Scenario, algorithm: str | Algorithm) -> ClosedL
         algorithm: a registry name (``tlqr``, ``tlqr2``, ``mpc``, ``mpc-sh``) or entry.
 
     Raises:
-        ValueError: an unknown algorithm, or a trigger the registry refuses
-            (before anything is solved).
+        ValueError: an unknown algorithm (before anything is solved).
     """
     if not isinstance(algorithm, Algorithm):
         algorithm = get_algorithm(algorithm)
-    check_trigger(scenario.trigger)
     horizon_cap = scenario.control_horizon if algorithm.short_horizon else scenario.horizon
     nominal = nominal_plan(scenario)
     first = first_plan(scenario, horizon_cap, algorithm.feedback, algorithm.terminal)

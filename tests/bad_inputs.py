@@ -126,6 +126,14 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("H_c study value too long",
              lambda d: _sweep(d, "--algorithms", "mpc-sh", "--control-horizons", "99999999"),
              2, "--control-horizons/--horizons: 99999999 exceeds the limit 10000"),
+    BadInput("horizon just under the limit (MPC-like memory, T^2 / 2 plan steps)",
+             lambda d: _sweep(d, "--algorithms", "tlqr2", scenario=_car(
+                 d, "horizon: 35", "horizon: 9999")), 2,
+             "horizon: T = 9999 steps: a run of tlqr2 builds programs of 49995000 plan steps "
+             "in all, about 69,512,772 MB, above the memory limit"),
+    BadInput("simulate a horizon just under the limit", lambda d: [
+        "simulate", "--scenario", _car(d, "horizon: 35", "horizon: 9999"), "--algorithm",
+        "mpc"], 2, "a run of mpc builds programs of 49995000 plan steps in all"),
     BadInput("unknown --limit", lambda d: _sweep(d, "--limit", "memory=3"), 2,
              "unknown limit 'memory'"),
     # integer overflow (item 7)
@@ -201,14 +209,62 @@ CATALOGUE: tuple[BadInput, ...] = (
         "holds runs of scenario 'car'"),
     BadInput("export --csv onto the store", lambda d: [
         "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite")], 2,
-        "is the results store (or one of its files)"),
+        "is a results store (or one of its files)"),
     BadInput("export --csv onto the store's -wal", lambda d: [
         "export", str(_store(d).parent), "--csv", str(d / "out" / "results.sqlite-wal")], 2,
-        "is the results store (or one of its files)"),
+        "is a results store (or one of its files)"),
     BadInput("export into a place that cannot be written", lambda d: [
         "export", str(_store(d).parent), "--csv", "/proc/runs.csv"], 2,
         "--csv /proc/runs.csv: /proc is not writable"),
     BadInput("export over a file that is not an export", lambda d: [
         "export", str(_store(d).parent), "--csv", _file(d, "notes.csv", "my notes\n")], 2,
-        "exists and is not a previous export; remove it or pass --force"),
+        "exists and was not written by tlqr-drake; remove it or pass --force"),
+    # issue 19: outputs, stores, YAML shapes, small items
+    BadInput("animate --out onto the store", lambda d: [
+        "animate", str(_store(d).parent), "--epsilon", "0.2", "--run", "0", "--out",
+        str(d / "out" / "results.sqlite")], 2, "is a results store (or one of its files)"),
+    BadInput("animate --out with a figure suffix", lambda d: [
+        "animate", "--out", str(d / "x.png")], 2,
+        "expected a file ending in .html, .htm (got '.png')"),
+    BadInput("animate --gif with a page suffix", lambda d: [
+        "animate", "--gif", str(d / "x.html")], 2, "expected a file ending in .gif"),
+    BadInput("animate without --out or --gif", lambda d: ["animate"], 2,
+             "give --out FILE.html and/or --gif FILE.gif"),
+    BadInput("report --markdown over a file tlqr-drake did not write", lambda d: [
+        "report", str(_store(d).parent), "--markdown", _file(d, "page.md", "mine\n")], 2,
+        "page.md: exists and was not written by tlqr-drake; remove it or pass --force"),
+    BadInput("report --markdown into a place that cannot be written", lambda d: [
+        "report", str(_store(d).parent), "--markdown", "/proc/page.md"], 2,
+        "--markdown /proc/page.md: /proc is not writable"),
+    BadInput("a solvers section that is not a mapping", lambda d: _sweep(
+        d, scenario=_text(d, CAR.text + "solvers: {replan: 7}\n")), 2,
+        "solvers.replan: expected a mapping (solver, options), got '7'"),
+    BadInput("a key given twice", lambda d: _sweep(d, scenario=_car(
+        d, "dt: 0.1\n", "dt: 0.1\ndt: 0.2\n")), 2, "duplicate key 'dt' at line"),
+    BadInput("a word where dt's number goes", lambda d: _sweep(d, scenario=_car(
+        d, "dt: 0.1", "dt: fast")), 2, "dt: expected a number, got 'fast'"),
+    BadInput("an epsilon below the key resolution", lambda d: _sweep(d, "--epsilons", "1e-7"),
+             2, "--epsilons: 1e-07 is finer than the grid's resolution 1e-06"),
+    BadInput("an empty --out", lambda d: [*SWEEP, "--scenario", "car", "--out", ""], 2,
+             "argument --out: an empty folder name"),
+    BadInput("a scheduler address of an unsupported scheme", lambda d: _sweep(
+        d, "--scheduler", "inproc://x"), 2, "--scheduler inproc://x: scheme 'inproc' is not "
+                                             "supported"),
+    # study axes (--vary): each value checked by the scenario's validation, the field named
+    BadInput("--vary an unknown field", lambda d: _sweep(d, "--vary", "lqr.W=1"), 2,
+             "--vary: lqr.W: not a scenario field"),
+    BadInput("--vary a matrix that is not positive definite", lambda d: _sweep(
+        d, "--vary", "lqr.R=[1000,10000];[0,1]"), 2,
+        "--vary: lqr.R: must be positive definite, smallest eigenvalue 0"),
+    BadInput("--vary a word where a number goes", lambda d: _sweep(d, "--vary", "dt=fast"), 2,
+             "--vary: dt: expected a number, got 'fast'"),
+    BadInput("--vary a list entry that is not there", lambda d: _sweep(
+        d, "--vary", "agents[3].goal=[1,2,0,0]"), 2,
+        "--vary: agents[3].goal: agents has 1 entries (index 0..0)"),
+    BadInput("--vary list values separated by commas", lambda d: _sweep(
+        d, "--vary", "lqr.R=[1,2],[3,4]"), 2,
+        "argument --vary: lqr.R: '[1,2],[3,4]' is not a JSON list"),
+    BadInput("--vary and its short form on one field", lambda d: _sweep(
+        d, "--vary", "trigger.threshold=0.1", "--thresholds", "0.2"), 2,
+        "trigger.threshold is also given with --vary"),
 )

@@ -46,8 +46,11 @@ def store(tmp_path_factory):
         command="test")
     with ResultsStore(path) as opened:
         sweep = opened.add_manifest(manifest)
-        for algorithm, thresholds in (("tlqr2", (0.02, 0.05)), ("mpc", (0.02,))):
-            for R in (BASE_R, SMALL_R):
+        # As a sweep stores them: MPC ignores the trigger and the LQR weights, so
+        # it has one run a (eps, run), at the scenario's R and J_thresh.
+        for algorithm, thresholds, weights in (("tlqr2", (0.02, 0.05), (BASE_R, SMALL_R)),
+                                               ("mpc", (0.02,), (BASE_R,))):
+            for R in weights:
                 for threshold in thresholds:
                     values = {"lqr.R": R, "trigger.threshold": threshold}
                     variant = with_fields(CAR, values)
@@ -71,7 +74,7 @@ def test_the_runs_frame_has_a_column_per_varied_field_named_by_its_path(store):
     assert frame.attrs["axes"] == ["lqr.R", "trigger.threshold"]
     assert set(frame["lqr.R"]) == {json.dumps([1000.0, 10000.0]), json.dumps([100.0, 1000.0])}
     assert set(frame["trigger.threshold"]) == {0.02, 0.05}
-    assert len(frame) == 2 * RUNS * (2 * 2 + 2)
+    assert len(frame) == 2 * RUNS * (2 * 2 + 1)
 
 
 def test_without_by_the_summary_is_at_the_scenarios_own_value_of_the_other_fields(store):
@@ -84,15 +87,16 @@ def test_without_by_the_summary_is_at_the_scenarios_own_value_of_the_other_field
     assert cells[("tlqr2", 0.6, 0.05)].metrics["cost_ratio"].mean == pytest.approx(expected)
 
 
-def test_by_a_field_every_value_is_a_cell_paired_with_mpc_at_that_value(store):
+def test_by_a_field_every_value_is_a_cell_paired_with_mpc_at_that_value_or_its_only_one(
+        store):
     with ResultsStore(store, readonly=True) as opened:
         data = load_sweep_data(opened, by="lqr.R")
     small = json.dumps([100.0, 1000.0])
     cells = {(c.algorithm, c.epsilon, c.threshold, c.setting["lqr.R"]): c for c in data.summaries}
-    assert len(cells) == 2 * (2 * 2 + 2)
+    assert len(cells) == 2 * (2 * 2 + 1)
     cell = cells[("tlqr2", 0.2, 0.02, small)]
     ours = [ratio("tlqr2", SMALL_R, 0.02, 0.2, k) for k in range(RUNS)]
-    theirs = [ratio("mpc", SMALL_R, 0.02, 0.2, k) for k in range(RUNS)]
+    theirs = [ratio("mpc", BASE_R, 0.02, 0.2, k) for k in range(RUNS)]  # MPC ignores R
     assert cell.metrics["cost_ratio"].mean == pytest.approx(np.mean(ours))
     assert cell.versus_reference["cost_ratio"].mean == pytest.approx(
         np.mean(np.subtract(ours, theirs)))
@@ -128,11 +132,11 @@ def test_the_frontier_and_the_cheapest_setting_work_over_any_field(store):
     point = points[(points["algorithm"] == "tlqr2") & (points["other"] == small)
                    & (points["threshold"] == 0.05) & (points["epsilon"] == 0.6)].iloc[0]
     ours = [ratio("tlqr2", SMALL_R, 0.05, 0.6, k) for k in range(RUNS)]
-    theirs = [ratio("mpc", SMALL_R, 0.02, 0.6, k) for k in range(RUNS)]
+    theirs = [ratio("mpc", BASE_R, 0.02, 0.6, k) for k in range(RUNS)]
     assert point["diff"] == pytest.approx(np.mean(np.subtract(ours, theirs)))
     assert point["mpc_cost_ratio"] == pytest.approx(np.mean(theirs))
-    assert set(points.loc[points["algorithm"] == "mpc", "other"]) == {
-        small, "lqr.R=[1000.0, 10000.0]"}
+    # MPC does not read R: one point an epsilon, no R in its setting.
+    assert list(points.loc[points["algorithm"] == "mpc", "other"]) == ["", ""]
     # At eps 0.2 both small-R settings are within 2% of MPC (paired differences -0.03
     # and 0, exactly, every run); the cheaper is J_thresh 0.05 (40 replans, not 100).
     # At eps 0.6 none is.

@@ -167,3 +167,31 @@ def test_malformed_vary_options_name_the_field(text, message):
     with pytest.raises(ValueError) as refused:
         parse_axis(text)
     assert message in str(refused.value)
+
+
+def test_algorithms_declare_the_fields_they_ignore():
+    from tlqr_drake.core.algorithms import ALGORITHMS
+
+    ignored = {name: entry.ignored_fields for name, entry in ALGORITHMS.items()}
+    assert ignored["tlqr"] == ("trigger", "control_horizon")
+    assert ignored["tlqr2"] == ("control_horizon",)
+    assert ignored["mpc"] == ("lqr", "trigger", "control_horizon")
+    assert ignored["mpc-sh"] == ("lqr", "trigger") and ignored["tlqr2-sh"] == ()
+    assert ignored["tpfc"] == ("lqr", "trigger", "control_horizon")
+    assert ALGORITHMS["mpc"].ignores("lqr.R") and not ALGORITHMS["mpc"].ignores("lqrx")
+    assert ALGORITHMS["tlqr"].ignores("trigger.threshold")
+
+
+@pytest.mark.parametrize("algorithm, changes", [
+    ("mpc", {"lqr.R": [100, 1000], "trigger.threshold": 0.0, "control_horizon": 3}),
+    ("tlqr", {"trigger.rule": "initial", "trigger.threshold": 0.0, "control_horizon": 3}),
+    ("tpfc", {"lqr.Q": [1, 1, 1, 1], "trigger.threshold": 0.0}),
+])
+def test_an_ignored_field_does_not_change_a_run(algorithm, changes):
+    from tlqr_drake.core.fields import with_fields
+    from tlqr_drake.diagrams.simulate import simulate
+
+    base = simulate(CAR, algorithm, 0.5, 9)
+    variant = simulate(with_fields(CAR, changes), algorithm, 0.5, 9)
+    np.testing.assert_array_equal(variant.states, base.states)
+    assert variant.J == base.J and variant.replan_steps == base.replan_steps

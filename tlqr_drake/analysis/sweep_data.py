@@ -8,7 +8,6 @@ the store's own column declarations, so INTEGER columns stay integers
 from __future__ import annotations
 
 import json
-import sqlite3
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +18,8 @@ import pandas as pd
 from tlqr_drake.analysis.aggregate import CellSummary, summarize
 from tlqr_drake.analysis.cells import DefaultCell
 from tlqr_drake.core.algorithms import ALGORITHMS
-from tlqr_drake.montecarlo.store import SETTING_COLUMNS, ResultsStore, check_store, variant_columns
+from tlqr_drake.montecarlo.store import (
+    SETTING_COLUMNS, ResultsStore, StoreError, check_store, connect_readonly, variant_columns)
 
 
 def algorithm_label(name: str, num_agents: int = 1) -> str:
@@ -34,7 +34,8 @@ def read_runs(store_path: Path | str, scenario_hash: str | None = None) -> pd.Da
     Besides the runs table's columns, each row has its variant's value of
     every field a stored sweep varied, in a column named by the field's path
     (``parameters.wheelbase``; list values as JSON text), and the store's
-    ``SETTING_COLUMNS`` (threshold, control_horizon, trigger, trigger_scope). ``frame.attrs["axes"]`` lists the varied paths.
+    ``SETTING_COLUMNS`` (threshold, control_horizon, trigger, trigger_scope);
+    ``frame.attrs["axes"]`` lists the varied paths.
     Read-only; raises StoreError for a file that is not a tlqr-drake store.
     The ``metrics`` column stays the JSON text the store holds.
     """
@@ -43,16 +44,22 @@ def read_runs(store_path: Path | str, scenario_hash: str | None = None) -> pd.Da
     query, params = "SELECT * FROM runs", ()
     if scenario_hash is not None:
         query, params = query + " WHERE scenario_hash = ?", (scenario_hash,)
-    with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as connection:
+    with closing(connect_readonly(path)) as connection:
         frame = pd.read_sql(query + " ORDER BY id", connection, params=params)
         declared = {row[1]: row[2] for row in connection.execute("PRAGMA table_info(runs)")}
         variants = {h: (text, json.loads(axes)) for h, text, axes in
                     connection.execute("SELECT hash, text, axes FROM variants")}
     for column, kind in declared.items():
-        if kind == "INTEGER":
-            frame[column] = frame[column].astype("Int64")
-        elif kind == "REAL":
-            frame[column] = frame[column].astype("float64")
+        if kind not in ("INTEGER", "REAL"):
+            continue
+        numbers = pd.to_numeric(frame[column], errors="coerce")
+        bad = frame[column].notna() & numbers.isna()
+        if bad.any():   # text where a number belongs: an edited store, not a traceback
+            row = frame[bad].iloc[0]
+            raise StoreError(f"{path}: field runs.{column} (run id {row['id']}) is damaged: "
+                             f"expected a number, got {row[column]!r:.40}; the store was "
+                             "edited or corrupted (`tlqr-drake check-store`)")
+        frame[column] = numbers.astype("Int64" if kind == "INTEGER" else "float64")
     used = list(dict.fromkeys(frame["variant_hash"]))
     axes = list(dict.fromkeys(p for h in used for p in variants[h][1]))
     columns = variant_columns({h: variants[h][0] for h in used}, axes)

@@ -22,7 +22,6 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from tlqr_drake.core.scenario import Scenario, ScenarioError, ScenarioSpec, parse_scenario
 from tlqr_drake.core.size_limits import SizeLimits
-from tlqr_drake.core.triggers import check_trigger
 
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
@@ -143,8 +142,8 @@ def with_fields(scenario: Scenario, assignments: Mapping[str, Any], *,
     Fields set to the value they already have are left alone, and a variant
     that changes nothing is ``scenario`` itself, so a study that includes the
     scenario's own values shares its runs with a plain sweep. The variant is
-    checked by the scenario's validation (and ``limits``) and the trigger
-    registry; every error names the field's path.
+    checked by the scenario's validation (which includes the trigger
+    registry's) and ``limits``; every error names the field's path.
 
     Raises:
         ScenarioError: an unknown path, a value of the wrong type, or a
@@ -170,7 +169,6 @@ def with_fields(scenario: Scenario, assignments: Mapping[str, Any], *,
     if not changes:
         return scenario
     try:
-        check_trigger(spec.trigger)  # the registry's rule-specific ranges say the most
         variant = parse_scenario(yaml_dump_typed(spec), name=scenario.name, limits=limits)
     except ScenarioError as error:
         raise ScenarioError(_named(error, changes)) from None

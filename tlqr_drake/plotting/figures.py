@@ -18,16 +18,17 @@ from matplotlib.figure import Figure
 from tlqr_drake.analysis.aggregate import CellSummary
 from tlqr_drake.analysis.cells import DefaultCell, nearest_value, same_value
 from tlqr_drake.analysis.regimes import Regimes, measure_regimes
+from tlqr_drake.analysis.report import steppable, stored_scenario
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
 from tlqr_drake.analysis.sweep_data import STUDY_FIELDS, algorithm_label, load_sweep_data, read_runs
-from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM
+from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
+from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.plotting.frontier import frontier_figure
 from tlqr_drake.plotting.paths import draw_obstacles
-from tlqr_drake.core.scenario import ScenarioError, parse_scenario
 from tlqr_drake.montecarlo.store import ResultsStore
 
 EPSILON_LABEL = "noise level ε"
@@ -321,7 +322,7 @@ def threshold_study_figure(summaries: Sequence[CellSummary],
 def timing_algorithms(algorithms: Sequence[str]) -> list[str]:
     """Who the planning-time figure compares: the reference and the first triggered one."""
     triggered = [a for a in algorithms
-                 if a in ALGORITHMS and ALGORITHMS[a].replan == "threshold"][:1]
+                 if a in ALGORITHMS and ALGORITHMS[a].replan == Replan.EVENT][:1]
     return [a for a in (REFERENCE_ALGORITHM, *triggered) if a in algorithms] or list(algorithms[:1])
 
 
@@ -355,7 +356,8 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 
     def save(figure: Figure, name: str) -> None:
         path = out_dir / name
-        figure.savefig(path, dpi=120)
+        with naming(path):
+            figure.savefig(path, dpi=120)
         written.append(path)
 
     with ResultsStore(store_path, readonly=True) as store:
@@ -370,7 +372,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         median = _quantile_value(stored, 0.5)
         if inputs.default_cells:
             detail = settings.detail_max_epsilon
-            scenario = _stored_scenario(manifest)
+            scenario = steppable(stored_scenario(manifest))
             save(cost_ratio_figure(inputs.default_cells, m,
                                    median if math.isnan(detail) else detail,
                                    None if by else measure_regimes(inputs.default_cells,
@@ -401,7 +403,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
             save(planning_time_figure(times, epsilon, m), "planning_time.png")
         paths, nominal = _paths(store, default_rows, inputs.algorithms, path_epsilons)
         if paths:
-            save(paths_figure(paths, nominal, m, _stored_scenario(manifest)), "paths.png")
+            save(paths_figure(paths, nominal, m, stored_scenario(manifest)), "paths.png")
         if inputs.study and by in (None, *STUDY_FIELDS):
             available = [c.epsilon for c in inputs.summaries]
             targets = settings.study_epsilons or [
@@ -439,14 +441,6 @@ def _predictions(summaries: Sequence[CellSummary],
 
 def _labels(algorithms: Sequence[str], num_agents: int) -> dict[str, str]:
     return {a: algorithm_label(a, num_agents) for a in algorithms}
-
-
-def _stored_scenario(manifest: Mapping[str, Any]) -> Any:
-    """The sweep's scenario, for its obstacles; None if the stored text no longer parses."""
-    try:
-        return parse_scenario(manifest["scenario_text"], manifest["scenario_name"])
-    except ScenarioError:
-        return None
 
 
 def _paths(store: ResultsStore, rows: Sequence[Mapping[str, Any]],
