@@ -102,7 +102,13 @@ def shared_planner(scenario: Scenario, terminal: str = "goal") -> NominalPlanner
     return PLANNERS.get(scenario, key=terminal, make=make)
 
 
-@lru_cache(maxsize=8)
+#: Scenarios (a study's variants) whose plans and loops a process keeps: a
+#: grid cycles through every (variant, algorithm) once per run, so the
+#: caches hold a whole study's settings rather than re-solve per run.
+CACHED_SCENARIOS = 64
+
+
+@lru_cache(maxsize=CACHED_SCENARIOS)
 def nominal_plan(scenario: Scenario) -> Plan:
     """The full-horizon nominal that defines Jbar, with its LQR gains.
 
@@ -118,7 +124,7 @@ def first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
     return _first_plan(scenario, horizon_cap, feedback, terminal)
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=2 * CACHED_SCENARIOS)
 def _first_plan(scenario: Scenario, horizon_cap: int, feedback: str | None,
                 terminal: str) -> Plan:
     # Every argument explicit, so that one plan is one cache entry.

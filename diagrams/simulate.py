@@ -12,7 +12,8 @@ from pydrake.systems.analysis import Simulator
 
 from tlqr_drake.core import costs, metrics
 from tlqr_drake.core.algorithms import Replan
-from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop, check_run_arguments
+from tlqr_drake.diagrams.closed_loop import (
+    CACHED_SCENARIOS, ClosedLoop, build_closed_loop, check_run_arguments)
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.core.triggers import message_count
 from tlqr_drake.systems.plan_coordinator import PlanEvent
@@ -205,7 +206,7 @@ class ClosedLoopCache:
     shared across threads).
     """
 
-    def __init__(self, size: int = 16):
+    def __init__(self, size: int = CACHED_SCENARIOS):
         self._local = threading.local()
         self._size = size
 

@@ -275,7 +275,8 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         runs_ok = f"{s.n_ok}" + (f" ({s.n_failed} failed)" if s.n_failed else "") + \
             (f" ({s.n_diverged} diverged)" if s.n_diverged else "")
         cells = [labels.get(s.algorithm, s.algorithm), f"{s.epsilon:g}"]
-        cells += [_shown(s.setting.get(path)) for path in by]
+        cells += ["— (not read)" if _ignores(s.algorithm, path) else _shown(s.setting.get(path))
+                  for path in by]
         if studied:
             cells += [f"{s.threshold:g}", f"{s.control_horizon}"]
         cells += [runs_ok, f"{s.n_solver_failures}",
@@ -287,6 +288,11 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
                       for m in TEAM_METRICS]
         rows.append(cells)
     return to_markdown(pd.DataFrame(rows, columns=head))
+
+
+def _ignores(algorithm: str, path: str) -> bool:
+    """Whether the registry says ``algorithm`` never reads the field at ``path``."""
+    return algorithm in ALGORITHMS and ALGORITHMS[algorithm].ignores(path)
 
 
 def _shown(value: Any) -> str:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from tlqr_drake.core.scenario import parse_scenario
+from tlqr_drake.diagrams.closed_loop import CACHED_SCENARIOS
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.montecarlo.grid import RunSpec
 from tlqr_drake.montecarlo.store import RunRecord
@@ -47,7 +48,7 @@ class ScenarioSource:
         return cls(name=scenario.name, text=scenario.text, hash=scenario.hash)
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=CACHED_SCENARIOS)
 def rebuild_scenario(source: ScenarioSource) -> Any:
     """Parse the scenario from its text once per process and check its hash.
 

@@ -45,8 +45,10 @@ def _by_algorithm(summaries: Sequence[CellSummary]) -> dict[str, list[CellSummar
     """Cells per line: an algorithm, or an algorithm at one value of the grouping field."""
     groups: dict[str, list[CellSummary]] = {}
     for cell in summaries:
+        entry = ALGORITHMS.get(cell.algorithm)
         key = cell.algorithm + "".join(f"{SETTING_MARK}{path}={_value_text(value)}"
-                                       for path, value in cell.setting.items())
+                                       for path, value in cell.setting.items()
+                                       if entry is None or not entry.ignores(path))
         groups.setdefault(key, []).append(cell)
     return {a: sorted(cells, key=lambda c: c.epsilon) for a, cells in groups.items()}
 
