@@ -1,5 +1,6 @@
 """The SQLite results store: schema, one row a run, no duplicates, foreign files refused."""
 
+import hashlib
 import math
 import sqlite3
 
@@ -17,7 +18,8 @@ def _manifest():
         base_seed=3, grid={"runs": 2}, command="tlqr-drake sweep ...")
 
 
-VARIANT = "v" * 64
+VARIANT_TEXT = "robot: car\n"
+VARIANT = hashlib.sha256(VARIANT_TEXT.encode()).hexdigest()
 
 
 def _record(run=0, status="ok", J=2.0, epsilon=0.4):
@@ -34,7 +36,7 @@ def _record(run=0, status="ok", J=2.0, epsilon=0.4):
 def test_a_run_and_its_series_read_back_with_the_manifest(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
-        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
+        store.add_variants("h" * 64, [(VARIANT, VARIANT_TEXT, {})])
         assert store.add_run(sweep, "h" * 64, _record())
         (row,) = store.runs()
         manifest = store.latest_manifest()
@@ -56,7 +58,7 @@ def test_the_journal_is_wal(tmp_path):
 def test_a_second_insert_of_the_same_run_is_ignored_and_the_first_kept(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
-        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
+        store.add_variants("h" * 64, [(VARIANT, VARIANT_TEXT, {})])
         assert store.add_run(sweep, "h" * 64, _record(J=2.0))
         assert not store.add_run(sweep, "h" * 64, _record(J=5.0))
         assert store.add_run(sweep, "h" * 64, _record(run=1))
@@ -71,7 +73,7 @@ def test_a_second_insert_of_the_same_run_is_ignored_and_the_first_kept(tmp_path)
 def test_non_finite_costs_are_kept_as_inf_or_null(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
-        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
+        store.add_variants("h" * 64, [(VARIANT, VARIANT_TEXT, {})])
         store.add_run(sweep, "h" * 64, _record(run=0, status="diverged", J=math.inf))
         store.add_run(sweep, "h" * 64, _record(run=1, status="diverged", J=math.nan))
         first, second = store.runs()
@@ -82,7 +84,7 @@ def test_non_finite_costs_are_kept_as_inf_or_null(tmp_path):
 def test_failed_runs_can_be_dropped_for_a_retry(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         sweep = store.add_manifest(_manifest())
-        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {})])
+        store.add_variants("h" * 64, [(VARIANT, VARIANT_TEXT, {})])
         store.add_run(sweep, "h" * 64, _record(run=0))
         store.add_run(sweep, "h" * 64, _record(run=1, status="failed"))
         assert store.delete_failed("h" * 64) == 1
@@ -127,14 +129,36 @@ def test_a_store_of_another_schema_version_is_refused(tmp_path):
 
 
 def test_a_variant_is_stored_once_and_a_later_study_adds_its_axis_values(tmp_path):
+    other_text = "robot: car\ndt: 0.2\n"
+    other = hashlib.sha256(other_text.encode()).hexdigest()
     with ResultsStore(tmp_path / "r.sqlite") as store:
-        store.add_variants("h" * 64, [(VARIANT, "robot: car\n", {"trigger.threshold": 0.05})])
+        store.add_variants("h" * 64, [(VARIANT, VARIANT_TEXT, {"trigger.threshold": 0.05})])
         store.add_variants("h" * 64, [(VARIANT, "ignored", {"dt": 0.1}),
-                                      ("w" * 64, "robot: car\ndt: 0.2\n", {"dt": 0.2})])
+                                      (other, other_text, {"dt": 0.2})])
         variants = store.variants("h" * 64)
     assert variants == {
-        VARIANT: {"text": "robot: car\n", "axes": {"trigger.threshold": 0.05, "dt": 0.1}},
-        "w" * 64: {"text": "robot: car\ndt: 0.2\n", "axes": {"dt": 0.2}}}
+        VARIANT: {"text": VARIANT_TEXT, "axes": {"trigger.threshold": 0.05, "dt": 0.1}},
+        other: {"text": other_text, "axes": {"dt": 0.2}}}
+
+
+def test_an_edited_variant_text_or_a_run_without_its_variant_is_named(tmp_path):
+    path = tmp_path / "r.sqlite"
+    with ResultsStore(path) as store:
+        sweep = store.add_manifest(_manifest())
+        store.add_variants("h" * 64, [(VARIANT, VARIANT_TEXT, {})])
+        store.add_run(sweep, "h" * 64, _record())
+    with sqlite3.connect(path) as db:
+        db.execute("UPDATE variants SET text = 'robot: car\ndt: 9\n'")
+    with ResultsStore(path, readonly=True) as store:
+        with pytest.raises(StoreError, match=r"field variants.text \(variant "
+                                             + VARIANT[:12] + r"\) is damaged: its sha256"):
+            store.runs()
+    with sqlite3.connect(path) as db:
+        db.execute("DELETE FROM variants")
+    with ResultsStore(path, readonly=True) as store:
+        with pytest.raises(StoreError, match=r"runs.variant_hash \(run id 1\) is damaged: "
+                                             "no such variant"):
+            store.runs()
 
 
 def test_a_schema_4_store_is_refused_with_the_command_that_migrates_it(tmp_path):

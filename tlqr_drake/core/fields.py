@@ -80,11 +80,16 @@ def field_value(scenario: Scenario, path: str) -> Any:
     Raises:
         ScenarioError: no such field, naming the path.
     """
+    return plain(_value_at(scenario.spec, path))
+
+
+def _value_at(spec: Any, path: str) -> Any:
+    """The schema node at ``path`` in ``spec``; ScenarioError naming the path if absent."""
     steps = parse_path(path)
-    node: Any = scenario.spec
+    node = spec
     for k, step in enumerate(steps):
         node = _child(node, step, path, _where(steps[:k]))
-    return plain(node)
+    return node
 
 
 def plain(value: Any) -> Any:
@@ -201,11 +206,7 @@ def text_field_value(text: str, path: str) -> Any:
     if path == "trigger.rule":
         trigger = _spec_of(text).trigger
         return trigger.reference or trigger.rule  # the older spelling sets the rule
-    steps = parse_path(path)
-    node: Any = _spec_of(text)
-    for k, step in enumerate(steps):
-        node = _child(node, step, path, _where(steps[:k]))
-    return plain(node)
+    return plain(_value_at(_spec_of(text), path))
 
 
 @functools.lru_cache(maxsize=256)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import hashlib
 import json
 import math
 import os
@@ -361,12 +362,23 @@ class ResultsStore:
                                      (_dumps(merged), variant_hash))
 
     def variants(self, scenario_hash: str | None = None) -> dict[str, dict[str, Any]]:
-        """hash -> {"text", "axes"} of the stored variants (optionally of one scenario)."""
+        """hash -> {"text", "axes"} of the stored variants (optionally of one scenario).
+
+        A text whose sha256 is not its hash (an edited variant: its runs would
+        be read as another scenario's) is a StoreError naming it.
+        """
         query, args = "SELECT hash, text, axes FROM variants", ()
         if scenario_hash is not None:
             query, args = query + " WHERE scenario_hash = ?", (scenario_hash,)
-        return {h: {"text": text, "axes": json.loads(axes)}
-                for h, text, axes in self._db.execute(query, args)}
+        out = {}
+        for variant_hash, text, axes in self._db.execute(query, args):
+            field = f"variants.text (variant {str(variant_hash)[:12]})"
+            if not isinstance(text, str) or \
+                    hashlib.sha256(text.encode()).hexdigest() != variant_hash:
+                raise self._tampered(field, "its sha256 is not the variant's hash")
+            out[variant_hash] = {"text": text, "axes": self._decoded(
+                f"variants.axes (variant {variant_hash[:12]})", axes, dict)}
+        return out
 
     def add_run(self, sweep_id: int, scenario_hash: str, record: RunRecord) -> bool:
         """Store one finished run and its series atomically.
@@ -485,6 +497,9 @@ class ResultsStore:
                 if isinstance(row[column], (str, bytes)):
                     raise self._tampered(f"runs.{column} (run id {row['id']})",
                                          f"expected a number, got {row[column]!r:.40}")
+            if row["variant_hash"] not in settings:
+                raise self._tampered(f"runs.variant_hash (run id {row['id']})",
+                                     "no such variant in the variants table")
             row.update(settings[row["variant_hash"]])
         return rows
 
