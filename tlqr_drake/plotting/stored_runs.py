@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from tlqr_drake.analysis.cells import DefaultCell, same_value
-from tlqr_drake.analysis.sweep_data import algorithm_label
+from tlqr_drake.analysis.sweep_data import algorithm_label, base_variant_runs, read_runs
 from tlqr_drake.core.robot_description import stored_scenario
 from tlqr_drake.core.scenario import Scenario, ScenarioError
 from tlqr_drake.montecarlo.store import ResultsStore
@@ -41,7 +41,9 @@ def load_stored_runs(store_path: Path, algorithms: Sequence[str], epsilon: float
         algorithms: registry names, one pane each.
         epsilon: the noise level.
         run: the run index k (same noise for every algorithm).
-        threshold, control_horizon: the cell; the sweep's defaults when None.
+        threshold, control_horizon: the cell; the sweep's defaults when None
+            (every other varied field, and the trigger's rule and scope, at
+            the scenario's own value).
 
     Raises:
         SelectionError: naming the option whose value the store lacks.
@@ -57,8 +59,11 @@ def load_stored_runs(store_path: Path, algorithms: Sequence[str], epsilon: float
         cell = DefaultCell(default.threshold if threshold is None else float(threshold),
                            default.control_horizon if control_horizon is None
                            else int(control_horizon))
+        # A study over other fields (lqr.R, ...): the run at the scenario's own values.
+        shown = set(base_variant_runs(read_runs(store_path, manifest["scenario_hash"]),
+                                      manifest)["id"])
         rows = [r for r in store.runs(manifest["scenario_hash"])
-                if cell.matches(r["threshold"], r["control_horizon"])]
+                if r["id"] in shown and cell.matches(r["threshold"], r["control_horizon"])]
         if not rows:
             raise SelectionError(
                 f"--threshold {cell.threshold:g} / --control-horizon {cell.control_horizon}: "
