@@ -58,8 +58,13 @@ def test_a_migrated_store_exports_the_same_runs_as_before(migrated):
 
 def test_a_migrated_store_gives_the_same_summary_table(migrated, tmp_path):
     write_summary(migrated / "results.sqlite", tmp_path)
-    before = (FIXTURE / "summary.csv").read_text()
-    assert (tmp_path / "summary.csv").read_text() == before
+    before = pd.read_csv(FIXTURE / "summary.csv")
+    after = pd.read_csv(tmp_path / "summary.csv")
+    # Every cell, count, mean, std and pair count as the old code wrote them; the
+    # intervals' method changed since (t -> bootstrap), so those columns are not compared.
+    same = [c for c in before.columns if "_ci_" not in c]
+    assert len(same) == len(before.columns) - 10 == 18 and len(after) == len(before) == 8
+    pd.testing.assert_frame_equal(after[same], before[same], check_exact=True)
 
 
 def test_every_series_stays_with_its_run(migrated):

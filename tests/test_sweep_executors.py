@@ -93,14 +93,15 @@ def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
             self._result = result
             self.states, self.noise = result.states, result.noise
             self.nominal_states = result.nominal_states
+            self.position_indices = result.position_indices
 
         def metrics(self):
             return {**self._result.metrics(), "J": float("inf"), "cost_ratio": float("inf")}
 
-    def flaky(scenario, algorithm, epsilon, seed, **overrides):
+    def flaky(scenario, algorithm, epsilon, seed):
         if algorithm == "tlqr2" and epsilon == 0.7 and seed == run_seed(5, 0.7, 1):
             raise RuntimeError("planner exploded (forced)")
-        result = real(scenario, algorithm, epsilon, seed, **overrides)
+        result = real(scenario, algorithm, epsilon, seed)
         if algorithm == "tlqr" and epsilon == 0.2 and seed == run_seed(5, 0.2, 0):
             return Diverged(result)
         return result

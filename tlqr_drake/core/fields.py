@@ -15,13 +15,15 @@ import dataclasses
 import functools
 import math
 import re
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from tlqr_drake.core.scenario import Scenario, ScenarioError, ScenarioSpec, parse_scenario
-from tlqr_drake.core.size_limits import SizeLimits
+from tlqr_drake.core.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from tlqr_drake.core.scenario import Scenario, ScenarioSpec
+    from tlqr_drake.core.size_limits import SizeLimits
 
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
@@ -173,6 +175,9 @@ def with_fields(scenario: Scenario, assignments: Mapping[str, Any], *,
             setattr(parent, last, new)
     if not changes:
         return scenario
+    from pydrake.common.yaml import yaml_dump_typed   # Drake only where a variant is made
+
+    from tlqr_drake.core.scenario import parse_scenario
     try:
         variant = parse_scenario(yaml_dump_typed(spec), name=scenario.name, limits=limits)
     except ScenarioError as error:
@@ -211,4 +216,7 @@ def text_field_value(text: str, path: str) -> Any:
 
 @functools.lru_cache(maxsize=256)
 def _spec_of(text: str) -> ScenarioSpec:
+    from pydrake.common.yaml import yaml_load_typed   # Drake only where a text is read
+
+    from tlqr_drake.core.scenario import ScenarioSpec
     return yaml_load_typed(schema=ScenarioSpec, data=text, retain_map_defaults=False)
