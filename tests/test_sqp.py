@@ -22,7 +22,14 @@ def solved_by(scenario, initial=None, replan=None):
         for role, spec in (("initial", initial), ("replan", replan)) if spec is not None})
 
 
-@pytest.mark.parametrize("name", list_scenarios())
+#: From a zero-control rollout the SQP stops in another local minimum on the
+#: plant robots (acrobot: cost 24008 against SNOPT's 68.4), which therefore
+#: plan their nominal with SNOPT; from SNOPT's plan it stays there
+#: (test_robot_sources.py).
+FROM_REST = [name for name in list_scenarios() if load_scenario(name).model.symbolic]
+
+
+@pytest.mark.parametrize("name", FROM_REST)
 def test_sqp_reaches_the_snopt_nominal_cost(name):
     scenario = load_scenario(name)
     snopt = NominalPlanner(solved_by(scenario, SolverSpec("snopt", {}))).nominal(
@@ -131,7 +138,7 @@ def test_solver_overrides_are_written_into_the_scenario_text(car):
     assert rebuilt.solvers == variant.solvers
     np.testing.assert_array_equal(rebuilt.terminal_weight, car.terminal_weight)
     assert with_solvers(car) is car
-    with pytest.raises(ScenarioError, match="--replan-solver.solver: 'cplex' not in"):
+    with pytest.raises(ScenarioError, match="--replan-solver: 'cplex' is not a solver"):
         with_solvers(car, replan="cplex")
 
 
@@ -141,4 +148,4 @@ def test_the_command_line_replan_solver_reaches_the_run(car, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     expected = simulate(with_solvers(car, replan="rti"), "tlqr2", 0.4, 3)
     assert out["J"] == expected.J and out["replans"] == len(expected.replan_steps) > 0
-    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (sqp, 2 iterations) replans
+    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (converged sqp) replans

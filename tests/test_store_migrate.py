@@ -16,7 +16,7 @@ import pytest
 from tlqr_drake.analysis.export import export_frame
 from tlqr_drake.analysis.report import write_summary
 from tlqr_drake.cli.sweep import main
-from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.core.scenario import parse_scenario
 from tlqr_drake.montecarlo.executors import InlineExecutor
 from tlqr_drake.montecarlo.grid import Axis
 from tlqr_drake.montecarlo.migrate import migrate_store
@@ -83,8 +83,9 @@ def _axes(store):
 
 
 def test_the_migrated_runs_are_the_runs_the_new_grid_asks_for(migrated):
-    car = load_scenario("car")
     store = migrated / "results.sqlite"
+    with ResultsStore(store, readonly=True) as opened:   # the car as the fixture's sweep had it
+        car = parse_scenario(opened.latest_manifest()["scenario_text"], name="car")
     # Each variant records the fields its sweep set away from the scenario's values.
     assert _axes(store) == ['{"trigger.rule": "initial"}', '{"trigger.threshold": 0.05}', "{}"]
     threshold_study = SweepRequest(["tlqr", "tlqr2", "mpc"], [0.3, 0.6], 2, base_seed=3,

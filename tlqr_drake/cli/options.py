@@ -176,14 +176,22 @@ def add_seed_option(parser: argparse.ArgumentParser, help: str,
 
 def add_solver_options(parser: argparse.ArgumentParser) -> None:
     """``--initial-solver`` and ``--replan-solver``, overriding the scenario's ``solvers:``."""
-    from tlqr_drake.core.scenario import SOLVERS  # Drake's solvers: only commands that solve
+    from tlqr_drake.core.solver_labels import parse_solver_choice
 
-    parser.add_argument("--initial-solver", choices=SOLVERS, default=None,
-                        help="solver of the first nominal plan (default: the scenario's)")
-    parser.add_argument("--replan-solver", choices=SOLVERS, default=None,
+    def choice(option: str):
+        def parse(text: str) -> str:
+            parse_solver_choice(text, option)
+            return text
+        return value_type(parse, option.lstrip("-"), prefix=f"{option}: ")
+
+    parser.add_argument("--initial-solver", default=None, type=choice("--initial-solver"),
+                        help="solver of the first nominal plan: snopt|ipopt|sqp "
+                             "(default: the scenario's)")
+    parser.add_argument("--replan-solver", default=None, type=choice("--replan-solver"),
                         help="solver of every replan: snopt|ipopt (nonlinear), sqp "
-                             "(QP iterations to convergence) or rti (one QP from the "
-                             "shifted plan); default: the scenario's")
+                             "(SQP iterated to convergence, warm started), sqp:N (at most "
+                             "N iterations, an approximate MPC) or rti (one QP from the "
+                             "shifted plan); default: the scenario's (converged sqp)")
 
 
 def add_limit_option(parser: argparse.ArgumentParser) -> None:

@@ -22,9 +22,12 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from tlqr_drake.core import yaml_checks
+from tlqr_drake.core import conventions as reference_conventions
+from tlqr_drake.core import model_check, yaml_checks
+from tlqr_drake.core.conventions import ConventionsSpec
 from tlqr_drake.core.errors import ScenarioError
-from tlqr_drake.core.models import RobotModel, resolve_model
+from tlqr_drake.core.models import Integrator, RobotModel, plant_model, resolve_model
+from tlqr_drake.core.solver_labels import ITERATION_CAP, SOLVERS, parse_solver_choice
 from tlqr_drake.core.solver_options import solver_option_problem
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 from tlqr_drake.core.triggers import TriggerSpec, check_trigger
@@ -98,10 +101,11 @@ def _default_initial_solver() -> SolverSpec:
 
 
 def _default_replan_solver() -> SolverSpec:
-    # Two SQP iterations from the shifted plan: the fastest replan setting whose
-    # MPC J/Jbar stays within 0.5% of SNOPT's on the same noise (car, 100 runs
-    # at eps 0.1-1; one iteration, rti, misses it at eps >= 0.7). docs/performance.md.
-    return SolverSpec("sqp", {"max_iterations": 2})
+    # SQP iterated to its tolerance from the shifted plan (warm started): MPC is
+    # the reference every algorithm is compared with, so it is solved exactly
+    # (per run J equal to SNOPT's with tight tolerances, docs/performance.md).
+    # A capped SQP (``sqp:N``) or ``rti`` is an opt-in approximation.
+    return SolverSpec("sqp", {})
 
 
 @dataclass
@@ -113,10 +117,33 @@ class SolverSettings:
 
 
 @dataclass
+class RobotSpec:
+    """A robot from a URDF/SDF: ``robot: {model: package://drake/...}`` or a file path."""
+
+    model: str = ""
+
+
+@dataclass
+class IntegratorSpec:
+    """How a continuous-time robot is stepped over dt (core/models/integrators.py).
+
+    Attributes:
+        method: ``euler``, ``semi_implicit_euler`` or ``rk4``; empty: the
+            model's own (rk4 unless the model says otherwise).
+        substeps: equal substeps per dt.
+    """
+
+    method: str = ""
+    substeps: int = 1
+
+
+@dataclass
 class ScenarioSpec:
     """The file's top level."""
 
-    robot: str = ""
+    #: A registered name, ``module:attribute``, or a map naming a URDF/SDF.
+    robot: RobotSpec | str = ""
+    integrator: IntegratorSpec = field(default_factory=IntegratorSpec)
     description: str = ""
     #: NaN stands for "not given": a missing step is an error, not a default.
     dt: float = math.nan
@@ -133,6 +160,8 @@ class ScenarioSpec:
     trigger: TriggerSpec = field(default_factory=TriggerSpec)
     control_horizon: int = 7
     solvers: SolverSettings = field(default_factory=SolverSettings)
+    #: The paper's rules unless a switch names the authors' code's (core/conventions.py).
+    conventions: ConventionsSpec = field(default_factory=ConventionsSpec)
 
 
 #: What one entry of a list section is, for ``Scenario.replace`` given dicts.
@@ -196,6 +225,7 @@ class Scenario:
     trigger: TriggerSpec = field(init=False)
     control_horizon: int = field(init=False)
     solvers: SolverSettings = field(init=False)
+    conventions: ConventionsSpec = field(init=False)
 
     def __post_init__(self) -> None:
         _yaml(yaml_checks.check_structure, self.text, self.name)
@@ -210,7 +240,7 @@ class Scenario:
         except (RuntimeError, ValueError, TypeError) as error:
             raise ScenarioError(
                 f"scenario {self.name}: {' '.join(str(error).split())}") from None
-        derived = _validate(spec, self.name, self.resolve or resolve_model)
+        derived = _validate(spec, self.name, self.resolve)
         derived.update(hash=hashlib.sha256(self.text.encode()).hexdigest(), spec=spec)
         for key, value in derived.items():
             object.__setattr__(self, key, value)
@@ -241,7 +271,6 @@ class Scenario:
         return np.maximum(np.abs(self.control_lower), np.abs(self.control_upper))
 
 
-SOLVERS = ("ipopt", "snopt", "sqp", "rti")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``; the first is the default).
 QP_SOLVERS = ("condensed", "clarabel", "osqp")
 
@@ -290,7 +319,7 @@ def parse_scenario(text: str, name: str = "scenario", *,
         name: what error messages and the store call it.
         limits: size bounds (T, agents, YAML values); None checks none, which
             is what workers do with a scenario the parent already accepted.
-        resolve: ``robot`` field -> RobotModel (None: ``resolve_model``, which
+        resolve: ``robot`` field -> RobotModel (None: ``resolve_robot``, which
             imports a module:attribute); such a scenario is not cached.
     """
     try:
@@ -343,9 +372,9 @@ def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
     return dataclasses.replace(spec, **updates)
 
 
-def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str, Any]:
+def _validate(spec: ScenarioSpec, name: str, resolve=None) -> dict[str, Any]:
     try:
-        model = resolve(spec.robot)
+        model = _robot_model(spec, resolve or resolve_robot)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     n, m = model.num_states, model.num_inputs
@@ -394,6 +423,12 @@ def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str,
             "agents[0].goal: every agent starts at its goal, so the nominal cost Jbar "
             "is 0 and J/Jbar is undefined; move a goal")
 
+    try:
+        if resolve is None:  # a store's description has no dynamics to probe
+            model_check.probe(model, parameters, starts[0], float(spec.dt))
+    except model_check.ModelError as error:
+        raise ScenarioError(str(error)) from None
+
     lower = _vector("control_lower", spec.control_lower, m)
     upper = _vector("control_upper", spec.control_upper, m)
     bad = np.flatnonzero(lower > upper)
@@ -411,6 +446,11 @@ def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str,
     wx = _weight("cost.state_weight", spec.cost.state_weight, n, definite=False)
     wu = _weight("cost.control_weight", spec.cost.control_weight, m, definite=True)
     wf = _weight("cost.terminal_weight", spec.cost.terminal_weight, n, definite=False)
+    try:
+        reference_conventions.check_conventions(spec.conventions)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    wf = reference_conventions.terminal_weight(spec.conventions, wx, wf)
     q = _weight("lqr.Q", spec.lqr.Q, n, definite=False)
     r = _weight("lqr.R", spec.lqr.R, m, definite=True)
     qf = _weight("lqr.Qf", spec.lqr.Qf, n, definite=False)
@@ -444,30 +484,63 @@ def _validate(spec: ScenarioSpec, name: str, resolve=resolve_model) -> dict[str,
         obstacle_scale=float(spec.obstacles.scale), obstacles=tuple(obstacles),
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
-        trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
+        trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers,
+        conventions=spec.conventions)
+
+
+def resolve_robot(reference: "RobotSpec | str") -> RobotModel:
+    """The model ``robot:`` names: a URDF/SDF map, a registered name or ``module:attribute``."""
+    if isinstance(reference, RobotSpec):
+        return plant_model(reference.model)
+    return resolve_model(reference)
+
+
+def _robot_model(spec: ScenarioSpec, resolve) -> RobotModel:
+    """The robot ``robot:`` names, stepped by the ``integrator:`` section where it has one."""
+    model = resolve(spec.robot)
+    given = spec.integrator
+    if given.method or given.substeps != 1:
+        model = model.with_integrator(Integrator(given.method or model.integrator.method,
+                                                 given.substeps))
+    return model
 
 
 def with_solvers(scenario: Scenario, initial: str | None = None,
                  replan: str | None = None) -> Scenario:
-    """The scenario with its initial and/or replan solver replaced, as new text.
+    """The scenario with its initial and/or replan solver set, as new text.
 
-    The override is written into the scenario's YAML (so workers, which
-    rebuild scenarios from text, and the manifest's hash see it). A solver
-    other than the current one gets its default options (Ipopt's tuned
-    SPRAL settings, none for the others).
+    A choice is ``snopt``, ``ipopt``, ``sqp`` (iterated to its tolerance),
+    ``sqp:N`` (at most N iterations) or ``rti`` (``solver_labels``). The
+    override is written into the scenario's YAML (so workers, which rebuild
+    scenarios from text, and the manifest's hash see it). The same solver as
+    the scenario's keeps the scenario's other options (e.g. tuned Ipopt
+    settings) and takes the choice's iteration cap, none for ``sqp``; another
+    solver gets its default options (Ipopt's tuned SPRAL settings, none for
+    the others).
 
     Raises:
-        ScenarioError: an unknown solver name.
+        ScenarioError: an unknown solver name or a malformed cap.
     """
-    spec = yaml_load_typed(schema=ScenarioSpec, data=scenario.text, retain_map_defaults=False)
-    for role, name in (("initial", initial), ("replan", replan)):
-        if name is None or getattr(spec.solvers, role).solver == name:
-            continue
-        replacement = _default_initial_solver() if name == "ipopt" else SolverSpec(name, {})
-        check_solver(f"--{role}-solver", replacement)
-        setattr(spec.solvers, role, replacement)
     if initial is None and replan is None:
         return scenario
+    spec = yaml_load_typed(schema=ScenarioSpec, data=scenario.text, retain_map_defaults=False)
+    for role, choice in (("initial", initial), ("replan", replan)):
+        if choice is None:
+            continue
+        try:
+            name, cap = parse_solver_choice(choice, f"--{role}-solver")
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
+        current = getattr(spec.solvers, role)
+        if current.solver == name:
+            options = {k: v for k, v in current.options.items() if k != ITERATION_CAP}
+        else:
+            options = dict(_default_initial_solver().options) if name == "ipopt" else {}
+        if cap is not None:
+            options[ITERATION_CAP] = cap
+        replacement = SolverSpec(name, options)
+        check_solver(f"--{role}-solver", replacement)
+        setattr(spec.solvers, role, replacement)
     return parse_scenario(yaml_dump_typed(spec), name=scenario.name)
 
 

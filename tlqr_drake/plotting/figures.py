@@ -23,6 +23,7 @@ from tlqr_drake.analysis.report import steppable, stored_scenario
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
+from tlqr_drake.analysis.run_setting import run_setting
 from tlqr_drake.analysis.sweep_data import STUDY_FIELDS, algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
 from tlqr_drake.core.file_errors import naming
@@ -371,6 +372,10 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 
     def save(figure: Figure, name: str) -> None:
         path = out_dir / name
+        if setting is not None and setting.legend_title():
+            for ax in figure.axes:  # an approximate MPC is named beside its lines
+                if ax.get_legend() is not None:
+                    ax.get_legend().set_title(setting.legend_title())
         with naming(path):
             figure.savefig(path, dpi=120)
         written.append(path)
@@ -379,6 +384,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         inputs = load_sweep_data(store, by)
         m = inputs.num_agents
         manifest = store.latest_manifest()
+        setting = run_setting(manifest)
         rows = [r for r in inputs.rows if inputs.at_base(r)]
         default_rows = [r for r in rows
                         if inputs.default.matches(r["threshold"], r["control_horizon"])

@@ -34,11 +34,22 @@ interagent:
 trigger:
   # Follows the authors' reference code, car_like/MT_LQR_2.py: after each replan the
   # reference curve is recomputed over the spliced plan (the earlier plans
-  # before the replan step, the new plan from it on). `tlqr-drake triggers`
-  # lists the other rules; --trigger / --threshold override them per run.
+  # before the replan step, the new plan from it on), each control accumulated
+  # with the state it leads to, c(x_{t+1}, u_t), as that script does.
+  # `tlqr-drake triggers` lists the other rules; --trigger / --threshold
+  # override them per run.
   rule: spliced
   threshold: 0.02           # J_thresh = 2% (figure captions)
   criterion: two_sided      # the reference code's test
   dwell: 0                  # no minimum number of steps between replans
   scope: team
 control_horizon: 7            # H_c for MPC-SH (figure captions)
+solvers:
+  # Replans by SNOPT, converged: SQP iterated to its tolerance crawls along the
+  # flat valleys of this penalized problem (17-70 Gauss-Newton iterations a
+  # replan) and stops where a 1e-15 change of its input moves the plan by up to
+  # 1e-3, so its MPC is not reproducible run by run. The initial plan keeps the
+  # package's Ipopt settings.
+  replan:
+    solver: snopt
+    options: {"Major optimality tolerance": 1.0e-8, "Major feasibility tolerance": 1.0e-9}
