@@ -305,4 +305,21 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("a scheduler address of an unsupported scheme", lambda d: _sweep(
         d, "--scheduler", "inproc://x"), 2, "--scheduler inproc://x: scheme 'inproc' is not "
                                              "supported"),
+    # study axes (--vary): each value checked by the scenario's validation, the field named
+    BadInput("--vary an unknown field", lambda d: _sweep(d, "--vary", "lqr.W=1"), 2,
+             "--vary: lqr.W: not a scenario field"),
+    BadInput("--vary a matrix that is not positive definite", lambda d: _sweep(
+        d, "--vary", "lqr.R=[1000,10000];[0,1]"), 2,
+        "--vary: lqr.R: must be positive definite, smallest eigenvalue 0"),
+    BadInput("--vary a word where a number goes", lambda d: _sweep(d, "--vary", "dt=fast"), 2,
+             "--vary: dt: expected a number, got 'fast'"),
+    BadInput("--vary a list entry that is not there", lambda d: _sweep(
+        d, "--vary", "agents[3].goal=[1,2,0,0]"), 2,
+        "--vary: agents[3].goal: agents has 1 entries (index 0..0)"),
+    BadInput("--vary list values separated by commas", lambda d: _sweep(
+        d, "--vary", "lqr.R=[1,2],[3,4]"), 2,
+        "argument --vary: lqr.R: '[1,2],[3,4]' is not a JSON list"),
+    BadInput("--vary and its short form on one field", lambda d: _sweep(
+        d, "--vary", "trigger.threshold=0.1", "--thresholds", "0.2"), 2,
+        "trigger.threshold is also given with --vary"),
 )

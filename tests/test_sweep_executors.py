@@ -66,7 +66,7 @@ def test_every_algorithm_sees_the_same_noise_for_the_same_epsilon_and_run(car):
     records = {(algorithm, run): worker.run_task(
                    worker.ScenarioSource.from_scenario(car), spec)
                for spec in SweepRequest(algorithms=["tlqr", "mpc-sh", "mpc"], epsilons=[0.4],
-                                        runs=2).grid(car)
+                                        runs=2).grid(car).specs
                for algorithm, run in [(spec.algorithm, spec.run)]}
     assert {r.status for r in records.values()} == {"ok"}
     for run in range(2):
@@ -74,7 +74,7 @@ def test_every_algorithm_sees_the_same_noise_for_the_same_epsilon_and_run(car):
         assert len(digests) == 1
     assert records[("tlqr", 0)].noise_sha256 != records[("tlqr", 1)].noise_sha256
     # and the digest is the noise itself: same seed, same array from simulate
-    spec = next(s for s in TINY.grid(car) if s.epsilon == 0.7 and s.run == 1)
+    spec = next(s for s in TINY.grid(car).specs if s.epsilon == 0.7 and s.run == 1)
     from tlqr_drake.diagrams.simulate import simulate
     first = simulate(car, "tlqr", 0.7, spec.seed).noise
     second = simulate(car, "tlqr2", 0.7, spec.seed).noise
@@ -98,10 +98,10 @@ def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
         def metrics(self):
             return {**self._result.metrics(), "J": float("inf"), "cost_ratio": float("inf")}
 
-    def flaky(scenario, algorithm, epsilon, seed, **overrides):
+    def flaky(scenario, algorithm, epsilon, seed):
         if algorithm == "tlqr2" and epsilon == 0.7 and seed == run_seed(5, 0.7, 1):
             raise RuntimeError("planner exploded (forced)")
-        result = real(scenario, algorithm, epsilon, seed, **overrides)
+        result = real(scenario, algorithm, epsilon, seed)
         if algorithm == "tlqr" and epsilon == 0.2 and seed == run_seed(5, 0.2, 0):
             return Diverged(result)
         return result

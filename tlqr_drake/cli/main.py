@@ -19,13 +19,16 @@ from tlqr_drake.cli.options import Parser
 #: command -> (module that configures and runs it, one-line summary)
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("tlqr_drake.cli.simulate", "run one closed loop and print its metrics"),
-    "sweep": ("tlqr_drake.cli.sweep", "Monte Carlo sweep over algorithm x epsilon x run"),
+    "sweep": ("tlqr_drake.cli.sweep",
+              "Monte Carlo sweep over scenario variant x algorithm x epsilon x run"),
     "plot": ("tlqr_drake.cli.sweep", "write the figures of a results folder"),
     "report": ("tlqr_drake.cli.sweep",
                "one Markdown page with the summary table, claims and figures"),
     "check-store": ("tlqr_drake.cli.sweep",
                     "check a results store for damage (SQLite's integrity check)"),
     "export": ("tlqr_drake.cli.sweep", "one row a run as CSV / Parquet"),
+    "migrate": ("tlqr_drake.cli.sweep",
+                "bring a results folder of an older store schema to this version's"),
     "animate": ("tlqr_drake.cli.animate",
                 "a Meshcat page (HTML) or GIF of one run, simulated or stored"),
     "predict": ("tlqr_drake.cli.predict",

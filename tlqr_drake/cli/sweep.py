@@ -1,4 +1,4 @@
-"""The ``sweep``, ``plot``, ``report`` and ``export`` commands of ``tlqr-drake``.
+"""The ``sweep``, ``plot``, ``report``, ``export`` and ``migrate`` commands of ``tlqr-drake``.
 
 Every check that can fail (the epsilon range, the run count, the scenario,
 the results file, the scheduler) happens before the first run starts and
@@ -17,6 +17,7 @@ from pathlib import Path
 
 from tlqr_drake.analysis import export
 from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
+from tlqr_drake.analysis.sweep_data import load_sweep_data
 from tlqr_drake.analysis.report import (
     FIGURE_NAMES, REPORT_MD, SUMMARY_CSV, SUMMARY_MD, page_figures_folder, solver_failure_warning,
     write_report, write_results_page, write_summary)
@@ -33,9 +34,11 @@ from tlqr_drake.core.size_limits import (
 from tlqr_drake.core.triggers import TRIGGER_SCOPES
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
-from tlqr_drake.montecarlo.grid import parse_float_list, parse_int_list
+from tlqr_drake.montecarlo.grid import Axis, parse_axis, parse_float_list, parse_int_list
+from tlqr_drake.montecarlo.migrate import migrate_store
 from tlqr_drake.montecarlo.store import (
-    ResultsStore, StoreBusy, StoreError, check_integrity, check_store, store_lock)
+    SCHEMA_VERSION, ResultsStore, StoreBusy, StoreError, check_integrity, check_store,
+    store_lock)
 from tlqr_drake.montecarlo.sweep import (
     RESULTS_FILE, ExecutorLost, SweepRequest, check_resumable, run_sweep)
 from tlqr_drake.plotting.figures import write_figures
@@ -48,9 +51,11 @@ EXPORT_SUFFIXES = {"csv": (".csv",), "parquet": (".parquet", ".pq")}
 
 
 def configure(command: str, parser: argparse.ArgumentParser) -> None:
-    """The options of ``sweep``, ``plot``, ``report``, ``check-store`` or ``export``."""
+    """The options of ``sweep``, ``plot``, ``report``, ``check-store``, ``export`` or
+    ``migrate``."""
     {"sweep": _configure_sweep, "plot": _configure_plot, "report": _configure_report,
-     "check-store": _configure_check_store, "export": _configure_export}[command](parser)
+     "check-store": _configure_check_store, "export": _configure_export,
+     "migrate": _configure_migrate}[command](parser)
 
 
 def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
@@ -76,17 +81,28 @@ def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
     options.add_seed_option(sweep, "base seed; a run's seed derives from (seed, epsilon, "
                                    "run); one seed a results folder")
     options.add_solver_options(sweep)
+    sweep.add_argument("--vary", action="append", default=[], metavar="FIELD=V1,V2,...",
+                       help="a study axis over any scenario field (repeatable; the runs are "
+                            "the product of the axes): FIELD a dotted path such as "
+                            "trigger.threshold, control_horizon, parameters.wheelbase, dt, "
+                            "agents[0].goal; values JSON, separated by commas, list values "
+                            "by semicolons: --vary 'lqr.R=[1000,10000];[100,1000]' "
+                            "(docs/sweeps.md)")
     sweep.add_argument("--thresholds", default=None,
                        help="trigger thresholds for a study, e.g. 0,0.02,0.05 (each in the "
-                            "rule's range: `tlqr-drake triggers`)")
+                            "rule's range: `tlqr-drake triggers`; short for --vary "
+                            "trigger.threshold=...)")
     sweep.add_argument("--triggers", type=options.trigger_list, default=None,
                        help="trigger rules for a study, e.g. initial,spliced,current "
-                            "(`tlqr-drake triggers`; default: the scenario's)")
+                            "(`tlqr-drake triggers`; default: the scenario's; short for "
+                            "--vary trigger.rule=...)")
     sweep.add_argument("--trigger-scope", choices=TRIGGER_SCOPES, default=None,
-                       help="scope of every trigger of this sweep (default: the scenario's)")
+                       help="scope of every trigger of this sweep (default: the scenario's; "
+                            "short for --vary trigger.scope=...)")
     sweep.add_argument("--control-horizons", "--horizons", dest="control_horizons",
                        default=None, help="H_c values for a study, e.g. 3,7,35 "
-                                          "(--horizons is the old name)")
+                                          "(--horizons is the old name; short for "
+                                          "--vary control_horizon=...)")
     options.add_limit_option(sweep)
     sweep.add_argument("--run-timeout", type=options.positive_seconds, default=None,
                        metavar="SECONDS",
@@ -107,6 +123,7 @@ def _configure_plot(plot: argparse.ArgumentParser) -> None:
                         "store supports, into that folder.")
     plot.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
     options.add_force_option(plot)
+    add_by_option(plot)
     plot.set_defaults(func=plot_command)
 
 
@@ -125,6 +142,7 @@ def _configure_report(report: argparse.ArgumentParser) -> None:
     report.add_argument("--note", default=None,
                         help="a line for the results page's top, e.g. 'Partial: 10 runs'")
     options.add_force_option(report)
+    add_by_option(report)
     report.set_defaults(func=report_command)
 
 
@@ -145,6 +163,24 @@ def _configure_export(export_parser: argparse.ArgumentParser) -> None:
                                help="Parquet file to write (needs pyarrow)")
     options.add_force_option(export_parser)
     export_parser.set_defaults(func=export_command)
+
+
+def _configure_migrate(migrate: argparse.ArgumentParser) -> None:
+    migrate.description = ("Rewrite DIR/results.sqlite of schema version 4 (runs keyed by "
+                           "threshold, H_c, trigger and scope) to version 5 (runs keyed by "
+                           "scenario variant), in place; the old file is kept beside it as "
+                           "results.sqlite.schema-4.bak. Nothing stored is lost.")
+    migrate.add_argument("dir", type=Path, help="results folder (holds results.sqlite)")
+    migrate.set_defaults(func=migrate_command)
+
+
+def add_by_option(parser: argparse.ArgumentParser) -> None:
+    """``--by FIELD``: group the summary table and the J/J̄ figures by a varied field."""
+    parser.add_argument("--by", metavar="FIELD", default=None,
+                        help="a field the sweeps varied (--vary), e.g. parameters.wheelbase: "
+                             "the summary gets a row per value and the J/J̄ and replans "
+                             "figures a line per algorithm and value (default: the "
+                             "scenario's own values)")
 
 
 def check_run_memory(command: str, scenario, algorithms, control_horizons,
@@ -180,6 +216,33 @@ def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
             message = str(error).removeprefix(f"{option}: ")
             shown = option + ("/--horizons" if name == "control_horizons" else "")
             args.parser.error(f"argument {shown}: {message}")
+    axes = []
+    for text in args.vary:
+        try:
+            axes.append(parse_axis(text, max_count=limits.grid_values))
+        except ValueError as error:
+            args.parser.error(f"argument --vary: {error}")
+    for name, field in SHORT_AXES.items():
+        values = getattr(args, name)
+        if values is None:
+            continue
+        if field in {axis.path for axis in axes}:
+            args.parser.error(f"argument --{name.replace('_', '-')}: {field} is also given "
+                              f"with --vary; give it once")
+        axes.append(Axis(field, tuple(values) if isinstance(values, list) else (values,)))
+    args.axes = axes
+
+
+#: The options that are short forms of an axis: option dest -> scenario field.
+SHORT_AXES = {"thresholds": "trigger.threshold", "control_horizons": "control_horizon",
+              "triggers": "trigger.rule", "trigger_scope": "trigger.scope"}
+
+
+def _axis_options(args: argparse.Namespace) -> str:
+    """The options that gave the axes, as an error's prefix ('--vary: ')."""
+    given = (["--vary"] if args.vary else []) + [
+        "--" + name.replace("_", "-") for name in SHORT_AXES if getattr(args, name) is not None]
+    return "/".join(given) + ": " if given else ""
 
 
 def _fail(command: str, message: str, status: int = EXIT_INPUT) -> CommandError:
@@ -237,27 +300,25 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise _fail("sweep", f"--out {args.out}: {problem}")
     store_path = args.out / RESULTS_FILE
     request = SweepRequest(algorithms=args.algorithms, epsilons=args.epsilons,
-                           runs=args.runs, base_seed=args.seed,
-                           thresholds=args.thresholds,
-                           control_horizons=args.control_horizons, max_runs=limits.runs,
-                           triggers=args.triggers, trigger_scope=args.trigger_scope)
+                           runs=args.runs, base_seed=args.seed, axes=args.axes,
+                           max_runs=limits.runs, limits=limits)
     try:
-        request.check(scenario)
+        total = len(request.grid(scenario).specs)
+    except LimitExceeded as error:
+        raise _fail("sweep", str(error)) from None
     except ValueError as error:
-        raise _fail("sweep", f"--triggers/--thresholds/--trigger-scope: {error}") from None
+        raise _fail("sweep", f"{_axis_options(args)}{error}") from None
     workers = 1 if args.scheduler or args.workers == 0 else args.workers or default_workers()
-    check_run_memory("sweep", scenario, request.algorithms,
-                     request.control_horizons or [scenario.control_horizon], limits, workers)
+    control_horizons = next((axis.values for axis in request.axes
+                             if axis.path == "control_horizon"), [scenario.control_horizon])
+    check_run_memory("sweep", scenario, request.algorithms, control_horizons, limits, workers)
     try:
         check_store(store_path)
         if store_path.exists():
             check_integrity(store_path)
         check_resumable(scenario, request, store_path)
-        total = len(request.grid(scenario))
     except StoreError as error:
         raise _fail("sweep", f"--out: {error}") from None
-    except ValueError as error:
-        raise _fail("sweep", str(error)) from None
     command = shlex.join(["tlqr-drake", *sys.argv[1:]])
     try:
         # Pools start their processes on the first submit; the lock comes after
@@ -325,12 +386,25 @@ def plot_command(args: argparse.Namespace) -> int:
     store_path = _store_path(args.dir, "plot")
     check_folder_targets("plot", "DIR", args.dir, FOLDER_OUTPUTS, force=args.force)
     spec = _report_spec(store_path, None, "plot")
-    write_summary(store_path, args.dir)
-    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None)
+    _check_by(store_path, args.by, "plot")
+    write_summary(store_path, args.dir, args.by)
+    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None,
+                            by=args.by)
     record_written([args.dir / SUMMARY_CSV, args.dir / SUMMARY_MD, *figures])
     for path in figures:
         print(path)
     return 0
+
+
+def _check_by(store_path: Path, by: str | None, command: str) -> None:
+    """One error naming --by unless it is a field the stored sweeps varied."""
+    if by is None:
+        return
+    with ResultsStore(store_path, readonly=True) as store:
+        try:
+            load_sweep_data(store, by)
+        except ValueError as error:
+            raise _fail(command, str(error)) from None
 
 
 def _report_spec(store_path: Path, explicit: Path | None, command: str) -> ReportSpec | None:
@@ -352,16 +426,20 @@ def report_command(args: argparse.Namespace) -> int:
         check_folder_targets("report", "--markdown", page_figures_folder(args.markdown),
                              FIGURE_NAMES, force=args.force)
     spec = _report_spec(store_path, args.claims, "report")
-    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None)
-    report = write_report(store_path, args.dir, figures, spec)
+    _check_by(store_path, args.by, "report")
+    figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None,
+                            by=args.by)
+    report = write_report(store_path, args.dir, figures, spec, by=args.by)
     record_written([args.dir / SUMMARY_CSV, args.dir / SUMMARY_MD, report, *figures])
     print(report)
     if args.markdown is not None:
         words = ["tlqr-drake", "report", str(args.dir), "--markdown", str(args.markdown)]
         words += ["--claims", str(args.claims)] if args.claims is not None else []
         words += ["--note", args.note] if args.note is not None else []
+        words += ["--by", args.by] if args.by is not None else []
         command = shlex.join(words)
-        page = write_results_page(store_path, args.markdown, figures, spec, command, args.note)
+        page = write_results_page(store_path, args.markdown, figures, spec, command, args.note,
+                                  args.by)
         record_written([page, *(page_figures_folder(page) / f.name for f in figures)])
         print(page)
     return 0
@@ -384,6 +462,26 @@ def export_command(args: argparse.Namespace) -> int:
         export.write_table(path, kind, frame)
         record_written([path])
     print(f"{len(frame)} run(s) exported", file=sys.stderr)
+    return 0
+
+
+def migrate_command(args: argparse.Namespace) -> int:
+    """Migrate DIR's store in place (holding its lock) and print the backup's path."""
+    path = args.dir / RESULTS_FILE
+    if not path.is_file():
+        raise _fail("migrate", f"{args.dir}: no {RESULTS_FILE}")
+    problem = check_writable_folder(args.dir)
+    if problem:
+        raise _fail("migrate", f"{args.dir}: {problem}")
+    try:
+        with store_lock(path):
+            backup = migrate_store(path)
+    except StoreBusy as error:
+        raise _fail("migrate", str(error), EXIT_BUSY) from None
+    except StoreError as error:
+        raise _fail("migrate", str(error)) from None
+    print(f"migrated {path} to schema version {SCHEMA_VERSION}; the old file is {backup}",
+          file=sys.stderr)
     return 0
 
 

@@ -30,7 +30,7 @@ import tempfile
 import threading
 import weakref
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from tlqr_drake.montecarlo import warm_start
 
@@ -175,8 +175,9 @@ class RestartingProcessPool(concurrent.futures.Executor):
             max_workers=self.capacity, mp_context=self._context,
             initializer=_worker_initializer)
 
-    def prepare(self, source: Any, specs: Sequence[Any]) -> None:
-        """Before the first submit: start the fork server warm for these runs.
+    def prepare(self, sources: Mapping[str, Any], specs: Sequence[Any]) -> None:
+        """Before the first submit: start the fork server warm for these runs
+        (``sources``: the runs' variants by hash).
 
         The server runs one spec of each kind (``warm_start.warm_up_specs``)
         with its output silenced; workers forked later find everything built.
@@ -188,7 +189,7 @@ class RestartingProcessPool(concurrent.futures.Executor):
         handle, name = tempfile.mkstemp(prefix="tlqr-drake-warm-", suffix=".pickle")
         os.close(handle)
         self._plan = Path(name)
-        warm_start.write_plan(self._plan, source, warm_start.warm_up_specs(specs))
+        warm_start.write_plan(self._plan, sources, warm_start.warm_up_specs(specs))
         self._context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
         # The server reads the variable once, when it starts; OpenMP (Ipopt's
         # linear solver) with one thread keeps the forked workers safe.
