@@ -24,7 +24,9 @@ def test_simulate_json_has_the_documented_keys_and_the_library_numbers(car, tmp_
 def test_threshold_and_horizon_overrides_reach_the_run(car, tmp_path, capsys):
     main(["simulate", "--algorithm", "tlqr2", "--epsilon", "0.3", "--seed", "1",
           "--threshold", "0", "--json", "--plot", str(tmp_path / "a.png")])
-    assert json.loads(capsys.readouterr().out)["replans"] == car.horizon - 2
+    # Threshold 0 fires at every test, k = 1 .. T-1: S_1 = c(x_1, u_0) already
+    # carries step 0's noise.
+    assert json.loads(capsys.readouterr().out)["replans"] == car.horizon - 1
     main(["simulate", "--algorithm", "mpc-sh", "--epsilon", "0.3", "--seed", "1",
           "--control-horizon", "3", "--json", "--plot", str(tmp_path / "b.png")])
     assert json.loads(capsys.readouterr().out)["J"] == simulate(
@@ -38,26 +40,36 @@ def test_human_readable_output(tmp_path, capsys):
     assert "J/Jbar            1.0000" in out and "replans           0 at steps []" in out
 
 
+def _refused(argv, capsys):
+    """The exit status and the one stderr line of a refused ``simulate``."""
+    try:
+        status = main(["simulate", *argv])
+    except SystemExit as stop:  # argparse's, in the same one-line form
+        status = stop.code
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tlqr-drake simulate: error: "), lines
+    return status, lines[0]
+
+
 @pytest.mark.parametrize("argv, message", [
-    (["--epsilon", "-1"], "epsilon: noise level must be a finite number >= 0"),
+    (["--epsilon", "-1"], "argument --epsilon: must be a finite number >= 0 (got -1)"),
     (["--scenario", "nowhere"], "unknown scenario 'nowhere'"),
     (["--horizon", "0"], "control_horizon: H_c must be an integer >= 1"),
+    (["--algorithm", "lqg"], "argument --algorithm: algorithm: unknown 'lqg'; choose one of"),
+    (["--seed", "4294967296"],
+     "argument --seed: must be an integer in [0, 4294967295], got 4294967296"),
 ])
 def test_bad_input_exits_with_one_message(argv, message, capsys):
-    assert main(["simulate", *argv]) == 2
-    assert message in capsys.readouterr().err
-
-
-def test_unknown_algorithm_is_an_argparse_error(capsys):
-    with pytest.raises(SystemExit) as exit_:
-        main(["simulate", "--algorithm", "lqg"])
-    assert exit_.value.code == 2
-    assert "invalid choice: 'lqg'" in capsys.readouterr().err
+    status, line = _refused(argv, capsys)
+    assert status == 2 and message in line
 
 
 def test_scenarios_lists_the_car(capsys):
     assert main(["scenarios"]) == 0
-    assert capsys.readouterr().out.startswith("car ")
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[:2] for line in lines if line.startswith("car ")] == [["car", "car"]]
 
 
 def test_simulate_takes_a_trigger_and_reports_it_with_messages(tmp_path, capsys):
@@ -74,13 +86,15 @@ def test_simulate_takes_a_trigger_and_reports_it_with_messages(tmp_path, capsys)
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--trigger", "often"], "trigger.rule: unknown 'often'"),
-    (["--trigger", "mahalanobis", "--threshold", "1"], "chi-square level in (0, 1)"),
+    (["--trigger", "often"], "argument --trigger: trigger.rule: unknown 'often'"),
+    (["--trigger", "mahalanobis", "--threshold", "1"],
+     "trigger.threshold: rule 'mahalanobis' takes a chi-square level in (0, 1), e.g. 0.99, "
+     "got 1.0"),
     (["--trigger", "cost-to-go", "--trigger-scope", "agent"], "has no per-agent form"),
 ])
 def test_bad_trigger_exits_with_one_message(argv, message, capsys):
-    assert main(["simulate", *argv]) == 2
-    assert message in capsys.readouterr().err
+    status, line = _refused(argv, capsys)
+    assert status == 2 and message in line
 
 
 def test_triggers_lists_every_rule_with_its_threshold_and_scopes(capsys):

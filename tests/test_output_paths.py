@@ -45,7 +45,7 @@ def _no_work(monkeypatch):
     animate = importlib.import_module("tlqr_drake.cli.animate")
     monkeypatch.setattr(animate, "load_stored_runs", refuse)
     monkeypatch.setattr(animate, "simulate", refuse)
-    monkeypatch.setattr(importlib.import_module("tlqr_drake.cli.main"), "simulate", refuse)
+    monkeypatch.setattr(importlib.import_module("tlqr_drake.cli.simulate"), "simulate", refuse)
 
 
 def test_animate_onto_the_store_or_its_companions_leaves_them_intact(store_dir, capsys,

@@ -22,7 +22,14 @@ def solved_by(scenario, initial=None, replan=None):
         for role, spec in (("initial", initial), ("replan", replan)) if spec is not None})
 
 
-@pytest.mark.parametrize("name", list_scenarios())
+#: From a zero-control rollout the SQP stops in another local minimum on the
+#: plant robots (acrobot: cost 24008 against SNOPT's 68.4), which therefore
+#: plan their nominal with SNOPT; from SNOPT's plan it stays there
+#: (test_robot_sources.py).
+FROM_REST = [name for name in list_scenarios() if load_scenario(name).model.symbolic]
+
+
+@pytest.mark.parametrize("name", FROM_REST)
 def test_sqp_reaches_the_snopt_nominal_cost(name):
     scenario = load_scenario(name)
     snopt = NominalPlanner(solved_by(scenario, SolverSpec("snopt", {}))).nominal(
@@ -80,8 +87,9 @@ def test_rti_stays_close_to_snopt_mpc_under_noise(car):
     assert {e.step for e in rti.plan_events} == set(range(car.horizon))
 
 
-def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
-    scenario = solved_by(car, replan=SolverSpec("rti", {"max_iter": 1}))
+@pytest.mark.parametrize("qp_solver", ["condensed", "clarabel"])
+def test_a_qp_iteration_limit_raises_with_its_status(car, qp_solver):
+    scenario = solved_by(car, replan=SolverSpec("rti", {"qp_solver": qp_solver, "max_iter": 1}))
     planner = NominalPlanner(scenario)
     nominal = planner.nominal(feedback=False)
     x = nominal.states[5] + np.array([[0.0, 0.2, 0.0, 0.0]])
@@ -90,6 +98,12 @@ def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
     assert failure.value.status == "SolutionResult.kIterationLimit"
     assert "rti failed on a 30-step plan" in str(failure.value)
     assert failure.value.wall_time_s > 0
+
+
+def test_a_failed_qp_keeps_the_previous_plan_in_the_loop(car):
+    # Clarabel with one iteration fails every QP (the condensed solver's first
+    # guess is exact here: without noise the shifted plan is optimal).
+    scenario = solved_by(car, replan=SolverSpec("rti", {"qp_solver": "clarabel", "max_iter": 1}))
     result = simulate(scenario, "mpc", 0.0, seed=0)
     assert len(result.solver_failures) == car.horizon and not result.replan_steps
     # Every replan failed, so the nominal was applied open loop throughout.
@@ -124,7 +138,7 @@ def test_solver_overrides_are_written_into_the_scenario_text(car):
     assert rebuilt.solvers == variant.solvers
     np.testing.assert_array_equal(rebuilt.terminal_weight, car.terminal_weight)
     assert with_solvers(car) is car
-    with pytest.raises(ScenarioError, match="--replan-solver.solver: 'cplex' not in"):
+    with pytest.raises(ScenarioError, match="--replan-solver: 'cplex' is not a solver"):
         with_solvers(car, replan="cplex")
 
 
@@ -134,4 +148,4 @@ def test_the_command_line_replan_solver_reaches_the_run(car, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     expected = simulate(with_solvers(car, replan="rti"), "tlqr2", 0.4, 3)
     assert out["J"] == expected.J and out["replans"] == len(expected.replan_steps) > 0
-    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (sqp, 2 iterations) replans
+    assert out["J"] != simulate(car, "tlqr2", 0.4, 3).J  # the default (converged sqp) replans

@@ -16,8 +16,6 @@ from pathlib import Path
 
 from tlqr_drake.montecarlo.store import StoreError
 
-#: Success.
-EXIT_OK = 0
 #: A file could not be read or written while the command ran.
 EXIT_IO = 1
 #: The input was refused before anything ran or was written (argparse's too).

@@ -23,6 +23,7 @@ from tlqr_drake.analysis.report import steppable, stored_scenario
 from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
+from tlqr_drake.analysis.run_setting import run_setting
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
 from tlqr_drake.core.file_errors import naming
@@ -241,8 +242,9 @@ def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
     """Paths for several epsilons, one panel per algorithm (agents share a colour).
 
     Args:
-        paths: algorithm -> epsilon -> positions, shape (T+1, M, 2), metres.
-        nominal: the initial nominal path (T+1, M, 2), drawn dashed in every panel.
+        paths: algorithm -> epsilon -> positions, shape (T+1, M, P) (the model's
+            ``position_indices``), metres; the first two are drawn.
+        nominal: the initial nominal path (T+1, M, P), drawn dashed in every panel.
         scenario: if given, its obstacles are drawn under the paths.
     """
     figure, axes = _new_figure(columns=max(1, len(paths)), width=3.6, height=3.8)
@@ -348,6 +350,10 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 
     def save(figure: Figure, name: str) -> None:
         path = out_dir / name
+        if setting is not None and setting.legend_title():
+            for ax in figure.axes:  # an approximate MPC is named beside its lines
+                if ax.get_legend() is not None:
+                    ax.get_legend().set_title(setting.legend_title())
         with naming(path):
             figure.savefig(path, dpi=120)
         written.append(path)
@@ -356,6 +362,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         inputs = load_sweep_data(store)
         m = inputs.num_agents
         manifest = store.latest_manifest()
+        setting = run_setting(manifest)
         default_rows = [r for r in inputs.rows
                         if inputs.default.matches(r["threshold"], r["control_horizon"])
                         and r["run"] == run and r["status"] == "ok"]
