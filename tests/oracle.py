@@ -46,11 +46,13 @@ def _lqr_gains(scenario, plan: Plan) -> np.ndarray:
     H, M, m = plan.controls.shape
     n = plan.states.shape[2]
     L = np.zeros((H, M, m, n))
+    # The reference code's gain recursion takes (xbar_{t+1}, ubar_t) as step t's point.
+    shift = 1 if scenario.conventions.gain_linearization == "reference_code" else 0
     for j in range(M):
         P = scenario.lqr_Qf.copy()
         for t in range(H - 1, -1, -1):
-            A, B = _jacobians(scenario.model.step, plan.states[t, j], plan.controls[t, j],
-                              scenario.parameters, scenario.dt)
+            A, B = _jacobians(scenario.model.step, plan.states[t + shift, j],
+                              plan.controls[t, j], scenario.parameters, scenario.dt)
             K = np.linalg.inv(scenario.lqr_R + B.T @ P @ B) @ B.T @ P @ A
             P = A.T @ P @ A - A.T @ P @ B @ K + scenario.lqr_Q
             L[t, j] = K
@@ -85,6 +87,19 @@ def _cost(scenario, X, U=None):
             total += scenario.interagent_scale * np.exp(
                 -(d @ d - scenario.interagent_radius ** 2))
     return total
+
+
+def _total_cost(scenario, states, controls):
+    """J: the paper's sum_t c(x_t, u_t) + c_T(x_T), or under the reference code's
+    pairing sum_t c(x_{t+1}, u_t) + e_T' W_f e_T with the file's own W_f."""
+    T = len(controls)
+    if scenario.conventions.cost_pairing != "reference_code":
+        return sum(_cost(scenario, states[t], controls[t]) for t in range(T)) + _cost(
+            scenario, states[T])
+    W_f = np.diag(scenario.spec.cost.terminal_weight) if np.ndim(
+        scenario.spec.cost.terminal_weight) == 1 else np.asarray(scenario.spec.cost.terminal_weight)
+    paired = sum(_cost(scenario, states[t + 1], controls[t]) for t in range(T))
+    return paired + sum(e @ W_f @ e for e in states[T] - scenario.goals)
 
 
 def _clip(u, previous, scenario):
@@ -140,6 +155,7 @@ class OracleTrigger:
     def __init__(self, scenario, epsilon, nominal):
         spec = scenario.trigger
         self.s, self.rule, self.thr = scenario, spec.rule, spec.threshold
+        self.stages = self.rule.endswith("-stages")
         self.two_sided = spec.criterion == "two_sided"
         self.agent = spec.scope == "agent"
         self.dwell = spec.dwell
@@ -147,26 +163,36 @@ class OracleTrigger:
         self.nominal = nominal
         M = scenario.num_agents
         self.ref = np.zeros(M if self.agent else 1)
-        self.actual = np.zeros(M)
+        # sum_{m<k} c(x_{m+1}, u_m), or sum_{t<k} c(x_t, u_t) for the -stages rules
+        self.paired = np.zeros(M if self.agent else 1)
         self.sigma_plan, self.sigma = None, None
 
-    def _planned(self, plan, t):
-        i = min(t - plan.start_step, plan.horizon - 1)
-        X, U = plan.states[i], plan.controls[i]
+    def _unit_costs(self, X, U):
         return _shares(self.s, X, U) if self.agent else np.array([_cost(self.s, X, U)])
 
-    def after_step(self, t, plan, X, U, J_before):
-        """Bookkeeping of step t (plan in force at t, x_t, u_t, J_{0:t-1})."""
-        actual = self.actual if self.agent else np.array([J_before])
-        if self.rule == "initial":
+    def _planned(self, plan, t):
+        """The term of the plan in force at t: ubar_t with the state it leads to
+        (the authors' car indexing), or with x_t (``-stages`` rules)."""
+        i = min(t - plan.start_step, plan.horizon - 1)
+        return self._unit_costs(plan.states[i + (0 if self.stages else 1)], plan.controls[i])
+
+    def after_step(self, t, plan, X, U, X_next):
+        """Bookkeeping of step t (plan in force at t, x_t, u_t, x_{t+1}).
+
+        The cost curves accumulate the authors' pairs (u_t, x_{t+1}), the run's
+        and the plan's, so the test at step t + 1 includes x_{t+1}'s state cost;
+        the ``-stages`` rules accumulate (x_t, u_t).
+        """
+        base = self.rule.removesuffix("-stages")
+        if base == "initial":
             self.ref = self.ref + self._planned(self.nominal, t)
-        elif self.rule == "spliced":
+        elif base == "spliced":
             self.ref = self.ref + self._planned(plan, t)
-        elif self.rule == "current":
+        elif base == "current":
             if plan.start_step == t:
-                self.ref = actual.copy()
+                self.ref = self.paired.copy()
             self.ref = self.ref + self._planned(plan, t)
-        self.actual = self.actual + _shares(self.s, X, U)
+        self.paired = self.paired + self._unit_costs(X if self.stages else X_next, U)
 
     def _covariances(self, plan, i):
         """Sigma_i per agent along the plan, from zero at its start."""
@@ -192,10 +218,9 @@ class OracleTrigger:
             return False
         i = min(k - plan.start_step, plan.horizon)
         idx = list(self.s.model.position_indices)
-        if self.rule in ("initial", "spliced", "current"):
-            actual = self.actual if self.agent else [J]
+        if self.rule in ("initial", "spliced", "current", "initial-stages", "spliced-stages"):
             return any(_relative(a, r, self.two_sided) > self.thr
-                       for a, r in zip(actual, self.ref))
+                       for a, r in zip(self.paired, self.ref))
         if self.rule == "state":
             d = [np.linalg.norm(X[j, idx] - plan.states[i][j, idx]) for j in range(len(X))]
             return max(d) > self.thr if self.agent else np.linalg.norm(d) > self.thr
@@ -243,9 +268,7 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     nominal = planner.nominal(feedback=False)
     nominal = dataclasses.replace(nominal, gains=_lqr_gains(scenario, nominal))
     zero = np.zeros((M, m))
-    nominal_running = [_cost(scenario, nominal.states[t], nominal.controls[t])
-                       for t in range(T)]
-    Jbar = sum(nominal_running) + _cost(scenario, nominal.states[T])
+    Jbar = _total_cost(scenario, nominal.states, nominal.controls)
     cap = scenario.control_horizon if algorithm.short_horizon else T
     plan = nominal if cap >= T else planner.nominal(feedback=False, horizon=cap)
     plan = _with_gains(scenario, algorithm, plan, zero)
@@ -272,10 +295,9 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
             x[t + 1, j] = scenario.model.step(x[t, j], u[t, j] + noise[t, j],
                                               scenario.parameters, scenario.dt)
         previous = u[t].copy()
-        trigger.after_step(t, plan, x[t], u[t], J)
-        J += _cost(scenario, x[t], u[t])
+        trigger.after_step(t, plan, x[t], u[t], x[t + 1])
+        J += _cost(scenario, x[t], u[t])  # J_{0:t}, the stage rules' statistic
         if algorithm.replan == Replan.EVENT and t + 1 < T:
             exhausted = t + 1 - plan.start_step >= plan.horizon
             replan_now = exhausted or trigger.fires(t + 1, plan, x[t + 1], J)
-    J += _cost(scenario, x[T])
-    return OracleRun(x, u, J, Jbar, replans)
+    return OracleRun(x, u, _total_cost(scenario, x, u), Jbar, replans)

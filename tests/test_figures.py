@@ -21,9 +21,10 @@ EPSILONS = [0.0, 0.2, 0.4, 0.7, 1.0]
 T = 5
 
 
-def fill_store(path, *, thresholds=(0.02,), control_horizons=(7,), algorithms=ALGORITHMS):
+def fill_store(path, *, thresholds=(0.02,), control_horizons=(7,), algorithms=ALGORITHMS,
+               scenario_text="robot: car\n"):
     manifest = Manifest(
-        scenario_name="car", scenario_hash="c" * 64, scenario_text="robot: car\n",
+        scenario_name="car", scenario_hash="c" * 64, scenario_text=scenario_text,
         default_threshold=0.02, default_control_horizon=7, package_version="0", drake_version="0",
         solver_options={}, base_seed=0,
         grid={"algorithms": list(algorithms), "epsilons": EPSILONS, "runs": 2, "horizon": T},
@@ -154,9 +155,10 @@ def test_plot_and_report_write_pngs_and_a_page_that_links_them(store_path, tmp_p
     # (under 10 runs a cell gets the t interval; a count's interval stops at 0).
     half = stats.t.ppf(0.975, 1) * np.std([0, 1], ddof=1) / np.sqrt(2)
     assert (f"| far fewer replans than MPC's one per step | 0.4 | T-LQR2 replans: 0.5 "
-            f"[0, {0.5 + half:.4g}] (max 1) | CI below 2.5 (0.5 T) | no |") in report
+            f"[0, {0.5 + half:.4g}] (max 1) | CI below 2.5 (0.5 T) | inconclusive |") in report
     # No T-LQR or MPC-SH in this store: those claims are listed as not measured.
-    assert "| T-LQR's J/J̄ within 1% of MPC's | — | not in this sweep | CI inside ±1% | — |" in report
+    assert ("| T-LQR's J/J̄ within 1% of MPC's | — | not in this sweep | CI inside ±1% "
+            "| not measured |") in report
 
 
 def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horizon(tmp_path):
