@@ -22,7 +22,10 @@ def one_agent_team(car):
     car_text = car.text
     head, rest = team_text.split("agents:\n", 1)
     car_agents = car_text[car_text.index("agents:\n"):car_text.index("control_lower:")]
-    text = head + car_agents + rest[rest.index("control_lower:"):]
+    # The team file's solvers: section (SNOPT replans) is not the problem: drop it.
+    body = rest[rest.index("control_lower:"):]
+    text = head + car_agents + (body[:body.index("\nsolvers:")] + "\n"
+                                if "\nsolvers:" in body else body)
     return parse_scenario(text, name="one_agent_team")
 
 

@@ -68,10 +68,10 @@ class SqpSettings:
     """
 
     max_iterations: int
-    #: 1e-10: MPC's per-run J then equals SNOPT's (tight tolerances) to 1e-6
-    #: relative on the car (bench/bench_mpc_agreement.py); at 1e-8 it stopped in
-    #: flat valleys, up to 1.5e-4 off.
-    tolerance: float = 1e-10
+    #: 1e-12: MPC's per-run J then equals SNOPT's (tight tolerances) to 1e-5
+    #: relative on the car (bench/bench_mpc_agreement.py, eps 0.1-1); at 1e-8 it
+    #: stopped in flat valleys, up to 1.5e-4 off, at 1e-10 up to 1.5e-5.
+    tolerance: float = 1e-12
     backtracks: int = 8
     qp_solver: str = CONDENSED
     qp_options: tuple[tuple[str, float | int | str], ...] = ()
