@@ -31,6 +31,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "predict": ("tlqr_drake.cli.predict",
                 "predicted mean and std of J/Jbar and the state covariances of a tracking "
                 "policy, from the linearized closed loop"),
+    "check": ("tlqr_drake.cli.check",
+              "check a scenario's robot model: every scalar type, Jacobians, the nominal"),
     "scenarios": ("tlqr_drake.cli.listings", "list the shipped scenarios"),
     "triggers": ("tlqr_drake.cli.listings", "list the replan trigger rules"),
 }

@@ -32,6 +32,9 @@ def describe(model: RobotModel) -> dict[str, Any]:
         "parameter_names": list(model.parameter_names),
         "position_indices": [int(i) for i in model.position_indices],
         "positive_parameters": list(model.positive_parameters),
+        "continuous": model.continuous,
+        "configuration_size": model.configuration_size,
+        "model_url": model.model_url,
     }
 
 
@@ -62,14 +65,26 @@ def described_model(description: Any) -> RobotModel:
         raise DescriptionError(f"position_indices: expected state indices in "
                                f"[0, {len(states)}), got {indices!r:.80}")
 
-    def step(x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
+    def refuse(*args) -> np.ndarray:
         raise RuntimeError(f"robot {name!r}: a results store holds its description, not "
                            "its dynamics; simulate from the scenario file instead")
 
+    # Stores made before these fields were described: a discrete step, no plant file.
+    continuous = description.get("continuous", False)
+    size = description.get("configuration_size")
+    url = description.get("model_url", "")
+    if not (isinstance(continuous, bool) and isinstance(url, str)
+            and (size is None or isinstance(size, int) and not isinstance(size, bool))):
+        raise DescriptionError(f"continuous, configuration_size, model_url: expected a bool, "
+                               f"an integer or null, a text; got {continuous!r:.20}, "
+                               f"{size!r:.20}, {url!r:.80}")
     return RobotModel(name=name, state_names=states, input_names=inputs,
-                      parameter_names=_names(description, "parameter_names"), step=step,
+                      parameter_names=_names(description, "parameter_names"),
+                      step=None if continuous else refuse,
+                      derivatives=refuse if continuous else None,
                       position_indices=tuple(indices),
-                      positive_parameters=_names(description, "positive_parameters"))
+                      positive_parameters=_names(description, "positive_parameters"),
+                      configuration_size=size, symbolic=not url, model_url=url)
 
 
 
@@ -85,8 +100,8 @@ def stored_scenario(text: str, name: str, description: Any,
         ScenarioError: the text does not parse, is too large, or names a robot
             that is neither registered nor described.
     """
-    def resolve(reference: str) -> RobotModel:
-        if ":" not in reference and reference in ROBOT_MODELS:
+    def resolve(reference: Any) -> RobotModel:
+        if isinstance(reference, str) and ":" not in reference and reference in ROBOT_MODELS:
             return ROBOT_MODELS[reference]
         if description is None:
             raise ScenarioError(
