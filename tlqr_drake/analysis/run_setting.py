@@ -60,7 +60,7 @@ class RunSetting:
 def run_setting(manifest: Mapping[str, Any]) -> RunSetting | None:
     """The setting of the manifest's scenario; None if its stored text no longer parses.
 
-    Read as a store holds it (``stored_scenario``): its robot is never imported.
+    Read without importing the robot the store names (a store is data).
     """
     try:
         scenario = stored_scenario(manifest["scenario_text"], manifest["scenario_name"],
