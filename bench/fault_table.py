@@ -39,7 +39,7 @@ from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep  # noqa: E402
 
 ALGORITHMS, EPSILONS, RUNS = ("tlqr", "tlqr2"), (0.3, 0.6), 5
 TOTAL = len(ALGORITHMS) * len(EPSILONS) * RUNS
-SWEEP = [sys.executable, "-m", "tlqr_drake.cli.sweep", "sweep", "--scenario", "car",
+SWEEP = [sys.executable, "-m", "tlqr_drake.cli", "sweep", "--scenario", "car",
          "--algorithms", ",".join(ALGORITHMS), "--epsilons", ",".join(map(str, EPSILONS)),
          "--runs", str(RUNS), "--no-figures", "--no-progress"]
 
@@ -86,15 +86,53 @@ def worker_dies_on_every_try(tmp: Path) -> tuple:
 
 
 def parent_killed_at_random_points(tmp: Path) -> tuple:
+    """Kills once the parent's imports are done: at the pool's start, while the
+    workers import, and around the 1st-3rd commits of each restart."""
     out = tmp / "parent"
     rng = random.Random(9)
-    for delay in (0.0, 0.3, *(rng.uniform(1, 12) for _ in range(4))):
+    stored = 0
+    for extra_runs in (0, 0, 1, 2, 3, 3):
         process = start(out, "--workers", "2")
-        wait_for(lambda: process.poll() is not None, delay)
+        for line in process.stderr:          # the parent's imports are done
+            if " runs on " in line:
+                break
+        wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= stored + extra_runs
+                 or process.poll() is not None, 600)
+        wait_for(lambda: process.poll() is not None, rng.uniform(0, 1.5))
         kill(-process.pid, signal.SIGKILL)
         process.wait()
+        stored = len(stored_runs(out / "results.sqlite"))
     status = finish(start(out, "--workers", "2"))
     return (*tally(out / "results.sqlite"), f"-9 six times, then {status} on the rerun")
+
+
+def worker_stopped(tmp: Path) -> tuple:
+    """A worker SIGSTOPped mid-sweep: the run it holds passes --run-timeout 60."""
+    out = tmp / "stopped"
+    process = start(out, "--workers", "2", "--run-timeout", "60")
+    wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= 2, 600)
+    kill(max(p for p in children(process.pid) if alive(p)), signal.SIGSTOP)
+    status = finish(process)
+    return (*tally(out / "results.sqlite"), str(status))
+
+
+def workers_killed_every_2_s(tmp: Path) -> tuple:
+    """The newest worker SIGKILLed every 2 s for 40 s (issue 19, item 16), then rerun
+    if the sweep gave up (status 3)."""
+    out = tmp / "killer"
+    process = start(out, "--workers", "2")
+    wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= 2, 600)
+    for _ in range(20):
+        helpers = [p for p in children(process.pid) if alive(p)]
+        if process.poll() is not None or not helpers:
+            break
+        kill(max(helpers), signal.SIGKILL)
+        wait_for(lambda: process.poll() is not None, 2)
+    status = finish(process)
+    statuses = str(status)
+    if status == 3:
+        statuses += f", then {finish(start(out, '--workers', '2'))} on the rerun"
+    return (*tally(out / "results.sqlite"), statuses)
 
 
 def orphans_after_parent_kill(tmp: Path) -> int:
@@ -196,12 +234,15 @@ def fault_table(tmp: Path) -> str:
         ("one pool worker SIGKILLed mid-sweep (spawn, 2 workers)",
          worker_killed_from_outside),
         ("a run that SIGKILLs its worker on every try", worker_dies_on_every_try),
-        ("the parent SIGKILLed at 6 random points (the first at store creation), "
-         "then rerun", parent_killed_at_random_points),
+        ("the parent SIGKILLed 6 times after its imports (at the pool's start, while "
+         "workers import, around commits), then rerun", parent_killed_at_random_points),
         ("the Dask scheduler SIGKILLed mid-sweep, then rerun on a new cluster",
          dask_scheduler_killed),
         ("a Dask worker process SIGKILLed mid-sweep (nanny restarts it)", dask_worker_killed),
         ("a second sweep on the same --out while the first runs", two_sweeps_on_one_folder),
+        ("a pool worker SIGSTOPped mid-sweep (--run-timeout 60)", worker_stopped),
+        ("the newest worker SIGKILLed every 2 s for 40 s (then rerun if it gave up)",
+         workers_killed_every_2_s),
     ]
     lines = ["| fault | runs lost | runs duplicated | runs wrongly stored failed | exit code |",
              "|---|---|---|---|---|"]
