@@ -134,6 +134,9 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("simulate a horizon just under the limit", lambda d: [
         "simulate", "--scenario", _car(d, "horizon: 35", "horizon: 9999"), "--algorithm",
         "mpc"], 2, "a run of mpc builds programs of 49995000 plan steps in all"),
+    BadInput("animate a horizon just under the limit", lambda d: [
+        "animate", "--scenario", _car(d, "horizon: 35", "horizon: 9999"), "--algorithm", "mpc",
+        "--out", str(d / "a.html")], 2, "a run of mpc builds programs of 49995000 plan steps"),
     BadInput("unknown --limit", lambda d: _sweep(d, "--limit", "memory=3"), 2,
              "unknown limit 'memory'"),
     # integer overflow (item 7)

@@ -15,7 +15,9 @@ from pathlib import Path
 from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.cli.sweep import check_run_memory
 from tlqr_drake.core.file_errors import naming
+from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
@@ -139,6 +141,8 @@ def animate_command(args: argparse.Namespace) -> int:
             raise _fail("--run K selects a stored run: give the results folder (or --seed)")
         try:
             scenario = load_scenario(args.scenario or "car")
+            check_run_memory("animate", scenario, algorithms,
+                             [args.control_horizon or scenario.control_horizon], SizeLimits())
             runs = simulated_runs(scenario, algorithms, args.epsilon, args.seed or 0,
                                   args.threshold, args.control_horizon)
         except PlanningError as error:
