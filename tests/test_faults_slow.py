@@ -197,3 +197,21 @@ def test_a_lost_dask_scheduler_stops_the_sweep_resumably_and_a_lost_worker_costs
         for p in (scheduler, worker):
             kill(-p.pid, signal.SIGKILL)
             p.wait()
+
+
+@pytest.mark.parametrize("delay", [0.5, 1.0, 2.0, 4.0])
+def test_ctrl_c_while_the_command_still_imports_is_one_line(tmp_path, delay):
+    """Item 13: Ctrl-C while Drake and the command's modules import gave a traceback."""
+    command = [os.path.join(os.path.dirname(sys.executable), "tlqr-drake"), "sweep", *GRID,
+               "--workers", "2", "--out", str(tmp_path / "out")]
+    process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: process.poll() is not None, delay)
+        os.killpg(process.pid, signal.SIGINT)
+        status, err = _finish(process, timeout=120)
+    finally:
+        kill(-process.pid, signal.SIGKILL) if process.poll() is None else None
+    lines = [line for line in err.splitlines() if " runs on process pool" not in line]
+    assert status == 130, err
+    assert len(lines) == 1 and "interrupted" in lines[0], err

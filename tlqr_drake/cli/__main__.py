@@ -2,7 +2,7 @@
 
 import sys
 
-from tlqr_drake.cli.main import main
+from tlqr_drake.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

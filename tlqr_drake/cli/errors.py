@@ -14,8 +14,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-from tlqr_drake.montecarlo.store import StoreError
-
 #: A file could not be read or written while the command ran.
 EXIT_IO = 1
 #: The input was refused before anything ran or was written (argparse's too).
@@ -48,7 +46,10 @@ def run_command(args: argparse.Namespace) -> int:
     except CommandError as error:
         print(error.line(), file=sys.stderr)
         return error.status
-    except StoreError as error:     # a damaged or edited store met while reading it
+    except ValueError as error:
+        if not _is_store_error(error):
+            raise
+        # a damaged or edited store met while reading it
         print(f"tlqr-drake {command}: error: {' '.join(str(error).split())}", file=sys.stderr)
         return EXIT_INPUT
     except OSError as error:
@@ -63,6 +64,12 @@ def run_command(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"tlqr-drake {command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def _is_store_error(error: BaseException) -> bool:
+    """A StoreError, checked without importing the store (and numpy) at start-up."""
+    store = sys.modules.get("tlqr_drake.montecarlo.store")
+    return store is not None and isinstance(error, store.StoreError)
 
 
 def check_writable_folder(folder: Path) -> str:

@@ -13,7 +13,7 @@ import argparse
 import importlib
 import sys
 
-from tlqr_drake.cli.errors import run_command
+from tlqr_drake.cli.errors import EXIT_INTERRUPTED, run_command
 from tlqr_drake.cli.options import Parser
 
 #: command -> (module that configures and runs it, one-line summary)
@@ -56,8 +56,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     named = next((word for word in argv if not word.startswith("-")), "")
-    args = build_parser(named if named in COMMANDS else "").parse_args(argv)
-    return run_command(args)
+    try:
+        parser = build_parser(named if named in COMMANDS else "")
+    except KeyboardInterrupt:   # Ctrl-C while the command's modules (Drake) import
+        print(f"tlqr-drake {named or 'tlqr-drake'}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return run_command(parser.parse_args(argv))
 
 
 if __name__ == "__main__":
