@@ -18,7 +18,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tlqr-drake: interrupted", file=sys.stderr)
         return _INTERRUPTED
+    # Importing the submodule tlqr_drake.cli.main bound the package's name
+    # ``main`` to it; ``from tlqr_drake.cli import main`` must stay this function.
+    globals()["main"] = _ENTRY
     return run(argv)
 
+
+_ENTRY = main
 
 __all__ = ["main"]

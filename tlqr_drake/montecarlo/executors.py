@@ -80,7 +80,11 @@ def future_error(future: concurrent.futures.Future) -> BaseException | None:
 
 
 def _worker_initializer() -> None:
-    """Run in every local worker: exit with the parent, keep stdout quiet.
+    """Run in every local worker: ignore Ctrl-C, exit with the parent, keep stdout quiet.
+
+    Ctrl-C reaches every process of the terminal's group; a worker importing
+    Drake would print a KeyboardInterrupt traceback. Workers ignore it; the
+    parent stops the sweep (one line, status 130) and shuts the pool down.
 
     A worker whose parent was SIGKILLed would otherwise live on (ppid 1,
     ~125 MB each, and the resource tracker with it). The parent's sentinel
@@ -88,6 +92,7 @@ def _worker_initializer() -> None:
     Solvers write progress to file descriptor 1 from C and Fortran; workers
     send it to /dev/null so that it never reaches the sweep's terminal.
     """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = multiprocessing.parent_process()
     if parent is not None and parent.sentinel is not None:
         sentinel = parent.sentinel
@@ -111,10 +116,9 @@ def _worker_initializer() -> None:
 def _children_ignore_interrupts() -> Iterator[None]:
     """Processes started inside ignore SIGINT (an ignored signal survives fork and exec).
 
-    The pool starts its workers on submit. Ctrl-C reaches every process of the
-    terminal's group; a worker still importing Drake would print a
-    KeyboardInterrupt traceback. Workers ignore it; the parent stops the sweep
-    (one line, status 130) and shuts the pool down.
+    Workers so started ignore Ctrl-C from their first instruction (before the
+    initializer, while they import); the fork server, started so, gives its
+    forked workers the same. The parent ignores it only while it starts them.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -197,7 +201,8 @@ class RestartingProcessPool(concurrent.futures.Executor):
         os.environ[warm_start.ENVIRONMENT] = str(self._plan)
         os.environ.setdefault("OMP_NUM_THREADS", "1")
         try:
-            multiprocessing.forkserver.ensure_running()
+            with _children_ignore_interrupts():   # the server and the workers it forks
+                multiprocessing.forkserver.ensure_running()
         finally:
             for key, value in saved.items():
                 if value is None:
@@ -206,7 +211,8 @@ class RestartingProcessPool(concurrent.futures.Executor):
                     os.environ[key] = value
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
-        with self._lock, _children_ignore_interrupts():
+        spawns = self._context.get_start_method() != "forkserver"  # its server ignores it
+        with self._lock, (_children_ignore_interrupts() if spawns else contextlib.nullcontext()):
             future = self._pool.submit(fn, *args, **kwargs)
             self._generation_of[future] = self._generation
         return future
