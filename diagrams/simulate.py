@@ -56,6 +56,11 @@ class SimulationResult:
     #: messages a step the trigger needs (agents' reports at team scope; 0
     #: when the algorithm never tests it)
     trigger_reports_per_step: int = 0
+    #: the scenario's state box (the defaults: unbounded)
+    #: which solver found the nominal (the initial one, or a rung of the ladder)
+    nominal_solver: str = ""
+    state_lower: np.ndarray = field(repr=False, default=None)
+    state_upper: np.ndarray = field(repr=False, default=None)
 
     @property
     def J(self) -> float:
@@ -127,10 +132,14 @@ class SimulationResult:
             "planning_time_s": float(self.planning_time_per_step.sum()),
             "planning_time_per_step": self.planning_time_per_step.tolist(),
             "initial_plan_time_s": self.initial_plan_time_s,
+            "nominal_solver": self.nominal_solver,
             "wall_time_s": self.wall_time_s,
             "final_goal_error": metrics.final_goal_error(
                 self.states, self.goals, self.position_indices),
             "solver_failures": len(self.solver_failures),
+            "rejected_replans": sum(1 for e in self.plan_events if e.rejected),
+            "replan_fallbacks": sum(1 for e in self.plan_events if e.fallback),
+            **self._state_bound_metrics(),
         }
         if self.num_agents > 1:
             out["min_interagent_distance"] = metrics.min_interagent_distance(
@@ -140,6 +149,15 @@ class SimulationResult:
             out["communication_rounds"] = self.communication_rounds
             out["messages"] = self.messages
         return out
+
+
+    def _state_bound_metrics(self) -> dict:
+        n = self.states.shape[-1]
+        lower = np.full(n, -np.inf) if self.state_lower is None else self.state_lower
+        upper = np.full(n, np.inf) if self.state_upper is None else self.state_upper
+        return {"state_bound_violations": metrics.state_bound_violations(
+                    self.states, lower, upper),
+                "state_bound_excess": metrics.state_bound_excess(self.states, lower, upper)}
 
 
 def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
@@ -192,6 +210,8 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float | None = None,
         interagent_radius=scenario.interagent_radius,
         trigger=scenario.trigger.rule, trigger_scope=scenario.trigger.scope,
         trigger_threshold=float(scenario.trigger.threshold),
+        nominal_solver=loop.nominal.solver,
+        state_lower=scenario.state_lower, state_upper=scenario.state_upper,
         trigger_reports_per_step=(loop.trigger.trigger.reports_per_step()
                                   if loop.algorithm.replan == "threshold" else 0))
 

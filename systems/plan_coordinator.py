@@ -8,17 +8,25 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError
+from tlqr_drake.core.planner import NominalPlanner, Plan
+from tlqr_drake.core.replan_guard import guarded_replan
 
 
 @dataclass(frozen=True)
 class PlanEvent:
-    """One replanning attempt: the step, its wall time and its outcome."""
+    """One replanning attempt: the step, its wall time and its outcome.
+
+    ``success``: a new plan was adopted; ``rejected``: why the replan solve's
+    plan was not (then ``fallback``: a fallback solve was made); ``message``:
+    why nothing was adopted.
+    """
 
     step: int
     wall_time_s: float
     success: bool
     message: str = ""
+    rejected: str = ""
+    fallback: bool = False
 
 
 @dataclass(frozen=True)
@@ -35,8 +43,10 @@ class PlanCoordinator(LeafSystem):
     At step k (time k dt) the Simulator runs this update before the robots'
     discrete updates, so a plan made here from x_k, with u_{k-1} as the rate
     limit's reference, is the one the controllers apply at step k: the
-    paper's "replan from x_{t+1}" after step t = k - 1. A failed solve keeps
-    the previous plan and is recorded; the run goes on. Each successful or
+    paper's "replan from x_{t+1}" after step t = k - 1. A new plan is adopted
+    only if it passes ``core.replan_guard``'s checks (else a fallback solve,
+    else the previous plan is kept); every attempt is recorded and the run
+    goes on. Each successful or
     failed replan is one communication round of the team.
 
     Args:
@@ -125,14 +135,10 @@ class PlanCoordinator(LeafSystem):
         x = np.array([port.Eval(context) for port in self._state_ports])
         u_prev = np.array([port.Eval(context) for port in self._previous_ports])
         horizon = min(self._horizon_cap, self._horizon - step)
-        try:
-            plan = self._planner.replan(current.plan, step, x, u_prev, horizon,
-                                        self._feedback,
-                                        float(self._cost_port.Eval(context)[0]))
-            event = PlanEvent(step, plan.solve_time_s, True)
-        except PlanningError as error:
-            plan = current.plan
-            event = PlanEvent(step, error.wall_time_s, False, str(error))
+        outcome = guarded_replan(self._planner, current.plan, step, x, u_prev, horizon,
+                                 self._feedback, float(self._cost_port.Eval(context)[0]))
+        event = PlanEvent(step, outcome.wall_time_s, outcome.adopted, outcome.message,
+                          outcome.rejected, outcome.fallback)
         state.get_mutable_abstract_state(self._state_index).set_value(
-            CoordinatorState(plan, current.events + (event,)))
+            CoordinatorState(outcome.plan, current.events + (event,)))
         return EventStatus.Succeeded()

@@ -73,7 +73,8 @@ def _cost(scenario, X, U=None):
         e = X[j] - scenario.goals[j]
         total += e @ W @ e
         if U is not None:
-            total += U[j] @ scenario.control_weight @ U[j]
+            d = U[j] - scenario.u_ref
+            total += d @ scenario.control_weight @ d
         for ob in scenario.obstacles:
             d = X[j, idx] - ob.center
             total += scenario.obstacle_scale * np.exp(-(d @ ob.matrix @ d - 1))
@@ -222,6 +223,43 @@ class OracleTrigger:
         raise AssertionError(f"the oracle has no rule {self.rule!r}")
 
 
+def _guarded_replan(planner, scenario, plan: Plan, t: int, x, previous, H: int, J: float):
+    """The replan rule: the new plan if finite and not costlier than continuing the plan
+    in force (its tracking law, noise-free, by explicit loops), else the fallback
+    solve's from that continuation, else None (keep the plan in force)."""
+    xs = np.empty((H + 1,) + x.shape)
+    us = np.empty((H,) + previous.shape)
+    xs[0], last = x, previous
+    for k in range(H):
+        i = min(t - plan.start_step + k, plan.horizon - 1)
+        for j in range(len(x)):
+            raw = plan.controls[i, j] - plan.gains[i, j] @ (xs[k, j] - plan.states[i, j])
+            us[k, j] = _clip(raw, last[j], scenario)
+            xs[k + 1, j] = scenario.model.step(xs[k, j], us[k, j], scenario.parameters,
+                                               scenario.dt)
+        last = us[k]
+    bar = _plan_cost(planner, scenario, t, xs, us)
+    for solve in (lambda: planner.replan(plan, t, x, previous, H, False, J),
+                  lambda: planner.plan(x, previous, t, H, xs, us, "fallback", False, J)):
+        try:
+            new = solve()
+        except PlanningError:
+            continue
+        cost = _plan_cost(planner, scenario, t, new.states, new.controls)
+        if np.isfinite(cost) and cost <= bar + 1e-6 * max(1.0, abs(bar)):
+            return new
+    return None
+
+
+def _plan_cost(planner, scenario, t: int, states, controls) -> float:
+    """The cost a plan from t minimizes: c over its steps and c_T, by this file's loops
+    (the planner's own objective where the plan ends in a cost-to-go terminal)."""
+    if planner.terminal_step(t, len(controls)) is not None:
+        return planner.objective(t, states, controls)
+    return (sum(_cost(scenario, states[k], controls[k]) for k in range(len(controls)))
+            + _cost(scenario, states[-1]))
+
+
 def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
                     planner: NominalPlanner | None = None) -> OracleRun:
     """Algorithm 1 with the registry entry's knobs, fed a given noise sequence.
@@ -254,13 +292,12 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     trigger = OracleTrigger(scenario, epsilon, nominal)
     for t in range(T):
         if algorithm.replan == "every_step" or replan_now:
-            try:
-                new = planner.replan(plan, t, x[t], previous, min(cap, T - t), False, J)
+            new = _guarded_replan(planner, scenario, plan, t, x[t], previous,
+                                  min(cap, T - t), J)
+            if new is not None:
                 plan = dataclasses.replace(
                     new, gains=_gains(scenario, algorithm, new, previous))
                 replans.append(t)
-            except PlanningError:
-                pass
         k = min(t - plan.start_step, plan.horizon - 1)
         for j in range(M):
             raw = plan.controls[k, j] - plan.gains[k, j] @ (x[t, j] - plan.states[k, j])

@@ -86,7 +86,8 @@ def test_two_percent_threshold_fires_exactly_where_the_deviation_exceeds_it(car)
 
 
 def test_failing_replans_keep_the_previous_plan_and_are_recorded(car):
-    limited = car.replace(solvers={"replan": SolverSpec("snopt", {"Major iterations limit": 1})})
+    one_iteration = SolverSpec("snopt", {"Major iterations limit": 1})
+    limited = car.replace(solvers={"replan": one_iteration, "fallback": one_iteration})
     result = simulate(limited, "tlqr2", 0.4, seed=3)
     # One SNOPT iteration cannot close the dynamics gaps: every attempt fails,
     # from the step where the 2% trigger first fires to the end.
@@ -95,6 +96,9 @@ def test_failing_replans_keep_the_previous_plan_and_are_recorded(car):
     assert all("kIterationLimit" in e.message and "dynamics[t=0,agent=0]" in e.message
                for e in result.solver_failures)
     assert result.replan_steps == []
+    metrics = result.metrics()
+    assert metrics["rejected_replans"] == metrics["replan_fallbacks"] == len(
+        result.solver_failures)
     # The nominal was kept throughout, so the run is T-LQR's, and it completed.
     np.testing.assert_array_equal(result.states,
                                   simulate(limited, "tlqr", 0.4, seed=3).states)

@@ -81,12 +81,16 @@ def test_programs_are_built_once_per_horizon_and_reused(car):
 
 def test_an_iteration_limit_of_one_raises_planning_error_with_names(car):
     planner = NominalPlanner(_with_initial_solver(car, SolverSpec("ipopt", {"max_iter": 1})))
+    H, (M, n), m = car.horizon, car.starts.shape, car.model.num_inputs
     with pytest.raises(PlanningError) as failure:
-        planner.nominal()
+        planner.solve(car.starts, np.zeros((M, m)), H, np.repeat(car.starts[None], H + 1, 0),
+                      np.zeros((H, M, m)), "initial")
     assert "IterationLimit" in failure.value.status
     assert "ipopt failed on a 35-step plan" in str(failure.value)
     # The guess (standing still, zero controls) is feasible, only not optimal.
     assert failure.value.violated == []
+    # The nominal goes on down the solver ladder.
+    assert planner.nominal().solver == "ladder: sqp from a rollout guess"
 
 
 def test_constraints_and_costs_are_named(car):

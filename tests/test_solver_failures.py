@@ -1,7 +1,7 @@
 """Failed re-solves are counted, not hidden (item 12 of the reliability issue).
 
-SNOPT limited to one major iteration cannot finish MPC's re-solves: each
-attempt fails and the previous plan is kept. Before, ``replans`` counted
+SNOPT limited to one major iteration cannot finish MPC's re-solves (nor
+their fallback solves): each attempt fails and the previous plan is kept. Before, ``replans`` counted
 only the successful attempts, so the starved MPC looked 35 times cheaper.
 """
 
@@ -15,7 +15,9 @@ from tlqr_drake.montecarlo.executors import InlineExecutor
 from tlqr_drake.montecarlo.store import ResultsStore
 from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
 
-STARVED = "solvers:\n  replan:\n    solver: snopt\n    options: {Major iterations limit: 1}\n"
+STARVED = ("solvers:\n"
+           "  replan:\n    solver: snopt\n    options: {Major iterations limit: 1}\n"
+           "  fallback:\n    solver: snopt\n    options: {Major iterations limit: 1}\n")
 
 
 @pytest.fixture(scope="module")

@@ -81,7 +81,8 @@ def test_rti_stays_close_to_snopt_mpc_under_noise(car):
 
 
 def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
-    scenario = solved_by(car, replan=SolverSpec("rti", {"max_iter": 1}))
+    starved = SolverSpec("rti", {"max_iter": 1})
+    scenario = solved_by(car, replan=starved).replace(solvers={"fallback": starved})
     planner = NominalPlanner(scenario)
     nominal = planner.nominal(feedback=False)
     x = nominal.states[5] + np.array([[0.0, 0.2, 0.0, 0.0]])
@@ -92,7 +93,7 @@ def test_a_failed_qp_raises_and_keeps_the_previous_plan_in_the_loop(car):
     assert failure.value.wall_time_s > 0
     result = simulate(scenario, "mpc", 0.0, seed=0)
     assert len(result.solver_failures) == car.horizon and not result.replan_steps
-    # Every replan failed, so the nominal was applied open loop throughout.
+    # Every replan (and its fallback) failed, so the nominal was applied open loop.
     np.testing.assert_allclose(result.controls, result.nominal_controls, rtol=0, atol=1e-12)
 
 

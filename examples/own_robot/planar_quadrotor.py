@@ -46,4 +46,6 @@ PLANAR_QUADROTOR = RobotModel(
     step=planar_quadrotor_step,
     position_indices=(0, 1),        # the plane the figures draw: x and z
     positive_parameters=("mass", "inertia", "arm"),
+    state_units=("m", "m", "rad", "m/s", "m/s", "rad/s"),
+    input_units=("N", "N"),
 )

@@ -12,9 +12,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from tlqr_drake.cli.sweep import add_solver_arguments
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.planner import PlanningError
-from tlqr_drake.core.scenario import Scenario, load_scenario
+from tlqr_drake.core.scenario import Scenario, load_scenario, with_solvers
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
 from tlqr_drake.montecarlo.store import StoreError, check_store
 from tlqr_drake.montecarlo.sweep import RESULTS_FILE
@@ -127,9 +128,10 @@ def animate_command(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise _fail(str(error)) from None
     if args.dir is not None:
-        if args.scenario is not None or args.seed is not None:
+        if (args.scenario is not None or args.seed is not None
+                or args.initial_solver is not None or args.replan_solver is not None):
             raise _fail("with a results folder give --run K (its noise), not --scenario "
-                        "or --seed: the store names both")
+                        "or --seed (nor solvers): the store names them")
         store_path = args.dir / RESULTS_FILE
         try:
             check_store(store_path)
@@ -145,7 +147,8 @@ def animate_command(args: argparse.Namespace) -> int:
         if args.run is not None:
             raise _fail("--run K selects a stored run: give the results folder (or --seed)")
         try:
-            scenario = load_scenario(args.scenario or "car")
+            scenario = with_solvers(load_scenario(args.scenario or "car"),
+                                    args.initial_solver, args.replan_solver)
             runs = simulated_runs(scenario, algorithms, args.epsilon, args.seed or 0,
                                   args.threshold, args.control_horizon)
         except PlanningError as error:
@@ -191,6 +194,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="J_thresh (the scenario's, or the sweep's default)")
     parser.add_argument("--control-horizon", type=_positive_int, default=None,
                         help="H_c of MPC-SH (the scenario's, or the sweep's default)")
+    add_solver_arguments(parser)
     parser.add_argument("--out", type=Path, default=None, help="the HTML page to write")
     parser.add_argument("--gif", type=Path, default=None, help="a GIF to write (matplotlib)")
     parser.set_defaults(func=animate_command)

@@ -24,6 +24,8 @@ EXIT_INPUT = 2
 EXIT_EXECUTOR_LOST = 3
 #: Another sweep holds the results folder.
 EXIT_BUSY = 4
+#: The sweep finished but some of its runs are stored failed or diverged.
+EXIT_RUNS_WENT_WRONG = 5
 #: Ctrl-C; finished runs are stored.
 EXIT_INTERRUPTED = 130
 

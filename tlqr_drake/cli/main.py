@@ -89,8 +89,13 @@ def _simulate(args: argparse.Namespace) -> int:
             ("replans", f"{metrics['replans']} at steps {metrics['replan_steps']}"),
             ("planning time", f"{metrics['planning_time_s'] * 1e3:.1f} ms in the loop, "
                               f"{metrics['initial_plan_time_s'] * 1e3:.1f} ms before it"),
-            ("final goal error", f"{metrics['final_goal_error']:.3f} m"),
-            ("solver failures", str(metrics["solver_failures"]))]
+            ("final goal error", f"{metrics['final_goal_error']:.3f} "
+                                 f"{scenario.model.position_unit}".rstrip()),
+            ("nominal solver", metrics["nominal_solver"]),
+            ("rejected replans", f"{metrics['rejected_replans']} "
+                                 f"({metrics['replan_fallbacks']} fallback solves)"),
+            ("solver failures", str(metrics["solver_failures"])),
+            ("bound violations", str(metrics["state_bound_violations"]))]
     rows.insert(3, ("trigger", f"{metrics['trigger']}, threshold "
                                f"{metrics['trigger_threshold']:g}, {metrics['trigger_scope']} "
                                f"scope"))

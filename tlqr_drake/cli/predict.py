@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
+from tlqr_drake.cli.sweep import add_solver_arguments
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, predict
-from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.core.scenario import load_scenario, with_solvers
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.montecarlo.grid import parse_float_list
@@ -36,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--runs", type=_runs, default=20,
                         help="Monte Carlo runs drawn per epsilon with --plot (default 20)")
     parser.add_argument("--seed", type=_runs, default=0, help="seed of the first run")
+    add_solver_arguments(parser)
     parser.set_defaults(func=predict_command)
 
 
@@ -58,7 +60,8 @@ def _runs(text: str) -> int:
 
 def predict_command(args: argparse.Namespace) -> int:
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = with_solvers(load_scenario(args.scenario), args.initial_solver,
+                                args.replan_solver)
         predictions = predict(scenario, args.algorithm, args.epsilons, nominal_plan(scenario))
     except PlanningError as error:
         print(f"tlqr-drake predict: the nominal plan failed: {error}", file=sys.stderr)

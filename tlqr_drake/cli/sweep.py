@@ -17,11 +17,12 @@ from pathlib import Path
 
 from tlqr_drake.analysis import export
 from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
+from tlqr_drake.analysis.went_wrong import went_wrong_summary
 from tlqr_drake.analysis.report import (
     solver_failure_warning, write_report, write_results_page, write_summary)
 from tlqr_drake.cli.errors import (
-    EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
-    check_writable_folder, run_command)
+    EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_RUNS_WENT_WRONG,
+    CommandError, check_writable_folder, run_command)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS, get_algorithm
 from tlqr_drake.core.scenario import SOLVERS, load_scenario, with_solvers
 from tlqr_drake.core.size_limits import SizeLimits
@@ -345,9 +346,11 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         warning = solver_failure_warning(store.runs(scenario.hash))
     if warning:
         print("warning: " + warning.split("** ", 1)[1], file=sys.stderr)
-    if outcome.statuses.get("failed", 0):
-        print(f"warning: {outcome.statuses['failed']} run(s) failed; their errors are in "
-              f"the store (`tlqr-drake export`), --retry-failed reruns them", file=sys.stderr)
+    with ResultsStore(store_path, readonly=True) as store:
+        went_wrong = went_wrong_summary(store.runs(scenario.hash))
+    if went_wrong:
+        print(f"warning: {went_wrong}; exit status {EXIT_RUNS_WENT_WRONG}", file=sys.stderr)
+        return EXIT_RUNS_WENT_WRONG
     return 0
 
 

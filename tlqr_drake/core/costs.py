@@ -49,10 +49,11 @@ def has_penalties(scenario: Scenario) -> bool:
 
 
 def stage_cost(X: np.ndarray, U: np.ndarray, scenario: Scenario):
-    """c(x_t, u_t) = sum_j (x_j - g_j)' W^x (x_j - g_j) + u_j' W^u u_j + penalties."""
-    E = X - scenario.goals
+    """c(x_t, u_t) = sum_j (x_j - g_j)' W^x (x_j - g_j) + (u_j - u_ref)' W^u (u_j - u_ref)
+    + penalties."""
+    E, D = X - scenario.goals, U - scenario.u_ref
     quadratic = np.einsum("ji,ik,jk->", E, scenario.state_weight, E) + np.einsum(
-        "ji,ik,jk->", U, scenario.control_weight, U)
+        "ji,ik,jk->", D, scenario.control_weight, D)
     return quadratic + penalties(X, scenario)
 
 
@@ -85,9 +86,9 @@ def agent_stage_costs(X: np.ndarray, U: np.ndarray, scenario: Scenario) -> np.nd
     Returns:
         (M,) floats.
     """
-    E = X - scenario.goals
+    E, D = X - scenario.goals, U - scenario.u_ref
     shares = (np.einsum("ji,ik,jk->j", E, scenario.state_weight, E)
-              + np.einsum("ji,ik,jk->j", U, scenario.control_weight, U))
+              + np.einsum("ji,ik,jk->j", D, scenario.control_weight, D))
     positions = X[:, list(scenario.model.position_indices)]
     if scenario.obstacles and scenario.obstacle_scale > 0:
         shares = shares + np.array([obstacle_penalty(p, scenario) for p in positions])

@@ -38,3 +38,33 @@ def close_steps(states: np.ndarray, position_indices: tuple[int, ...], radius: f
     """Number of steps at which some pair of agents is closer than ``radius``."""
     d = pairwise_distances(states, position_indices)
     return int(np.any(d < radius, axis=1).sum()) if d.size else 0
+
+
+def state_bound_violations(states: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> int:
+    """Number of (step, agent) pairs whose state lies outside the box [lower, upper].
+
+    Args:
+        states: (T + 1, M, n). lower, upper: (n,), +-inf where unbounded.
+    """
+    outside = np.any((states < lower) | (states > upper), axis=-1)
+    return int(outside.sum())
+
+
+def state_bound_excess(states: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """How far the run left the state box: the largest excess over all steps,
+    agents and states, as a fraction of that state's box width (0 inside it).
+
+    A state bounded on one side only is measured against max(1, |its bound|);
+    a non-finite state is an infinite excess.
+    """
+    finite_lower, finite_upper = np.isfinite(lower), np.isfinite(upper)
+    width = upper - lower
+    one_sided = np.maximum(1.0, np.abs(np.where(finite_lower, lower, np.where(
+        finite_upper, upper, 1.0))))
+    scale = np.where(np.isfinite(width), width, one_sided)
+    with np.errstate(invalid="ignore"):
+        below = np.where(finite_lower, lower - states, 0.0)
+        above = np.where(finite_upper, states - upper, 0.0)
+    excess = np.maximum(np.maximum(below, above), 0.0) / scale
+    excess = np.where(np.isfinite(states), excess, np.inf)
+    return float(excess.max()) if excess.size else 0.0

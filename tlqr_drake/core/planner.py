@@ -10,6 +10,7 @@ them, never rebuilding one per step.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from tlqr_drake.core import costs
 from tlqr_drake.core.cost_to_go import CostToGo
 from tlqr_drake.core.gains import design_gains
 from tlqr_drake.core.limits import constrain_sequence
-from tlqr_drake.core.scenario import Scenario, SolverSpec
+from tlqr_drake.core.scenario import SOLVER_ROLES, Scenario, SolverSpec
 from tlqr_drake.core.sqp import QpProgram, SqpFailure, SqpSolver, sqp_settings
 
 
@@ -118,6 +119,7 @@ class _Program:
         self.x = prog.NewContinuousVariables((H + 1) * M * n, "x").reshape(H + 1, M, n)
         self.u = prog.NewContinuousVariables(H * M * m, "u").reshape(H, M, m)
         self.prog = prog
+        self._cost_terms = None
 
         self.initial_state = prog.AddBoundingBoxConstraint(
             np.zeros(M * n), np.zeros(M * n), self.x[0].ravel())
@@ -141,6 +143,11 @@ class _Program:
         upper = np.tile(scenario.control_upper, H * M)
         prog.AddBoundingBoxConstraint(lower, upper, self.u.ravel()).evaluator(
         ).set_description("control_bounds")
+        if np.isfinite(scenario.state_lower).any() or np.isfinite(scenario.state_upper).any():
+            # Every planned state but x_0, which is measured (and may lie outside).
+            prog.AddBoundingBoxConstraint(
+                np.tile(scenario.state_lower, H * M), np.tile(scenario.state_upper, H * M),
+                self.x[1:].ravel()).evaluator().set_description("state_bounds")
         self.first_rate_limit = None
         if scenario.rate_limit is not None:
             du = np.tile(scenario.rate_limit, M)
@@ -178,13 +185,26 @@ class _Program:
                 np.zeros(M * m), 0.0, self.u[H - 1].ravel())
             self.terminal_previous_control.evaluator().set_description(
                 "terminal_cost_to_go_previous_control")
+        # (u - u_ref)' W^u (u - u_ref) at every step.
         Wu = np.kron(np.eye(H * M), scenario.control_weight)
-        prog.AddQuadraticCost(2 * Wu, np.zeros(H * M * m), 0.0, self.u.ravel(),
+        u_ref = np.tile(scenario.u_ref, H * M)
+        prog.AddQuadraticCost(2 * Wu, -2 * Wu @ u_ref, u_ref @ Wu @ u_ref, self.u.ravel(),
                               is_convex=True).evaluator().set_description("control_effort")
         if costs.has_penalties(scenario):
             for t in range(H + 1 if self.terminal is None else H):
                 prog.AddCost(costs.penalties(self.x[t], scenario)).evaluator(
                 ).set_description(f"penalties[t={t}]")
+
+
+    def costs(self) -> list[tuple[Any, np.ndarray]]:
+        """(evaluator, indices into [x, u]) of every cost term (the decision
+        variables are x then u, in order)."""
+        if self._cost_terms is None:
+            prog = self.prog
+            self._cost_terms = [
+                (b.evaluator(), np.array(prog.FindDecisionVariableIndices(b.variables())))
+                for b in prog.GetAllCosts()]
+        return self._cost_terms
 
 
 class NominalPlanner:
@@ -203,7 +223,7 @@ class NominalPlanner:
         self._programs: dict[tuple[int, bool], _Program] = {}
         self._qp_programs: dict[tuple[int, bool], QpProgram] = {}
         self._solvers = {role: _make_solver(getattr(scenario.solvers, role))
-                         for role in ("initial", "replan")}
+                         for role in SOLVER_ROLES}
 
     def program(self, horizon: int, cost_to_go_terminal: bool = False) -> _Program:
         """The (cached) program of this horizon length and kind of terminal."""
@@ -237,13 +257,7 @@ class NominalPlanner:
         Raises:
             PlanningError: the solver did not report success.
         """
-        program = self.program(horizon, terminal_step is not None)
-        if terminal_step is not None:
-            program.terminal.evaluator().UpdateCoefficients(
-                *self.terminal.quadratic(terminal_step))
-            if self.terminal.previous_control_gradient is not None:
-                program.terminal_previous_control.evaluator().UpdateCoefficients(
-                    self.terminal.previous_control_gradient[terminal_step], 0.0)
+        program = self._program_ending_at(horizon, terminal_step)
         program.initial_state.evaluator().set_bounds(x0.ravel(), x0.ravel())
         if program.first_rate_limit is not None:
             du = np.tile(self.scenario.rate_limit, self.scenario.num_agents)
@@ -251,6 +265,26 @@ class NominalPlanner:
                 u_prev.ravel() - du, u_prev.ravel() + du)
         return self._solvers[role].solve(self, program, horizon, x0, u_prev, guess_states,
                                          guess_controls)
+
+    def _program_ending_at(self, horizon: int, terminal_step: int | None) -> _Program:
+        """This horizon's program, its cost-to-go terminal (if any) set for ``terminal_step``."""
+        program = self.program(horizon, terminal_step is not None)
+        if terminal_step is not None:
+            program.terminal.evaluator().UpdateCoefficients(
+                *self.terminal.quadratic(terminal_step))
+            if self.terminal.previous_control_gradient is not None:
+                program.terminal_previous_control.evaluator().UpdateCoefficients(
+                    self.terminal.previous_control_gradient[terminal_step], 0.0)
+        return program
+
+    def objective(self, start_step: int, states: np.ndarray, controls: np.ndarray) -> float:
+        """The cost a plan from ``start_step`` minimizes, at the trajectory (states, controls):
+        what a new plan and the plan in force are compared by."""
+        horizon = len(controls)
+        program = self._program_ending_at(horizon, self.terminal_step(start_step, horizon))
+        z = np.concatenate([states.ravel(), controls.ravel()])
+        # One Eval per cost (EvalBindings' list conversion is not thread-safe).
+        return float(sum(evaluator.Eval(z[where])[0] for evaluator, where in program.costs()))
 
     def plan(self, x0: np.ndarray, u_prev: np.ndarray, start_step: int, horizon: int,
              guess_states: np.ndarray, guess_controls: np.ndarray, role: str,
@@ -268,7 +302,11 @@ class NominalPlanner:
                                        role, terminal_step)
         controls = constrain_sequence(controls, u_prev, s.control_lower, s.control_upper,
                                       s.rate_limit)
-        states = rollout(s, x0, controls)
+        with np.errstate(over="ignore", invalid="ignore"):
+            states = rollout(s, x0, controls)
+        if not (np.isfinite(controls).all() and np.isfinite(states).all()):
+            raise PlanningError(f"{name} returned a plan whose rollout is not finite "
+                                "(the step function overflowed)", "NonFinitePlan", [])
         gains = design_gains(feedback, s, states, controls, u_prev)
         return Plan(start_step=start_step, states=states, controls=controls, gains=gains,
                     stage_costs=costs.trajectory_stage_costs(states, controls, self.scenario),
@@ -276,16 +314,47 @@ class NominalPlanner:
                     solve_time_s=time.perf_counter() - start, solver=name)
 
     def nominal(self, feedback: str | None = "lqr", horizon: int | None = None) -> Plan:
-        """The first plan from the scenario's starts, with the ``initial`` solver.
+        """The first plan from the scenario's starts: the ``initial`` solver, then the ladder.
 
-        The initial guess holds every agent at its start with zero controls.
+        The initial solver's guess holds every agent at its start with zero
+        controls. When it fails, each rung of ``NOMINAL_LADDER`` is tried in
+        turn from a rollout guess (u_ref held, clipped to the bounds, rolled
+        out from the starts); the plan's ``solver`` names the rung that found
+        it. When every rung fails too, one PlanningError names what was tried
+        and what to change.
         """
         s = self.scenario
         H = s.horizon if horizon is None else horizon
         M, m = s.num_agents, s.model.num_inputs
+        u_prev = np.zeros((M, m))
         guess_states = np.repeat(s.starts[None], H + 1, axis=0)
-        return self.plan(s.starts, np.zeros((M, m)), 0, H, guess_states,
-                         np.zeros((H, M, m)), "initial", feedback)
+        try:
+            return self.plan(s.starts, u_prev, 0, H, guess_states, np.zeros((H, M, m)),
+                             "initial", feedback)
+        except PlanningError as error:
+            tried = [f"{s.solvers.initial.solver} ({error.status})"]
+        held = constrain_sequence(np.broadcast_to(s.u_ref, (H, M, m)).copy(), u_prev,
+                                  s.control_lower, s.control_upper, s.rate_limit)
+        with np.errstate(over="ignore", invalid="ignore"):
+            rolled = rollout(s, s.starts, held)
+        if np.isfinite(rolled).all():
+            guess_states = rolled
+        for rung in NOMINAL_LADDER:
+            role = f"ladder: {rung.name}"
+            if role not in self._solvers:
+                self._solvers[role] = _make_solver(rung.solver)
+            try:
+                plan = self.plan(s.starts, u_prev, 0, H, guess_states, held, role, feedback)
+            except PlanningError as error:
+                tried.append(f"{rung.name} ({error.status})")
+                continue
+            return dataclasses.replace(plan, solver=role)
+        raise PlanningError(
+            f"nominal: no solver found a {H}-step plan; tried {', '.join(tried)}. Check "
+            "that the goal is reachable within the horizon, bounds and rate limits (a "
+            "longer horizon, wider bounds), raise cost.control_weight, or give "
+            "solvers.initial a solver and options that converge (`tlqr-drake simulate "
+            "--initial-solver`)", "LadderExhausted", [])
 
     def replan(self, previous: Plan, step: int, x: np.ndarray, u_prev: np.ndarray,
                horizon: int, feedback: str | None, cost_at_start: float) -> Plan:
@@ -294,13 +363,19 @@ class NominalPlanner:
         The guess is the previous plan shifted to ``step`` (its last control
         held where it runs out), with x as its first state.
         """
-        offset = step - previous.start_step
-        index = np.minimum(np.arange(offset, offset + horizon), previous.horizon - 1)
-        guess_controls = previous.controls[index]
-        guess_states = np.concatenate(
-            [x[None], previous.states[np.minimum(index + 1, previous.horizon)]])
+        guess_states, guess_controls = shifted_guess(previous, step, x, horizon)
         return self.plan(x, u_prev, step, horizon, guess_states, guess_controls, "replan",
                          feedback, cost_at_start)
+
+
+def shifted_guess(previous: Plan, step: int, x: np.ndarray,
+                  horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """``previous`` shifted to ``step`` (its last control held where it runs out), x first:
+    (states (H + 1, M, n), controls (H, M, m))."""
+    offset = step - previous.start_step
+    index = np.minimum(np.arange(offset, offset + horizon), previous.horizon - 1)
+    return (np.concatenate([x[None], previous.states[np.minimum(index + 1, previous.horizon)]]),
+            previous.controls[index])
 
 
 class PlannerCache:
@@ -400,6 +475,26 @@ SOLVER_FAMILIES = {
     "sqp": lambda spec: _QpSolver(spec, None),
     "rti": lambda spec: _QpSolver(spec, 1),
 }
+
+
+@dataclass(frozen=True)
+class LadderRung:
+    """One solver the nominal tries after the configured one fails."""
+
+    name: str
+    solver: SolverSpec
+
+
+#: The nominal's solver ladder, in order (docs/scenario.md): an SQP iterated to
+#: convergence (it needs a finite rollout of its guess), SNOPT, then Ipopt with
+#: ten times its usual iteration limit (Drake's Ipopt default is 3000).
+NOMINAL_LADDER = (
+    LadderRung("sqp from a rollout guess", SolverSpec("sqp", {})),
+    LadderRung("snopt from a rollout guess", SolverSpec("snopt", {})),
+    LadderRung("ipopt with 30000 iterations",
+               SolverSpec("ipopt", {"max_iter": 30000, "spral_scaling": "none",
+                                    "spral_nemin": 8})),
+)
 
 
 def _make_solver(spec: SolverSpec):

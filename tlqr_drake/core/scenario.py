@@ -38,6 +38,8 @@ class ScenarioError(ValueError):
 
 @dataclass
 class AgentSpec:
+    """One agent: its x_0 and its goal, in the robot's state order."""
+
     start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     goal: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -120,7 +122,19 @@ class TriggerSpec:
 
 @dataclass
 class SolverSpec:
-    """One solver and its options, passed to Drake's SolverOptions as given."""
+    """One solver and its options, passed to Drake's SolverOptions as given.
+
+    Options belong to the solver they were written for: a section that names
+    another solver than the default's without ``options`` gets that solver's
+    own defaults (Ipopt's tuned SPRAL settings; none for the others).
+
+    Attributes:
+        solver: ``ipopt``, ``snopt`` (Drake's), ``sqp`` (QP iterations to
+            convergence, or ``max_iterations``) or ``rti`` (one QP).
+        options: solver options by name; ``sqp``/``rti`` read
+            ``max_iterations``, ``tolerance``, ``backtracks``, ``qp_solver``
+            (``clarabel`` or ``osqp``) and pass the rest to the QP solver.
+    """
 
     solver: str = "ipopt"
     options: dict[str, float | int | str] = field(default_factory=dict)
@@ -140,33 +154,64 @@ def _default_replan_solver() -> SolverSpec:
     return SolverSpec("sqp", {"max_iterations": 2})
 
 
+def _default_fallback_solver() -> SolverSpec:
+    # SNOPT on the multiple-shooting program: converged, and it needs no
+    # finite rollout of its guess (the shifted plan's states serve), so it
+    # also plans where the plan in force runs away (an SQP, which rolls its
+    # guess out, cannot start there). core/replan_guard.py.
+    return SolverSpec("snopt", {})
+
+
 @dataclass
 class SolverSettings:
-    """``initial`` solves the first nominal plan; ``replan`` every later plan."""
+    """``initial`` solves the first nominal plan; ``replan`` every later plan;
+    ``fallback`` re-solves a replan that failed or was rejected (core/replan_guard.py)."""
 
     initial: SolverSpec = field(default_factory=_default_initial_solver)
     replan: SolverSpec = field(default_factory=_default_replan_solver)
+    fallback: SolverSpec = field(default_factory=_default_fallback_solver)
 
 
 @dataclass
 class ScenarioSpec:
     """The file's top level."""
 
+    #: A registered robot name (``car``) or ``module:attribute`` of a RobotModel.
     robot: str = ""
     description: str = ""
-    #: NaN stands for "not given": a missing step is an error, not a default.
+    #: The time step [s]. NaN stands for "not given": a missing step is an
+    #: error, not a default.
     dt: float = math.nan
+    #: T, the number of steps of the run and of the nominal plan.
     horizon: int = 0
+    #: The robot's constants by name (exactly the model's parameter_names).
     parameters: dict[str, float] = field(default_factory=dict)
+    #: One start and goal state per agent.
     agents: list[AgentSpec] = field(default_factory=list)
+    #: Bounds on every control (and the noise scale u_max = max |bound|).
     control_lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
     control_upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: |u_t - u_{t-1}| per input (none given: no rate limit).
     rate_limit: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: Box on every planned state (x_1 .. x_H); .inf entries (or none given): unbounded.
+    state_lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    state_upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: The control the cost is measured from, W^u on (u - u_ref) (default: zero).
+    u_ref: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: A run with J/Jbar above this is stored ``diverged``, not ``ok``. 100: a
+    #: working controller's runs stay far below it (the car's and the trailers'
+    #: cells at eps = 1 average under 10 and 3), the issue's broken arm runs
+    #: were 109-659; .inf never calls a run diverged by its cost.
+    divergence_ratio: float = 100.0
+    #: A run whose state leaves the state box by more than this fraction of
+    #: the box's width (per state) is stored ``diverged``.
+    state_bound_margin: float = 0.5
     cost: CostSpec = field(default_factory=CostSpec)
     lqr: LqrSpec = field(default_factory=LqrSpec)
     obstacles: ObstacleSpec = field(default_factory=ObstacleSpec)
     interagent: InteragentSpec = field(default_factory=InteragentSpec)
     trigger: TriggerSpec = field(default_factory=TriggerSpec)
+    #: H_c, the plan horizon of the short-horizon algorithms (MPC-SH).
     control_horizon: int = 7
     solvers: SolverSettings = field(default_factory=SolverSettings)
 
@@ -216,6 +261,11 @@ class Scenario:
     control_lower: np.ndarray = field(init=False)
     control_upper: np.ndarray = field(init=False)
     rate_limit: np.ndarray | None = field(init=False)
+    state_lower: np.ndarray = field(init=False)
+    state_upper: np.ndarray = field(init=False)
+    u_ref: np.ndarray = field(init=False)
+    divergence_ratio: float = field(init=False)
+    state_bound_margin: float = field(init=False)
     state_weight: np.ndarray = field(init=False)
     control_weight: np.ndarray = field(init=False)
     terminal_weight: np.ndarray = field(init=False)
@@ -242,6 +292,7 @@ class Scenario:
         except (RuntimeError, ValueError, TypeError) as error:
             raise ScenarioError(
                 f"scenario {self.name}: {' '.join(str(error).split())}") from None
+        _own_solver_options(spec, self.text)
         derived = _validate(spec, self.name)
         derived.update(hash=hashlib.sha256(self.text.encode()).hexdigest(), spec=spec)
         for key, value in derived.items():
@@ -273,6 +324,7 @@ class Scenario:
 
 
 SOLVERS = ("ipopt", "snopt", "sqp", "rti")
+SOLVER_ROLES = ("initial", "replan", "fallback")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``).
 QP_SOLVERS = ("clarabel", "osqp")
 CRITERIA = ("two_sided", "one_sided")
@@ -440,6 +492,23 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
         if np.any(rate <= 0):
             raise ScenarioError(f"rate_limit: every entry must be > 0, got {rate.tolist()}")
 
+    state_lower, state_upper = _state_box(spec, model)
+    for field_name, points in (("start", starts), ("goal", goals)):
+        for j, point in enumerate(points):
+            outside = np.flatnonzero((point < state_lower) | (point > state_upper))
+            if outside.size:
+                k = outside[0]
+                raise ScenarioError(
+                    f"agents[{j}].{field_name}[{k}] ({model.state_names[k]}): {point[k]} is "
+                    f"outside [state_lower, state_upper] = [{state_lower[k]}, {state_upper[k]}]")
+    u_ref = (_vector("u_ref", spec.u_ref, m) if np.size(spec.u_ref) else np.zeros(m))
+    if not 1 < spec.divergence_ratio <= math.inf:
+        raise ScenarioError(f"divergence_ratio: must be > 1 (J/Jbar above it is diverged; "
+                            f".inf: never), got {spec.divergence_ratio}")
+    if not 0 <= spec.state_bound_margin <= math.inf:
+        raise ScenarioError(f"state_bound_margin: must be >= 0 (a fraction of each state's "
+                            f"box width; .inf: never), got {spec.state_bound_margin}")
+
     wx = _weight("cost.state_weight", spec.cost.state_weight, n, definite=False)
     wu = _weight("cost.control_weight", spec.cost.control_weight, m, definite=True)
     wf = _weight("cost.terminal_weight", spec.cost.terminal_weight, n, definite=False)
@@ -479,19 +548,43 @@ def _validate(spec: ScenarioSpec, name: str) -> dict[str, Any]:
         raise ScenarioError(f"trigger.scope: {trigger.scope!r} not in {TRIGGER_SCOPES}")
     if trigger.dwell < 0:
         raise ScenarioError(f"trigger.dwell: must be an integer >= 0 steps, got {trigger.dwell}")
-    for role in ("initial", "replan"):
+    for role in SOLVER_ROLES:
         check_solver(f"solvers.{role}", getattr(spec.solvers, role))
 
     return dict(
         description=spec.description, model=model, parameters=parameters,
         dt=float(spec.dt), horizon=int(spec.horizon), starts=starts, goals=goals,
         control_lower=lower, control_upper=upper, rate_limit=rate,
+        state_lower=state_lower, state_upper=state_upper, u_ref=u_ref,
+        divergence_ratio=float(spec.divergence_ratio),
+        state_bound_margin=float(spec.state_bound_margin),
         state_weight=wx, control_weight=wu, terminal_weight=wf,
         lqr_Q=q, lqr_R=r, lqr_Qf=qf,
         obstacle_scale=float(spec.obstacles.scale), obstacles=tuple(obstacles),
         interagent_scale=float(spec.interagent.scale),
         interagent_radius=float(spec.interagent.radius),
         trigger=trigger, control_horizon=int(spec.control_horizon), solvers=spec.solvers)
+
+
+def default_solver_options(solver: str) -> dict:
+    """The options a solver gets when a scenario or the command line names it
+    without options (Ipopt's tuned SPRAL settings; none for the others)."""
+    return dict(_default_initial_solver().options) if solver == "ipopt" else {}
+
+
+def _own_solver_options(spec: ScenarioSpec, text: str) -> None:
+    """Options belong to the solver they were written for: a ``solvers.<role>``
+    that names another solver than the default's without ``options`` gets that
+    solver's default options, not the default solver's."""
+    given = (yaml.safe_load(text) or {}).get("solvers") or {}
+    defaults = SolverSettings()
+    for role in SOLVER_ROLES:
+        section = given.get(role) if isinstance(given, dict) else None
+        if not isinstance(section, dict) or "options" in section:
+            continue
+        chosen = getattr(spec.solvers, role)
+        if chosen.solver != getattr(defaults, role).solver:
+            chosen.options = default_solver_options(chosen.solver)
 
 
 def with_solvers(scenario: Scenario, initial: str | None = None,
@@ -510,7 +603,7 @@ def with_solvers(scenario: Scenario, initial: str | None = None,
     for role, name in (("initial", initial), ("replan", replan)):
         if name is None or getattr(spec.solvers, role).solver == name:
             continue
-        replacement = _default_initial_solver() if name == "ipopt" else SolverSpec(name, {})
+        replacement = SolverSpec(name, default_solver_options(name))
         check_solver(f"--{role}-solver", replacement)
         setattr(spec.solvers, role, replacement)
     if initial is None and replan is None:
@@ -552,6 +645,32 @@ def check_solver(where: str, spec: SolverSpec) -> None:
     if options.get("qp_solver", QP_SOLVERS[0]) not in QP_SOLVERS:
         raise ScenarioError(f"{where}.options.qp_solver: {options['qp_solver']!r} not in "
                             f"{QP_SOLVERS}")
+
+
+def _state_box(spec: ScenarioSpec, model: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of the planned states; -inf/+inf where the file gives none."""
+    n = model.num_states
+    box = []
+    for name, value, side in (("state_lower", spec.state_lower, -1.0),
+                              ("state_upper", spec.state_upper, 1.0)):
+        array = np.asarray(value, dtype=float)
+        if array.size == 0:
+            box.append(np.full(n, side * math.inf))
+            continue
+        if array.shape != (n,):
+            raise ScenarioError(f"{name}: expected {n} numbers (one per state, .inf for "
+                                f"none), got shape {array.shape}")
+        if np.any(np.isnan(array)) or np.any(array == -side * math.inf):
+            raise ScenarioError(f"{name}: entries must be numbers or {side * math.inf:+} "
+                                f"(unbounded), got {array.tolist()}")
+        box.append(array)
+    lower, upper = box
+    bad = np.flatnonzero(lower >= upper)
+    if bad.size:
+        k = bad[0]
+        raise ScenarioError(f"state_lower[{k}] ({model.state_names[k]}): {lower[k]} is not "
+                            f"below state_upper[{k}] = {upper[k]}")
+    return lower, upper
 
 
 def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:

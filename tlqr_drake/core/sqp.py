@@ -179,6 +179,7 @@ class QpProgram:
         A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
         offset = (f.reshape(H, M, n) - np.einsum("tjik,tjk->tji", A, states[:-1])
                   - np.einsum("tjik,tjk->tji", B, controls))
+        _require_finite(A, B, offset)
         self.dynamics.evaluator().UpdateCoefficients(self._matrix(A, B), offset.ravel())
         self._convexify_shared(np.concatenate([states.ravel(), controls.ravel()]))
         if self.penalty_models:
@@ -187,6 +188,7 @@ class QpProgram:
             hessian = convexified(hessian)
             flat = penalized.reshape(len(penalized), -1)
             linear = gradient - np.einsum("tij,tj->ti", hessian, flat)
+            _require_finite(hessian, linear)
             for k, binding in enumerate(self.penalty_models):
                 binding.evaluator().UpdateCoefficients(hessian[k], linear[k], 0.0,
                                                        is_convex=True)
@@ -237,6 +239,14 @@ class QpProgram:
         if self.penalty_steps:
             total += float(np.sum(penalty_values(self.scenario, states[self.penalty_steps])))
         return total
+
+
+def _require_finite(*arrays: np.ndarray) -> None:
+    """Refuse QP data that is not finite before it reaches Drake, whose
+    UpdateCoefficients would end the process (a guard, not part of the method)."""
+    if not all(np.isfinite(a).all() for a in arrays):
+        raise SqpFailure("the step function or its Jacobians are not finite along the "
+                         "iterate (an overflow?)", "NonFiniteData")
 
 
 def _step_of(description: str) -> int:

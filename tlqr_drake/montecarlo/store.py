@@ -33,9 +33,13 @@ METRIC_COLUMNS = (
     "J", "Jbar", "cost_ratio", "replans", "planning_time_s", "wall_time_s",
     "final_goal_error", "solver_failures",
     "min_interagent_distance", "close_steps", "communication_rounds", "messages",
+    "state_bound_violations", "replan_fallbacks", "rejected_replans",
 )
 _INTEGER_METRICS = ("replans", "solver_failures", "close_steps", "communication_rounds",
-                    "messages")
+                    "messages", "state_bound_violations", "replan_fallbacks",
+                    "rejected_replans")
+#: Added to schema 4 later (guarded replans, state bounds); older files get them on open.
+_LATER_METRIC_COLUMNS = ("state_bound_violations", "replan_fallbacks", "rejected_replans")
 #: Per-step series kept in the side table (JSON arrays).
 SERIES_COLUMNS = ("planning_time_per_step", "replan_steps", "path", "nominal_path",
                   "states", "nominal_states")
@@ -223,10 +227,14 @@ class ResultsStore:
     def _add_later_series_columns(self) -> None:
         """Give a store made before the full-state series their (empty) columns."""
         present = {row[1] for row in self._db.execute("PRAGMA table_info(series)")}
+        in_runs = {row[1] for row in self._db.execute("PRAGMA table_info(runs)")}
         with self._db:
             for column in _LATER_SERIES_COLUMNS:
                 if column not in present:
                     self._db.execute(f"ALTER TABLE series ADD COLUMN {column} TEXT")
+            for column in _LATER_METRIC_COLUMNS:
+                if column not in in_runs:
+                    self._db.execute(f"ALTER TABLE runs ADD COLUMN {column} INTEGER")
 
     def __enter__(self) -> "ResultsStore":
         return self

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import math
 import threading
 import time
 import traceback
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from tlqr_drake.core.run_status import judge_run
 from tlqr_drake.core.scenario import parse_scenario
 from tlqr_drake.diagrams.closed_loop import ClosedLoop, build_closed_loop, check_run_arguments
 from tlqr_drake.diagrams.simulate import run_closed_loop
@@ -67,8 +67,10 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
     """Run one simulation and summarize it; never raises for a failed run.
 
     A run that raises is returned with status 'failed' and its traceback's last
-    line; a run whose cost is not finite with status 'diverged'. Either way the
-    sweep goes on and the run is stored.
+    line; a run that went wrong (``core.run_status.judge_run``: cost not
+    finite, J/Jbar above the scenario's divergence_ratio, states far outside
+    the state bounds) with status 'diverged' and the reason as its error.
+    Either way the sweep goes on and the run is stored.
 
     Args:
         source: the scenario as shipped to workers.
@@ -92,11 +94,10 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
             spec=spec, status="failed", metrics={}, series={},
             wall_time_s=time.perf_counter() - start,
             error=_describe(error))
-    status = "ok" if _finite(metrics.get("J")) and _finite(metrics.get("cost_ratio")) \
-        else "diverged"
+    status, reason = judge_run(metrics, scenario)
     return RunRecord(spec=spec, status=status, metrics=metrics, series=series,
                      wall_time_s=time.perf_counter() - start,
-                     noise_sha256=noise_sha256)
+                     noise_sha256=noise_sha256, error=reason)
 
 
 class ClosedLoopCache:
@@ -152,13 +153,6 @@ def _rounded(states: np.ndarray | None) -> list | None:
     if states is None:
         return None
     return np.round(np.asarray(states, dtype=float), 9).tolist()
-
-
-def _finite(value: Any) -> bool:
-    try:
-        return math.isfinite(float(value))
-    except (TypeError, ValueError):
-        return False
 
 
 def _describe(error: BaseException) -> str:

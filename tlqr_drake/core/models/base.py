@@ -28,6 +28,10 @@ class RobotModel:
         step: the dynamics function.
         position_indices: which states are the planar/spatial position (for
             obstacle and inter-agent penalties and the goal error).
+        positive_parameters: parameters that must be > 0.
+        state_units, input_units: one unit per state / input (``m``,
+            ``rad/s``, ``N m``; ``""`` for none), used by every figure, table
+            and printed metric. Empty: no units.
     """
 
     name: str
@@ -37,6 +41,15 @@ class RobotModel:
     step: StepFunction
     position_indices: tuple[int, ...] = (0, 1)
     positive_parameters: tuple[str, ...] = ()
+    state_units: tuple[str, ...] = ()
+    input_units: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for what, units, names in (("state_units", self.state_units, self.state_names),
+                                   ("input_units", self.input_units, self.input_names)):
+            if units and len(units) != len(names):
+                raise ValueError(f"{self.name}: {what} has {len(units)} entries, "
+                                 f"expected one per name ({len(names)})")
 
     @property
     def num_states(self) -> int:
@@ -45,3 +58,28 @@ class RobotModel:
     @property
     def num_inputs(self) -> int:
         return len(self.input_names)
+
+    def state_unit(self, i: int) -> str:
+        return self.state_units[i] if self.state_units else ""
+
+    def input_unit(self, i: int) -> str:
+        return self.input_units[i] if self.input_units else ""
+
+    def state_label(self, i: int) -> str:
+        """``name [unit]`` of state i (just the name when it has no unit)."""
+        return _label(self.state_names[i], self.state_unit(i))
+
+    def input_label(self, i: int) -> str:
+        """``name [unit]`` of input i (just the name when it has no unit)."""
+        return _label(self.input_names[i], self.input_unit(i))
+
+    @property
+    def position_unit(self) -> str:
+        """The unit of the position coordinates (the goal error's and distances');
+        ``""`` when they have none or do not share one."""
+        units = {self.state_unit(i) for i in self.position_indices}
+        return units.pop() if len(units) == 1 else ""
+
+
+def _label(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit else name

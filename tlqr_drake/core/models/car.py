@@ -35,4 +35,6 @@ CAR = RobotModel(
     step=car_step,
     position_indices=(0, 1),
     positive_parameters=("wheelbase",),
+    state_units=("m", "m", "rad", "rad"),
+    input_units=("m/s", "rad/s"),
 )

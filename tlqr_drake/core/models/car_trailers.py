@@ -42,4 +42,6 @@ CAR_TRAILERS = RobotModel(
     step=car_trailers_step,
     position_indices=(0, 1),
     positive_parameters=("wheelbase", "hitch_length"),
+    state_units=("m", "m", "rad", "rad", "rad", "rad"),
+    input_units=("m/s", "rad/s"),
 )

@@ -60,4 +60,7 @@ QUADROTOR = RobotModel(
     step=quadrotor_step,
     position_indices=(0, 1, 2),
     positive_parameters=("mass", "Ixx", "Iyy", "Izz"),
+    state_units=("m", "m", "m", "rad", "rad", "rad",
+                 "m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"),
+    input_units=("N", "N m", "N m", "N m"),
 )
