@@ -160,3 +160,29 @@ def test_animate_takes_the_solver_options(car, tmp_path, monkeypatch):
         main(["animate", "--scenario", "car", "--replan-solver", "snopt",
               "--initial-solver", "sqp", "--out", str(tmp_path / "a.html")])
     assert (seen[0].initial, seen[0].replan) == (SolverSpec("sqp", {}), SolverSpec("snopt", {}))
+
+
+def test_a_sweep_says_which_rung_of_the_ladder_found_the_nominal(tmp_path, monkeypatch,
+                                                                 capsys):
+    monkeypatch.syspath_prepend(str(ROBOTS))
+    starved = tmp_path / "starved_pendulum.yaml"
+    starved.write_text((ROBOTS / "gravity_pendulum.yaml").read_text().replace(
+        "initial: {solver: sqp}", "initial: {solver: ipopt, options: {max_iter: 1}}").replace(
+        "horizon: 40", "horizon: 20"))
+    out = tmp_path / "out"
+    assert main(["sweep", "--scenario", str(starved), "--algorithms", "tlqr,tlqr2",
+                 "--epsilons", "0.2", "--runs", "1", "--workers", "0", "--no-progress",
+                 "--no-figures", "--out", str(out)]) == 0
+    line = ("nominal plan found by ladder: sqp from a rollout guess; the configured "
+            "solvers.initial failed: naming the ladder's solver there skips the failing solve")
+    assert line in capsys.readouterr().err
+    assert main(["report", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert f"- {line}" in report
+    header = next(l for l in report.splitlines() if l.startswith("| algorithm |"))
+    assert "| rejected replans (fallbacks) |" in header
+    with ResultsStore(out / "results.sqlite", readonly=True) as store:
+        tlqr2 = next(r for r in store.runs() if r["algorithm"] == "tlqr2")
+    row = next(l for l in report.splitlines() if l.startswith("| T-LQR2 |"))
+    assert row.split("|")[5].strip() == (f"{tlqr2['rejected_replans']} "
+                                         f"({tlqr2['replan_fallbacks']})")

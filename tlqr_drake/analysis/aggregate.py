@@ -107,6 +107,9 @@ class CellSummary:
     versus_reference: Mapping[str, Estimate]
     #: runs (of any status) in which at least one re-solve failed
     n_solver_failures: int = 0
+    #: replans rejected by the guard, and fallback solves, over the cell's runs
+    rejected_replans: int = 0
+    replan_fallbacks: int = 0
 
     def flat(self) -> dict[str, Any]:
         """One row for CSV: estimates spread into ``<metric>_<field>`` columns."""
@@ -115,6 +118,8 @@ class CellSummary:
             "threshold": self.threshold, "control_horizon": self.control_horizon,
             "n_ok": self.n_ok, "n_failed": self.n_failed, "n_diverged": self.n_diverged,
             "n_solver_failures": self.n_solver_failures,
+            "rejected_replans": self.rejected_replans,
+            "replan_fallbacks": self.replan_fallbacks,
         }
         for name, est in self.metrics.items():
             row.update({f"{name}_mean": est.mean, f"{name}_std": est.std,
@@ -193,8 +198,15 @@ def summarize(
             threshold=threshold_key / KEY_SCALE, control_horizon=int(control_horizon),
             n_ok=int(statuses.get("ok", 0)), n_failed=int(statuses.get("failed", 0)),
             n_diverged=int(statuses.get("diverged", 0)), metrics=metrics,
-            versus_reference=versus, n_solver_failures=_runs_with_solver_failures(cell)))
+            versus_reference=versus, n_solver_failures=_runs_with_solver_failures(cell),
+            rejected_replans=_total(cell, "rejected_replans"),
+            replan_fallbacks=_total(cell, "replan_fallbacks")))
     return summaries
+
+
+def _total(cell: pd.DataFrame, column: str) -> int:
+    """Sum of a count over the cell's runs (stores made before it: 0)."""
+    return int(cell[column].fillna(0).sum()) if column in cell else 0
 
 
 def _runs_with_solver_failures(cell: pd.DataFrame) -> int:
@@ -239,7 +251,8 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
     studied = len({(s.threshold, s.control_horizon) for s in summaries}) > 1
     team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
     head = ["algorithm", "eps"] + (["J_thresh", "H_c"] if studied else []) + [
-        "runs ok", "runs with solver failures", "J/Jbar mean ± std", "J/Jbar 95% CI",
+        "runs ok", "runs with solver failures", "rejected replans (fallbacks)",
+        "J/Jbar mean ± std", "J/Jbar 95% CI",
         "replans mean", "planning s mean [95% CI]", f"J/Jbar − {reference} [95% CI]"]
     if team:
         head += ["min distance m mean", "close steps mean", "communication rounds mean",
@@ -254,6 +267,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         if studied:
             cells += [f"{s.threshold:g}", f"{s.control_horizon}"]
         cells += [runs_ok, f"{s.n_solver_failures}",
+                  f"{s.rejected_replans} ({s.replan_fallbacks})",
                   f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
                   _num(replans.mean, 2), f"{_num(time_s.mean)} {_interval(time_s)}",
                   "—" if diff is None else f"{_signed(diff.mean)} {_interval(diff, signed=True)}"]

@@ -17,6 +17,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from tlqr_drake.analysis.nominal_solvers import nominal_solver_line
+from tlqr_drake.analysis.went_wrong import went_wrong_summary
 from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table, write_csv
 from tlqr_drake.analysis.claims import ReportSpec, claims_markdown, evaluate
 from tlqr_drake.analysis.markdown import to_markdown
@@ -124,6 +126,7 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         data = load_sweep_data(store)
         # data holds the scenario's own trigger; a trigger study stores others too.
         frame = read_runs(store.path, data.manifest["scenario_hash"])
+        rows = store.runs(data.manifest["scenario_hash"])
     manifest = data.manifest
     statuses = frame["status"].value_counts()
     cells, labels = data.summaries, {a: algorithm_label(a, data.num_agents)
@@ -137,6 +140,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
              f"base seed {manifest['base_seed']}",
              f"- runs stored: {len(frame)} ({statuses.get('ok', 0)} ok, "
              f"{statuses.get('failed', 0)} failed, {statuses.get('diverged', 0)} diverged)",
+             *[f"- {line}" for line in (nominal_solver_line(rows), went_wrong_summary(rows))
+               if line],
              f"- sweep command: `{manifest['command']}`", "",
              f"## Summary (95% t intervals; differences paired with "
              f"{algorithm_label(REFERENCE_ALGORITHM, data.num_agents)} by run)", "",

@@ -17,9 +17,10 @@ from pathlib import Path
 
 from tlqr_drake.analysis import export
 from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
-from tlqr_drake.analysis.went_wrong import went_wrong_summary
+from tlqr_drake.analysis.nominal_solvers import nominal_solver_line
 from tlqr_drake.analysis.report import (
     solver_failure_warning, write_report, write_results_page, write_summary)
+from tlqr_drake.analysis.went_wrong import went_wrong_summary
 from tlqr_drake.cli.errors import (
     EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_RUNS_WENT_WRONG,
     CommandError, check_writable_folder, run_command)
@@ -347,7 +348,11 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
     if warning:
         print("warning: " + warning.split("** ", 1)[1], file=sys.stderr)
     with ResultsStore(store_path, readonly=True) as store:
-        went_wrong = went_wrong_summary(store.runs(scenario.hash))
+        rows = store.runs(scenario.hash)
+    nominal = nominal_solver_line(rows)
+    if nominal:
+        print(nominal, file=sys.stderr)
+    went_wrong = went_wrong_summary(rows)
     if went_wrong:
         print(f"warning: {went_wrong}; exit status {EXIT_RUNS_WENT_WRONG}", file=sys.stderr)
         return EXIT_RUNS_WENT_WRONG
