@@ -156,9 +156,8 @@ def test_animate_takes_the_solver_options(car, tmp_path, monkeypatch):
         raise PlanningError("stop here", "Test", [])
 
     monkeypatch.setattr(animate, "simulated_runs", record)
-    with pytest.raises(SystemExit, match="the nominal plan failed: stop here"):
-        main(["animate", "--scenario", "car", "--replan-solver", "snopt",
-              "--initial-solver", "sqp", "--out", str(tmp_path / "a.html")])
+    assert main(["animate", "--scenario", "car", "--replan-solver", "snopt",
+                 "--initial-solver", "sqp", "--out", str(tmp_path / "a.html")]) == 2
     assert (seen[0].initial, seen[0].replan) == (SolverSpec("sqp", {}), SolverSpec("snopt", {}))
 
 

@@ -12,7 +12,8 @@ def cost_ratio(J: float, Jbar: float) -> float:
 
 def final_goal_error(states: np.ndarray, goals: np.ndarray,
                      position_indices: tuple[int, ...]) -> float:
-    """Largest distance [m] of any agent's final position from its goal.
+    """Largest distance of any agent's final position from its goal, over the
+    position coordinates in their unit (RobotModel.position_unit).
 
     Args:
         states: (T + 1, M, n). goals: (M, n).

@@ -10,9 +10,10 @@ x_k is accepted only if
    in the control bounds and the rate limits, its states x_1 .. x_H in the
    state box;
 3. its cost from x_k is not above the cost of continuing the plan in force
-   from x_k: that plan's tracking law u = ubar - L (x - xbar), constrained,
-   rolled out on the noise-free model over the new plan's horizon, costed by
-   the same objective the new plan minimized (the planner's program).
+   from x_k: that plan's tracking law (u = ubar - L (x - xbar), with T-PFC's
+   feedback on the previous control where it has one), constrained, rolled
+   out on the noise-free model over the new plan's horizon, costed by the
+   same objective the new plan minimized (the planner's program).
 
 Otherwise a converged fallback solve (``solvers.fallback``, from the
 continuation as its guess: a feasible trajectory) is tried and checked the
@@ -99,8 +100,9 @@ def _guarded_replan(planner: NominalPlanner, current: Plan, step: int, x: np.nda
 def continuation(planner: NominalPlanner, plan: Plan, step: int, x: np.ndarray,
                  u_prev: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
     """States (H + 1, M, n) and controls (H, M, m) of the plan in force continued from
-    x at ``step`` under its tracking law, noise-free (its last step held where it ends,
-    as the tracking controller holds it)."""
+    x at ``step`` under its tracking law (the TrackingController's, previous-control
+    feedback included), noise-free; its last step held where it ends, as the
+    controller holds it."""
     s = planner.scenario
     M = s.num_agents
     states = np.empty((horizon + 1,) + x.shape)
@@ -111,6 +113,8 @@ def continuation(planner: NominalPlanner, plan: Plan, step: int, x: np.ndarray,
             k = min(step - plan.start_step + t, plan.horizon - 1)
             for j in range(M):
                 u = plan.controls[k, j] - plan.gains[k, j] @ (states[t, j] - plan.states[k, j])
+                if plan.previous_gains is not None and k > 0:
+                    u = u - plan.previous_gains[k, j] @ (previous[j] - plan.controls[k - 1, j])
                 controls[t, j] = constrain(u, previous[j], s.control_lower, s.control_upper,
                                            s.rate_limit)
                 states[t + 1, j] = s.model.step(states[t, j], controls[t, j], s.parameters,

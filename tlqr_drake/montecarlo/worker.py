@@ -88,6 +88,8 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
         series["nominal_path"] = _positions(result.nominal_states)
         series["states"] = _rounded(result.states)  # every state, for animations
         series["nominal_states"] = _rounded(result.nominal_states)
+        series["controls"] = _rounded(result.controls)  # for the time-series figures
+        series["nominal_controls"] = _rounded(result.nominal_controls)
         noise_sha256 = noise_digest(result.noise)
     except Exception as error:  # noqa: BLE001 - any failure is a result here
         return RunRecord(

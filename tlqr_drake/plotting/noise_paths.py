@@ -39,4 +39,4 @@ def save_noise_paths_figure(path: Path, scenario: Scenario, epsilons: Sequence[f
                      nominal=result.nominal_states if k == 0 else None)
         draw_endpoints(ax, scenario)
         ax.set_title(ALGORITHMS[name].display_name(scenario.num_agents))
-    return save_panels(fig, axes, path)
+    return save_panels(fig, axes, path, scenario)
