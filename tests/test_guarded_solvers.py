@@ -185,3 +185,20 @@ def test_a_sweep_says_which_rung_of_the_ladder_found_the_nominal(tmp_path, monke
     row = next(l for l in report.splitlines() if l.startswith("| T-LQR2 |"))
     assert row.split("|")[5].strip() == (f"{tlqr2['rejected_replans']} "
                                          f"({tlqr2['replan_fallbacks']})")
+
+
+def test_state_bounds_hold_every_planned_state_and_simulated_excursions_are_counted(pendulum):
+    from tlqr_drake.diagrams.simulate import simulate
+
+    free = nominal_plan(pendulum)
+    top = 0.9 * float(free.states[:, 0, 1].max())      # below the free swing's fastest
+    boxed = pendulum.replace(state_lower=[-1.0, -top], state_upper=[2.0, top])
+    plan = nominal_plan(boxed)
+    assert plan.states[1:, 0, 1].max() <= top + 1e-6
+    assert plan.states[1:, 0, 1].max() == pytest.approx(top, rel=1e-3)   # the bound binds
+    result = simulate(boxed, "tlqr", 0.5, 3)
+    states = result.states
+    outside = int(np.sum(np.any((states < boxed.state_lower) | (states > boxed.state_upper),
+                                axis=-1)))
+    metrics = result.metrics()
+    assert metrics["state_bound_violations"] == outside > 0

@@ -93,6 +93,7 @@ def test_a_raising_run_and_a_diverging_run_are_stored_and_the_others_complete(
             self._result = result
             self.states, self.noise = result.states, result.noise
             self.nominal_states = result.nominal_states
+            self.controls, self.nominal_controls = result.controls, result.nominal_controls
 
         def metrics(self):
             return {**self._result.metrics(), "J": float("inf"), "cost_ratio": float("inf")}
