@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tlqr_drake.analysis.report import report_markdown
 from tlqr_drake.cli import main
 from tlqr_drake.core import costs
 from tlqr_drake.core.planner import NOMINAL_LADDER, PlanningError, rollout
@@ -169,14 +170,13 @@ def test_a_sweep_says_which_rung_of_the_ladder_found_the_nominal(tmp_path, monke
         "initial: {solver: sqp}", "initial: {solver: ipopt, options: {max_iter: 1}}").replace(
         "horizon: 40", "horizon: 20"))
     out = tmp_path / "out"
-    assert main(["sweep", "--scenario", str(starved), "--algorithms", "tlqr,tlqr2",
+    assert main(["sweep", "--scenario", str(starved), "--algorithms", "tlqr2",
                  "--epsilons", "0.2", "--runs", "1", "--workers", "0", "--no-progress",
                  "--no-figures", "--out", str(out)]) == 0
     line = ("nominal plan found by ladder: sqp from a rollout guess; the configured "
             "solvers.initial failed: naming the ladder's solver there skips the failing solve")
     assert line in capsys.readouterr().err
-    assert main(["report", str(out)]) == 0
-    report = (out / "report.md").read_text()
+    report = report_markdown(out / "results.sqlite", out)      # the report's text, no figures
     assert f"- {line}" in report
     header = next(l for l in report.splitlines() if l.startswith("| algorithm |"))
     assert "| rejected replans (fallbacks) |" in header

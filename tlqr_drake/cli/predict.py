@@ -81,7 +81,9 @@ def predict_command(args: argparse.Namespace) -> int:
     positions = list(scenario.model.position_indices)
     print(f"{scenario.name} / {label}: predicted from the linearized closed loop "
           f"(Jbar = {predictions[0].nominal_cost:.2f})")
-    print(f"  {'eps':>6}  {'E[J/Jbar]':>10}  {'std':>9}  final position std per agent [m]")
+    unit = scenario.model.position_unit
+    print(f"  {'eps':>6}  {'E[J/Jbar]':>10}  {'std':>9}  final position std per agent"
+          + (f" [{unit}]" if unit else ""))
     for p in predictions:
         spread = [float(np.sqrt(np.trace(p.agent_covariances(j, positions)[-1])))
                   for j in range(scenario.num_agents)]
