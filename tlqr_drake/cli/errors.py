@@ -14,8 +14,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-#: Success.
-EXIT_OK = 0
+from tlqr_drake.montecarlo.store import StoreError
+
 #: A file could not be read or written while the command ran.
 EXIT_IO = 1
 #: The input was refused before anything ran or was written (argparse's too).
@@ -50,6 +50,9 @@ def run_command(args: argparse.Namespace) -> int:
     except CommandError as error:
         print(error.line(), file=sys.stderr)
         return error.status
+    except StoreError as error:     # a damaged or edited store met while reading it
+        print(f"tlqr-drake {command}: error: {' '.join(str(error).split())}", file=sys.stderr)
+        return EXIT_INPUT
     except OSError as error:
         where = f"{error.filename}: " if error.filename else ""
         reason = error.strerror or " ".join(str(error).split())

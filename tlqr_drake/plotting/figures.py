@@ -24,6 +24,7 @@ from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
 from tlqr_drake.analysis.sweep_data import algorithm_label, load_sweep_data, read_runs
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
+from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.plotting.frontier import frontier_figure
@@ -229,8 +230,9 @@ def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
     """Paths for several epsilons, one panel per algorithm (agents share a colour).
 
     Args:
-        paths: algorithm -> epsilon -> positions, shape (T+1, M, 2), metres.
-        nominal: the initial nominal path (T+1, M, 2), drawn dashed in every panel.
+        paths: algorithm -> epsilon -> positions, shape (T+1, M, P) (the model's
+            ``position_indices``), metres; the first two are drawn.
+        nominal: the initial nominal path (T+1, M, P), drawn dashed in every panel.
         scenario: if given, its obstacles are drawn under the paths.
     """
     figure, axes = _new_figure(columns=max(1, len(paths)), width=3.6, height=3.8)
@@ -337,7 +339,8 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
 
     def save(figure: Figure, name: str) -> None:
         path = out_dir / name
-        figure.savefig(path, dpi=120)
+        with naming(path):
+            figure.savefig(path, dpi=120)
         written.append(path)
 
     with ResultsStore(store_path, readonly=True) as store:
