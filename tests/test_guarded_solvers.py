@@ -202,3 +202,37 @@ def test_state_bounds_hold_every_planned_state_and_simulated_excursions_are_coun
                                 axis=-1)))
     metrics = result.metrics()
     assert metrics["state_bound_violations"] == outside > 0
+
+
+def test_a_variant_naming_another_solver_drops_the_old_solvers_options(car):
+    rti = car.replace(solvers={"replan": {"solver": "rti"}})       # was sqp, max_iterations 2
+    assert rti.solvers.replan == SolverSpec("rti", {})
+    ipopt = car.replace(solvers={"replan": {"solver": "ipopt"}})
+    assert ipopt.solvers.replan.options == {"spral_scaling": "none", "spral_nemin": 8}
+    kept = car.replace(solvers={"replan": {"options": {"max_iterations": 3}}})
+    assert kept.solvers.replan == SolverSpec("sqp", {"max_iterations": 3})
+
+
+def test_a_plan_whose_states_do_not_follow_its_controls_is_rejected(pendulum):
+    planner, nominal, k = shared_planner(pendulum), nominal_plan(pendulum), 7
+    x, u_prev, H = nominal.states[k], nominal.controls[k - 1], pendulum.horizon - k
+    replan = planner.replan(nominal, k, x, u_prev, H, "lqr", 0.0)
+    states = replan.states.copy()
+    states[5, 0, 1] += 1e-3                          # one state off the dynamics
+    assert plan_problem(planner, dataclasses.replace(replan, states=states), x, u_prev,
+                        np.inf) == "its states do not follow its controls through the dynamics"
+
+
+def test_a_plan_outside_the_control_or_state_bounds_is_rejected(pendulum):
+    planner, nominal, k = shared_planner(pendulum), nominal_plan(pendulum), 7
+    x, u_prev, H = nominal.states[k], nominal.controls[k - 1], pendulum.horizon - k
+    replan = planner.replan(nominal, k, x, u_prev, H, "lqr", 0.0)
+    over = replan.controls.copy()
+    over[3] = pendulum.control_upper + 1.0
+    loud = dataclasses.replace(replan, controls=over, states=rollout(pendulum, x, over))
+    assert plan_problem(planner, loud, x, u_prev, np.inf) == (
+        "its controls leave the control bounds")
+    top = 0.5 * float(replan.states[1:, 0, 1].max())
+    boxed = pendulum.replace(state_lower=[-1.0, -10.0], state_upper=[2.0, top])
+    assert plan_problem(shared_planner(boxed), replan, x, u_prev, np.inf) == (
+        "its states leave the state bounds")

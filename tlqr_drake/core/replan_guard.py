@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tlqr_drake.core.limits import constrain
-from tlqr_drake.core.planner import (NominalPlanner, Plan, PlanningError, rollout,
-                                     shifted_guess)
+from tlqr_drake.core.jacobians import batched_step
+from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError, shifted_guess
 
 #: Relative tolerance of the checks (bounds, dynamics, and "not above" on costs).
 TOLERANCE = 1e-6
@@ -135,9 +135,10 @@ def plan_problem(planner: NominalPlanner, plan: Plan, x: np.ndarray, u_prev: np.
             return f"its {name} are not finite"
     if not _close(plan.states[0], x):
         return "it does not start at the measured state"
-    with np.errstate(over="ignore", invalid="ignore"):
-        rolled = rollout(s, plan.states[0], plan.controls)
-    if not _close(rolled, plan.states):
+    n, m = s.model.num_states, s.model.num_inputs
+    with np.errstate(over="ignore", invalid="ignore"):   # every step in one batched call
+        stepped = batched_step(s, plan.states[:-1].reshape(-1, n), plan.controls.reshape(-1, m))
+    if not _close(stepped.reshape(plan.states[1:].shape), plan.states[1:]):
         return "its states do not follow its controls through the dynamics"
     lower, upper = s.control_lower, s.control_upper
     if np.any(plan.controls < lower - _slack(lower)) or np.any(plan.controls > upper

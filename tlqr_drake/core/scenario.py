@@ -392,6 +392,10 @@ def _changed(spec: Any, changes: dict[str, Any], prefix: str) -> Any:
         elif isinstance(current, np.ndarray):
             value = np.asarray(value, dtype=float)
         updates[key] = value
+    if (isinstance(spec, SolverSpec) and "options" not in changes
+            and updates.get("solver", spec.solver) != spec.solver):
+        # Options belong to the solver they were written for.
+        updates["options"] = default_solver_options(updates["solver"])
     return dataclasses.replace(spec, **updates)
 
 
