@@ -65,9 +65,10 @@ def test_damage_past_the_first_page_is_named_by_every_reader_and_by_a_resume(
                   "--runs", "3", "--workers", "0", "--no-progress", "--out", str(folder)]):
         status, line = _line(capsys, argv)
         where = "--out: " if argv[0] == "sweep" else ""
+        # (SQLite's own words depend on which page the bytes hit)
         assert status == 2 and line.startswith(
             f"tlqr-drake {argv[0]}: error: {where}{store} is damaged (SQLite quick_check: "
-            "*** in database main *** On tree page "), line
+            ), line
         assert line.endswith(f"refusing to read it (`tlqr-drake check-store {folder}` for "
                              "the full check)")
     status, line = _line(capsys, ["check-store", str(folder)])

@@ -9,7 +9,7 @@ from tlqr_drake.core.scenario import ScenarioError, parse_scenario
     (lambda t: t + "solvers: {replan: 7}\n",
      "scenario x: solvers.replan: expected a mapping (solver, options), got '7'"),
     (lambda t: t + "solvers: fast\n",
-     "scenario x: solvers: expected a mapping (initial, replan), got 'fast'"),
+     "scenario x: solvers: expected a mapping (initial, replan, fallback), got 'fast'"),
     (lambda t: t.replace("dt: 0.1", "dt: fast"), "scenario x: dt: expected a number, got 'fast'"),
     (lambda t: t.replace("dt: 0.1", "dt: '0.1'"), "scenario x: dt: expected a number, got '0.1'"),
     (lambda t: t.replace("horizon: 35", "horizon: 35.5"),
