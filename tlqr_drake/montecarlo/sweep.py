@@ -258,6 +258,9 @@ def run_sweep(
                 if record.status != "ok":
                     bar.set_postfix(not_ok=outcome.completed - outcome.statuses["ok"])
 
+            prepare = getattr(executor, "prepare", None)  # a pool's warm fork server
+            if prepare is not None and pending:
+                prepare(source, pending)
             with tempfile.TemporaryDirectory(prefix="tlqr-held-") as held:
                 _Dispatcher(executor, task, source, pending, store_record, outcome,
                             run_timeout_s, Path(held)).run()
