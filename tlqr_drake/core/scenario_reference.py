@@ -127,7 +127,8 @@ def _type(annotation: typing.Any) -> str:
     if typing.get_origin(annotation) is list and inner is not None:
         return "list of sections (below)"
     if inner is not None:
-        return "section (below)"
+        return ("name, or section (below)" if str in typing.get_args(annotation)
+                else "section (below)")
     if typing.get_origin(annotation) is dict:
         return "map"
     return getattr(annotation, "__name__", str(annotation))
