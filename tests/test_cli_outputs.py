@@ -14,10 +14,12 @@ def test_simulate_plot_into_a_folder_writes_inside_it_and_prints_that_path(tmp_p
     assert main(["simulate", "--algorithm", "tlqr", "--epsilon", "0.2", "--seed", "4",
                  "--plot", str(tmp_path), "--json"]) == 0
     figure = tmp_path / "car-tlqr-eps0.2-seed4.png"
-    assert json.loads(capsys.readouterr().out)["figure"] == str(figure)
-    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".tlqr-drake-outputs.json",
-                                                          figure.name]
+    series = tmp_path / "car-tlqr-eps0.2-seed4-time_series.png"   # states, controls
+    printed = json.loads(capsys.readouterr().out)
+    assert (printed["figure"], printed["time_series_figure"]) == (str(figure), str(series))
+    assert figure.read_bytes()[:8] == series.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [".tlqr-drake-outputs.json", figure.name, series.name])
     assert not tmp_path.with_suffix(".png").exists()
 
 

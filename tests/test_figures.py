@@ -7,7 +7,9 @@ from matplotlib.collections import PolyCollection
 from tlqr_drake.plotting.figures import (
     cost_ratio_figure, paths_figure, planning_time_figure, replans_figure,
     threshold_study_figure, write_figures)
+from tlqr_drake.core.scenario import load_scenario
 from tlqr_drake.montecarlo.grid import RunSpec, run_seed
+from tlqr_drake.plotting.time_series import stored_time_series
 from scipy import stats
 
 from tlqr_drake.analysis.aggregate import CellSummary, estimate
@@ -115,11 +117,13 @@ def test_planning_time_figure_is_one_step_line_per_algorithm_in_milliseconds():
 
 def test_paths_figure_has_a_panel_per_algorithm_and_a_line_per_epsilon():
     path = np.zeros((T + 1, 3, 2))  # three agents share one colour and label
-    figure = paths_figure({"tlqr": {0.1: path, 1.0: path}, "mpc": {0.1: path}}, nominal=path)
+    figure = paths_figure({"tlqr": {0.1: path, 1.0: path}, "mpc": {0.1: path}}, nominal=path,
+                          scenario=load_scenario("car"))
     first, second = figure.axes
     assert first.get_title() == "T-LQR" and second.get_title() == "MPC"
     assert len(first.get_lines()) == 3 * 3 and _legend(first) == ["nominal", "ε = 0.1", "ε = 1"]
-    assert first.get_xlabel() == "x (m)" and first.get_ylabel() == "y (m)"
+    # the labels and units are the robot model's
+    assert first.get_xlabel() == "x [m]" and first.get_ylabel() == "y [m]"
 
 
 def test_threshold_study_draws_lines_for_triggered_algorithms_and_mpc_as_markers(tmp_path):
@@ -175,11 +179,20 @@ def test_figures_from_a_real_tiny_sweep_show_every_algorithm_and_the_whole_horiz
     run_sweep(car, request, tmp_path / "results.sqlite", InlineExecutor(), progress=False)
     written = write_figures(tmp_path / "results.sqlite", tmp_path)
     assert sorted(p.name for p in written) == [
-        "cost_ratio.png", "paths.png", "planning_time.png", "replans.png"]
+        "cost_ratio.png", "paths.png", "planning_time.png", "replans.png", "time_series.png"]
     with ResultsStore(tmp_path / "results.sqlite", readonly=True) as store:
         inputs = load_sweep_data(store)
         rows = [r for r in store.runs() if r["epsilon"] == 0.4 and r["run"] == 0]
         times = {r["algorithm"]: store.series(r["id"])["planning_time_per_step"] for r in rows}
+        # the time-series figure's runs: each cell's stored states and controls
+        runs, nominal = stored_time_series(store, store.runs(), ["tlqr2", "mpc"], 0.4, {})
+        for algorithm in ("tlqr2", "mpc"):
+            stored = [store.series(r["id"]) for r in sorted(store.runs(), key=lambda r: r["run"])
+                      if r["algorithm"] == algorithm and r["epsilon"] == 0.4]
+            np.testing.assert_array_equal(runs[algorithm][0], [s["states"] for s in stored])
+            np.testing.assert_array_equal(runs[algorithm][1], [s["controls"] for s in stored])
+            assert runs[algorithm][1].shape == (2, car.horizon, 1, 2)
+        assert nominal[1].shape == (car.horizon, 1, 2)
     full, detail = cost_ratio_figure(inputs.default_cells).axes
     assert _legend(full) == _legend(detail) == ["T-LQR2", "MPC"]
     assert [list(line.get_xdata()) for line in full.get_lines()] == [[0.1, 0.4]] * 4

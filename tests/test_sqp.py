@@ -103,10 +103,11 @@ def test_a_qp_iteration_limit_raises_with_its_status(car, qp_solver):
 def test_a_failed_qp_keeps_the_previous_plan_in_the_loop(car):
     # Clarabel with one iteration fails every QP (the condensed solver's first
     # guess is exact here: without noise the shifted plan is optimal).
-    scenario = solved_by(car, replan=SolverSpec("rti", {"qp_solver": "clarabel", "max_iter": 1}))
+    starved = SolverSpec("rti", {"qp_solver": "clarabel", "max_iter": 1})
+    scenario = solved_by(car, replan=starved).replace(solvers={"fallback": starved})
     result = simulate(scenario, "mpc", 0.0, seed=0)
     assert len(result.solver_failures) == car.horizon and not result.replan_steps
-    # Every replan failed, so the nominal was applied open loop throughout.
+    # Every replan (and its fallback) failed, so the nominal was applied open loop.
     np.testing.assert_allclose(result.controls, result.nominal_controls, rtol=0, atol=1e-12)
 
 

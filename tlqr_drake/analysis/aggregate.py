@@ -181,6 +181,9 @@ class CellSummary:
     n_solver_failures: int = 0
     #: the grouping field's value, {path: value} (``summarize(by=...)``), else empty
     setting: Mapping[str, Any] = field(default_factory=dict)
+    #: replans rejected by the guard, and fallback solves, over the cell's runs
+    rejected_replans: int = 0
+    replan_fallbacks: int = 0
 
     def flat(self) -> dict[str, Any]:
         """One row for CSV: estimates spread into ``<metric>_<field>`` columns."""
@@ -190,6 +193,8 @@ class CellSummary:
             **self.setting,
             "n_ok": self.n_ok, "n_failed": self.n_failed, "n_diverged": self.n_diverged,
             "n_solver_failures": self.n_solver_failures,
+            "rejected_replans": self.rejected_replans,
+            "replan_fallbacks": self.replan_fallbacks,
         }
         for name, est in self.metrics.items():
             row.update({f"{name}_mean": est.mean, f"{name}_std": est.std,
@@ -282,6 +287,8 @@ def summarize(
             n_ok=int(statuses.get("ok", 0)), n_failed=int(statuses.get("failed", 0)),
             n_diverged=int(statuses.get("diverged", 0)), metrics=metrics,
             versus_reference=versus, n_solver_failures=_runs_with_solver_failures(cell),
+            rejected_replans=_total(cell, "rejected_replans"),
+            replan_fallbacks=_total(cell, "replan_fallbacks"),
             setting={by: getattr(setting, "item", lambda: setting)()} if by is not None else {}))
     return summaries
 
@@ -289,6 +296,11 @@ def summarize(
 def _sortable(value: Any) -> tuple:
     """Numbers before text, each in its order (a field's values may be either)."""
     return (0, value, "") if isinstance(value, numbers.Real) else (1, 0, str(value))
+
+
+def _total(cell: pd.DataFrame, column: str) -> int:
+    """Sum of a count over the cell's runs (stores made before it: 0)."""
+    return int(cell[column].fillna(0).sum()) if column in cell else 0
 
 
 def _runs_with_solver_failures(cell: pd.DataFrame) -> int:
@@ -336,8 +348,8 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
     by = list(dict.fromkeys(path for s in summaries for path in s.setting))
     team = any(m in s.metrics for s in summaries for m in TEAM_METRICS)
     head = ["algorithm", "eps"] + by + (["J_thresh", "H_c"] if studied else []) + [
-        "runs ok", "runs with solver failures", "J/Jbar mean ± std", "J/Jbar 95% CI",
-        "J/Jbar median [5%, 95% of runs]",
+        "runs ok", "runs with solver failures", "rejected replans (fallbacks)",
+        "J/Jbar mean ± std", "J/Jbar 95% CI", "J/Jbar median [5%, 95% of runs]",
         "replans mean", "planning s mean [95% CI]", f"J/Jbar − {reference} [95% CI]"]
     if team:
         head += ["min distance m mean", "close steps mean", "communication rounds mean",
@@ -354,6 +366,7 @@ def markdown_table(summaries: Sequence[CellSummary], labels: Mapping[str, str] |
         if studied:
             cells += [f"{s.threshold:g}", f"{s.control_horizon}"]
         cells += [runs_ok, f"{s.n_solver_failures}",
+                  f"{s.rejected_replans} ({s.replan_fallbacks})",
                   f"{_num(cost.mean)} ± {_num(cost.std)}", _interval(cost),
                   f"{_num(cost.median)} [{_num(cost.quantile_low)}, {_num(cost.quantile_high)}]",
                   _num(replans.mean, 2), f"{_num(time_s.mean)} {_interval(time_s)}",

@@ -17,6 +17,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from tlqr_drake.analysis.nominal_solvers import nominal_solver_line
+from tlqr_drake.analysis.went_wrong import went_wrong_summary
 from tlqr_drake.analysis.aggregate import CellSummary, estimate, markdown_table, write_csv
 from tlqr_drake.analysis.claims import ReportSpec, claims_markdown, evaluate
 from tlqr_drake.analysis.markdown import to_markdown
@@ -48,6 +50,8 @@ _FIGURE_CAPTIONS = {
     "planning_time.png": "Planning time at each time step of one run (the run with the "
                          "median replan count).",
     "paths.png": "Paths of one run for several ε, one panel per algorithm.",
+    "time_series.png": "States and controls against time at one ε (median and 10%-90% band "
+                       "of the runs, per algorithm; black: the nominal; dashed: the bounds).",
     "threshold_study.png": "J/J̄ and total planning time against J_thresh, one line per H_c.",
     "prediction.png": "Predicted (linearized closed loop) against Monte Carlo mean and std "
                       "of J/J̄ for the tracking algorithms.",
@@ -151,6 +155,7 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         data = load_sweep_data(store, by)
         # data holds the scenario's own trigger; a trigger study stores others too.
         frame = read_runs(store.path, data.manifest["scenario_hash"])
+        rows = store.runs(data.manifest["scenario_hash"])
     manifest = data.manifest
     setting = run_setting(manifest)
     statuses = frame["status"].value_counts()
@@ -165,6 +170,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
              f"base seed {manifest['base_seed']}",
              f"- runs stored: {len(frame)} ({statuses.get('ok', 0)} ok, "
              f"{statuses.get('failed', 0)} failed, {statuses.get('diverged', 0)} diverged)",
+             *[f"- {line}" for line in (nominal_solver_line(rows), went_wrong_summary(rows))
+               if line],
              *([f"- **Partial: {grid['runs']} runs a cell (fewer than 100): read the "
                  "intervals, not the digits.**"] if int(grid["runs"]) < 100 else []),
              f"- sweep command: `{manifest['command']}`",

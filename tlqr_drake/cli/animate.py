@@ -21,7 +21,7 @@ from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.core.planner import PlanningError
-from tlqr_drake.core.scenario import Scenario, load_scenario
+from tlqr_drake.core.scenario import Scenario, load_scenario, with_solvers
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
 from tlqr_drake.montecarlo.store import StoreError, check_integrity, check_store
 from tlqr_drake.montecarlo.sweep import RESULTS_FILE
@@ -77,9 +77,11 @@ def animate_command(args: argparse.Namespace) -> int:
     html_path = check_target("animate", "--out", args.out, HTML_SUFFIXES, force=args.force)
     gif_path = check_target("animate", "--gif", args.gif, GIF_SUFFIXES, force=args.force)
     if args.dir is not None:
-        if args.scenario is not None or args.seed is not None:
+        if (args.scenario is not None or args.seed is not None
+                or args.initial_solver is not None or args.replan_solver is not None):
             raise CommandError("animate", "with a results folder give --run K (its noise), "
-                                          "not --scenario or --seed: the store names both")
+                                          "not --scenario or --seed (nor solvers): the store "
+                                          "names them")
         store_path = args.dir / RESULTS_FILE
         try:
             check_store(store_path)
@@ -97,7 +99,8 @@ def animate_command(args: argparse.Namespace) -> int:
             raise CommandError("animate", "--run K selects a stored run: give the results "
                                           "folder (or --seed)")
         try:
-            scenario = load_scenario(args.scenario or "car")
+            scenario = with_solvers(load_scenario(args.scenario or "car"),
+                                    args.initial_solver, args.replan_solver)
             check_run_memory("animate", scenario, algorithms,
                              [args.control_horizon or scenario.control_horizon], SizeLimits())
             runs = simulated_runs(scenario, algorithms, args.epsilon, args.seed or 0,
@@ -147,6 +150,7 @@ def configure(command: str, parser: argparse.ArgumentParser) -> None:
                              "default)")
     parser.add_argument("--control-horizon", type=options.positive_int, default=None,
                         help="H_c of MPC-SH (the scenario's, or the sweep's default)")
+    options.add_solver_options(parser)
     parser.add_argument("--out", type=Path, default=None, help="the HTML page to write")
     parser.add_argument("--gif", type=Path, default=None, help="a GIF to write (matplotlib)")
     options.add_force_option(parser)

@@ -12,7 +12,7 @@ from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import record_written
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, predict
-from tlqr_drake.core.scenario import load_scenario
+from tlqr_drake.core.scenario import load_scenario, with_solvers
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.montecarlo.grid import run_seed
@@ -39,13 +39,15 @@ def configure(command: str, parser: argparse.ArgumentParser) -> None:
                         help="Monte Carlo runs drawn per epsilon with --plot")
     options.add_seed_option(parser, "base seed of the --plot runs (run k at eps draws the "
                                     "seed sweep --seed gives it)")
+    options.add_solver_options(parser)
     parser.set_defaults(func=predict_command)
 
 
 def predict_command(args: argparse.Namespace) -> int:
     """Check, predict, print (and draw with --plot)."""
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = with_solvers(load_scenario(args.scenario), args.initial_solver,
+                                args.replan_solver)
         figure = options.figure_path("predict", args.plot,
                                      f"{scenario.name}-{args.algorithm}-tubes.png",
                                      force=args.force)
@@ -68,7 +70,9 @@ def predict_command(args: argparse.Namespace) -> int:
     positions = list(scenario.model.position_indices)
     print(f"{scenario.name} / {label}: predicted from the linearized closed loop "
           f"(Jbar = {predictions[0].nominal_cost:.2f})")
-    print(f"  {'eps':>6}  {'E[J/Jbar]':>10}  {'std':>9}  final position std per agent [m]")
+    unit = scenario.model.position_unit
+    print(f"  {'eps':>6}  {'E[J/Jbar]':>10}  {'std':>9}  final position std per agent"
+          + (f" [{unit}]" if unit else ""))
     for p in predictions:
         spread = [float(np.sqrt(np.trace(p.agent_covariances(j, positions)[-1])))
                   for j in range(scenario.num_agents)]

@@ -1,4 +1,4 @@
-"""``tlqr-drake simulate``: one closed loop, its metrics, its path figure."""
+"""``tlqr-drake simulate``: one closed loop, its metrics, its path and time-series figures."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from tlqr_drake.core.scenario import load_scenario, with_solvers
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.diagrams.simulate import simulate
 from tlqr_drake.plotting.paths import save_paths_figure
+from tlqr_drake.plotting.time_series import save_time_series_figure
 
 #: Where the figure goes without --plot.
 DEFAULT_FIGURE_FOLDER = Path("results/simulate")
@@ -51,6 +52,11 @@ def configure(command: str, parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(func=simulate_command)
 
 
+def time_series_path(figure: Path) -> Path:
+    """Where simulate writes its states-and-controls figure: beside the path figure."""
+    return figure.with_name(f"{figure.stem}-time_series{figure.suffix}")
+
+
 def simulate_command(args: argparse.Namespace) -> int:
     """Check everything, run the loop, print the metrics, write the figure(s)."""
     try:
@@ -63,6 +69,8 @@ def simulate_command(args: argparse.Namespace) -> int:
             "simulate", args.plot, f"{scenario.name}-{args.algorithm}-"
                                    f"eps{args.epsilon:g}-seed{args.seed}.png",
             DEFAULT_FIGURE_FOLDER, args.force)
+        series_path = check_target("simulate", "--plot", time_series_path(figure),
+                                   options.FIGURE_SUFFIXES, force=args.force)
         check_run_memory("simulate", scenario, [args.algorithm],
                          [args.control_horizon or scenario.control_horizon], limits)
         if args.tube:
@@ -86,6 +94,12 @@ def simulate_command(args: argparse.Namespace) -> int:
                       tubes=tubes)
     record_written([figure])
     metrics["figure"] = str(figure)
+    series_figure = save_time_series_figure(
+        series_path, scenario, {label: (result.states[None], result.controls[None])},
+        (result.nominal_states, result.nominal_controls),
+        f"{scenario.name}: {label}, eps = {args.epsilon:g}, seed {args.seed}")
+    record_written([series_figure])
+    metrics["time_series_figure"] = str(series_figure)
     if args.animate is not None:
         metrics["animation"] = str(animate_command.animate_simulation(
             result, scenario, label, args.animate))
@@ -99,8 +113,13 @@ def simulate_command(args: argparse.Namespace) -> int:
             ("replans", f"{metrics['replans']} at steps {metrics['replan_steps']}"),
             ("planning time", f"{metrics['planning_time_s'] * 1e3:.1f} ms in the loop, "
                               f"{metrics['initial_plan_time_s'] * 1e3:.1f} ms before it"),
-            ("final goal error", f"{metrics['final_goal_error']:.3f} m"),
-            ("solver failures", str(metrics["solver_failures"]))]
+            ("final goal error", f"{metrics['final_goal_error']:.3f} "
+                                 f"{scenario.model.position_unit}".rstrip()),
+            ("nominal solver", metrics["nominal_solver"]),
+            ("rejected replans", f"{metrics['rejected_replans']} "
+                                 f"({metrics['replan_fallbacks']} fallback solves)"),
+            ("solver failures", str(metrics["solver_failures"])),
+            ("bound violations", str(metrics["state_bound_violations"]))]
     rows.insert(3, ("trigger", f"{metrics['trigger']}, threshold "
                                f"{metrics['trigger_threshold']:g}, {metrics['trigger_scope']} "
                                f"scope"))
@@ -108,6 +127,7 @@ def simulate_command(args: argparse.Namespace) -> int:
         if key in metrics:
             rows.append((key.replace("_", " "), f"{metrics[key]:.3g}"))
     rows.append(("figure", str(figure)))
+    rows.append(("time series", str(series_figure)))
     if "animation" in metrics:
         rows.append(("animation", metrics["animation"]))
     width = max(len(k) for k, _ in rows)

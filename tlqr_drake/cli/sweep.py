@@ -18,13 +18,15 @@ from pathlib import Path
 from tlqr_drake.analysis import export
 from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
 from tlqr_drake.analysis.sweep_data import load_sweep_data
+from tlqr_drake.analysis.nominal_solvers import nominal_solver_line
 from tlqr_drake.analysis.report import (
     FIGURE_NAMES, REPORT_MD, SUMMARY_CSV, SUMMARY_MD, page_figures_folder, solver_failure_warning,
     write_report, write_results_page, write_summary)
+from tlqr_drake.analysis.went_wrong import went_wrong_summary
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import (
-    EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, CommandError,
-    check_writable_folder)
+    EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_RUNS_WENT_WRONG,
+    CommandError, check_writable_folder)
 from tlqr_drake.cli.output_paths import (
     check_folder_targets, check_target, record_written)
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS
@@ -375,9 +377,15 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         warning = solver_failure_warning(store.runs(scenario.hash))
     if warning:
         print("warning: " + warning.split("** ", 1)[1], file=sys.stderr)
-    if outcome.statuses.get("failed", 0):
-        print(f"warning: {outcome.statuses['failed']} run(s) failed; their errors are in "
-              f"the store (`tlqr-drake export`), --retry-failed reruns them", file=sys.stderr)
+    with ResultsStore(store_path, readonly=True) as store:
+        rows = store.runs(scenario.hash)
+    nominal = nominal_solver_line(rows)
+    if nominal:
+        print(nominal, file=sys.stderr)
+    went_wrong = went_wrong_summary(rows)
+    if went_wrong:
+        print(f"warning: {went_wrong}; exit status {EXIT_RUNS_WENT_WRONG}", file=sys.stderr)
+        return EXIT_RUNS_WENT_WRONG
     return 0
 
 

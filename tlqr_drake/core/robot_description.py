@@ -32,6 +32,8 @@ def describe(model: RobotModel) -> dict[str, Any]:
         "parameter_names": list(model.parameter_names),
         "position_indices": [int(i) for i in model.position_indices],
         "positive_parameters": list(model.positive_parameters),
+        "state_units": list(model.state_units),
+        "input_units": list(model.input_units),
         "continuous": model.continuous,
         "configuration_size": model.configuration_size,
         "model_url": model.model_url,
@@ -84,7 +86,19 @@ def described_model(description: Any) -> RobotModel:
                       derivatives=refuse if continuous else None,
                       position_indices=tuple(indices),
                       positive_parameters=_names(description, "positive_parameters"),
-                      configuration_size=size, symbolic=not url, model_url=url)
+                      configuration_size=size, symbolic=not url, model_url=url,
+                      # stores made before units were described have none
+                      state_units=_units(description, "state_units", len(states)),
+                      input_units=_units(description, "input_units", len(inputs)))
+
+
+def _units(description: Mapping[str, Any], key: str, count: int) -> tuple[str, ...]:
+    if key not in description:
+        return ()
+    units = _names(description, key)
+    if units and len(units) != count:
+        raise DescriptionError(f"{key}: expected {count} units, got {len(units)}")
+    return units
 
 
 

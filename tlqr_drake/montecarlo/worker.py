@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import math
 import time
 import traceback
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from tlqr_drake.core.run_status import judge_run
 from tlqr_drake.core.scenario import parse_scenario
 from tlqr_drake.diagrams.closed_loop import CACHED_SCENARIOS
 from tlqr_drake.diagrams.simulate import simulate
@@ -65,8 +65,10 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
     """Run one simulation and summarize it; never raises for a failed run.
 
     A run that raises is returned with status 'failed' and its traceback's last
-    line; a run whose cost is not finite with status 'diverged'. Either way the
-    sweep goes on and the run is stored.
+    line; a run that went wrong (``core.run_status.judge_run``: cost not
+    finite, J/Jbar above the scenario's divergence_ratio, states far outside
+    the state bounds) with status 'diverged' and the reason as its error.
+    Either way the sweep goes on and the run is stored.
 
     Args:
         source: the run's scenario variant as shipped to workers.
@@ -82,17 +84,18 @@ def run_task(source: ScenarioSource, spec: RunSpec) -> RunRecord:
         series["nominal_path"] = _positions(result.nominal_states, result.position_indices)
         series["states"] = _rounded(result.states)  # every state, for animations
         series["nominal_states"] = _rounded(result.nominal_states)
+        series["controls"] = _rounded(result.controls)  # for the time-series figures
+        series["nominal_controls"] = _rounded(result.nominal_controls)
         noise_sha256 = noise_digest(result.noise)
     except Exception as error:  # noqa: BLE001 - any failure is a result here
         return RunRecord(
             spec=spec, status="failed", metrics={}, series={},
             wall_time_s=time.perf_counter() - start,
             error=_describe(error))
-    status = "ok" if _finite(metrics.get("J")) and _finite(metrics.get("cost_ratio")) \
-        else "diverged"
+    status, reason = judge_run(metrics, scenario)
     return RunRecord(spec=spec, status=status, metrics=metrics, series=series,
                      wall_time_s=time.perf_counter() - start,
-                     noise_sha256=noise_sha256)
+                     noise_sha256=noise_sha256, error=reason)
 
 
 def _simulate(scenario: Any, algorithm: str, epsilon: float, seed: int):
@@ -117,13 +120,6 @@ def _rounded(states: np.ndarray | None) -> list | None:
     if states is None:
         return None
     return np.round(np.asarray(states, dtype=float), 9).tolist()
-
-
-def _finite(value: Any) -> bool:
-    try:
-        return math.isfinite(float(value))
-    except (TypeError, ValueError):
-        return False
 
 
 def _describe(error: BaseException) -> str:

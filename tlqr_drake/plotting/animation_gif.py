@@ -20,7 +20,7 @@ from scipy.spatial import ConvexHull
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.plotting.animation import (AnimatedRun, agent_color, check_runs, layout,
                                           scene_box)
-from tlqr_drake.plotting.paths import draw_obstacles, new_figure
+from tlqr_drake.plotting.paths import draw_obstacles, new_figure, plane_labels
 from tlqr_drake.plotting.robot_drawings import draw_robot, world_poses
 
 
@@ -109,7 +109,7 @@ def save_animation_gif(path: Path, scenario: Scenario, runs: Sequence[AnimatedRu
                                   patches, poses, disc))
         ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
-        ax.set_xlabel("x [m]")
+        ax.set_xlabel(plane_labels(scenario)[0])
     low, high = scene_box(scenario, runs)
     outlines = [footprint(part.shape, poses[part.path][k])
                 for *_, shaped, _, poses, _ in frame_artists
@@ -119,7 +119,7 @@ def save_animation_gif(path: Path, scenario: Scenario, runs: Sequence[AnimatedRu
     margin = 0.04 * float(np.max(high[:2] - low[:2]))
     axes[0].set_xlim(low[0] - margin, high[0] + margin)
     axes[0].set_ylim(low[1] - margin, high[1] + margin)
-    axes[0].set_ylabel("y [m]")
+    axes[0].set_ylabel(plane_labels(scenario)[1])
 
     def update(k: int):
         moved = []

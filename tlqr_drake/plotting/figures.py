@@ -30,7 +30,8 @@ from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
 from tlqr_drake.plotting.frontier import frontier_figure
-from tlqr_drake.plotting.paths import draw_obstacles
+from tlqr_drake.plotting.paths import draw_obstacles, plane_labels
+from tlqr_drake.plotting.time_series import QUANTILES, stored_time_series, time_series_figure
 from tlqr_drake.montecarlo.store import ResultsStore
 
 EPSILON_LABEL = "noise level ε"
@@ -283,8 +284,9 @@ def paths_figure(paths: Mapping[str, Mapping[float, np.ndarray]],
                                   label=f"ε = {epsilon:g}" if agent == 0 else None)
                 color = line.get_color()
         ax.set_title(algorithm_label(algorithm, num_agents))
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+        xlabel, ylabel = plane_labels(scenario) if scenario is not None else ("x", "y")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small")
@@ -425,6 +427,18 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         paths, nominal = _paths(store, default_rows, inputs.algorithms, path_epsilons)
         if paths:
             save(paths_figure(paths, nominal, m, stored_scenario(manifest)), "paths.png")
+        described = stored_scenario(manifest)
+        if described is not None and epsilon is not None:
+            at_default = [r for r in rows
+                          if inputs.default.matches(r["threshold"], r["control_horizon"])]
+            runs, nominal_series = stored_time_series(
+                store, at_default, inputs.algorithms, epsilon, _labels(inputs.algorithms, m))
+            if runs:
+                count = max(len(s[0]) for s in runs.values())
+                save(time_series_figure(
+                    described, runs, nominal_series,
+                    f"eps = {epsilon:g}: median and {QUANTILES[0]:.0%}-{QUANTILES[1]:.0%} "
+                    f"band of {count} run(s) per algorithm"), "time_series.png")
         if inputs.study and by in (None, *STUDY_FIELDS):
             available = [c.epsilon for c in inputs.summaries]
             targets = settings.study_epsilons or [

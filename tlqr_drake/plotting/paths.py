@@ -21,13 +21,30 @@ def new_figure(**kwargs) -> Figure:
     return figure
 
 
-def save_panels(fig: Figure, axes, path: Path) -> Path:
+def plane_indices(scenario: Scenario) -> tuple[int, int]:
+    """The two states an x-y panel draws: the first two position coordinates (a robot
+    with one, such as a pendulum's angle: it and the next state, its rate)."""
+    model = scenario.model
+    if len(model.position_indices) >= 2:
+        return model.position_indices[0], model.position_indices[1]
+    p = model.position_indices[0]
+    return p, p + 1 if p + 1 < model.num_states else p - 1
+
+
+def plane_labels(scenario: Scenario) -> tuple[str, str]:
+    """The x-y panels' axis labels, names and units from the robot model."""
+    ix, iy = plane_indices(scenario)
+    return scenario.model.state_label(ix), scenario.model.state_label(iy)
+
+
+def save_panels(fig: Figure, axes, path: Path, scenario: Scenario) -> Path:
     """Equal-aspect x-y panels with one legend and y label, written as a PNG."""
+    xlabel, ylabel = plane_labels(scenario)
     for ax in axes:
-        ax.set_xlabel("x [m]")
+        ax.set_xlabel(xlabel)
         ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("y [m]")
+    axes[0].set_ylabel(ylabel)
     axes[0].legend(fontsize=8)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -46,7 +63,7 @@ def draw_obstacles(ax, scenario: Scenario) -> None:
 
 def draw_endpoints(ax, scenario: Scenario) -> None:
     """Each agent's start (circle) and goal (star), numbered for a team."""
-    ix, iy = scenario.model.position_indices[:2]
+    ix, iy = plane_indices(scenario)
     team = scenario.num_agents > 1
     for j in range(scenario.num_agents):
         ax.plot(*scenario.starts[j, [ix, iy]], "o", color="k", ms=5,
@@ -64,7 +81,7 @@ def draw_run(ax, scenario: Scenario, states: np.ndarray, label: str, color=None,
 
     The nominal, if given, is drawn dashed black, also with one legend entry.
     """
-    ix, iy = scenario.model.position_indices[:2]
+    ix, iy = plane_indices(scenario)
     for j in range(states.shape[1]):
         ax.plot(states[:, j, ix], states[:, j, iy], color=color, lw=1.6,
                 label=label if j == 0 else "_" + label)
@@ -81,7 +98,7 @@ def draw_covariance_tube(ax, scenario: Scenario, prediction: Prediction, color=N
     from the predicted covariance of the planar position (the first two
     position states).
     """
-    index = list(scenario.model.position_indices[:2])
+    index = list(plane_indices(scenario))
     for j in range(prediction.mean_states.shape[1]):
         covariances = prediction.agent_covariances(j, index)
         for t, covariance in enumerate(covariances[1:], start=1):
@@ -113,8 +130,8 @@ def save_paths_figure(path: Path, scenario: Scenario,
             draw_covariance_tube(ax, scenario, tubes[k], color=f"C{k}",
                                  label=f"{label}: predicted 2σ")
     draw_endpoints(ax, scenario)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(plane_labels(scenario)[0])
+    ax.set_ylabel(plane_labels(scenario)[1])
     ax.set_title(title)
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=8)
@@ -149,4 +166,4 @@ def save_tube_figure(path: Path, scenario: Scenario, label: str,
         draw_endpoints(ax, scenario)
         ax.set_title(f"{label}, ε = {prediction.epsilon:g}: E[J/Jbar] "
                      f"{prediction.expected_cost_ratio:.3f} (predicted)", fontsize=9)
-    return save_panels(fig, axes, path)
+    return save_panels(fig, axes, path, scenario)

@@ -50,6 +50,9 @@ class RobotModel:
             the planner then evaluates the dynamics constraints through
             AutoDiffXd and the linearizations use AutoDiffXd too.
         model_url: the URDF/SDF a plant robot was parsed from (its drawing).
+        state_units, input_units: one unit per state / input (``m``,
+            ``rad/s``, ``N m``; ``""`` for none), used by every figure, table
+            and printed metric. Empty: no units.
     """
 
     name: str
@@ -64,8 +67,15 @@ class RobotModel:
     configuration_size: int | None = None
     symbolic: bool = True
     model_url: str = ""
+    state_units: tuple[str, ...] = ()
+    input_units: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        for what, units, names in (("state_units", self.state_units, self.state_names),
+                                   ("input_units", self.input_units, self.input_names)):
+            if units and len(units) != len(names):
+                raise ValueError(f"{self.name}: {what} has {len(units)} entries, "
+                                 f"expected one per name ({len(names)})")
         if self.derivatives is None:
             if self.step is None:
                 raise ValueError(f"RobotModel {self.name!r}: give step= (discrete) or "
@@ -96,3 +106,28 @@ class RobotModel:
     @property
     def num_inputs(self) -> int:
         return len(self.input_names)
+
+    def state_unit(self, i: int) -> str:
+        return self.state_units[i] if self.state_units else ""
+
+    def input_unit(self, i: int) -> str:
+        return self.input_units[i] if self.input_units else ""
+
+    def state_label(self, i: int) -> str:
+        """``name [unit]`` of state i (just the name when it has no unit)."""
+        return _label(self.state_names[i], self.state_unit(i))
+
+    def input_label(self, i: int) -> str:
+        """``name [unit]`` of input i (just the name when it has no unit)."""
+        return _label(self.input_names[i], self.input_unit(i))
+
+    @property
+    def position_unit(self) -> str:
+        """The unit of the position coordinates (the goal error's and distances');
+        ``""`` when they have none or do not share one."""
+        units = {self.state_unit(i) for i in self.position_indices}
+        return units.pop() if len(units) == 1 else ""
+
+
+def _label(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit else name
