@@ -27,10 +27,19 @@ def test_ellipse_axes_are_two_sigma_along_the_covariances_eigenvectors(car):
 
 
 def test_tube_grows_with_noise_and_follows_the_nominal(car):
-    nominal = nominal_plan(car)
-    low, high = predict(car, "tpfc", [0.05, 0.2], nominal)
+    # Bounds x10, rate limits slack: no clip, so Sigma ~ eps^2 and the mean moves
+    # off the nominal only at second order (the curvature).
+    free = car.replace(rate_limit=(1e4 * car.rate_limit).tolist(),
+                       control_lower=(10 * car.control_lower).tolist(),
+                       control_upper=(10 * car.control_upper).tolist())
+    nominal = nominal_plan(free)
+    low, high = predict(free, "tpfc", [0.005, 0.02], nominal)
     spread = [np.trace(p.agent_covariances(0, [0, 1])[-1]) for p in (low, high)]
-    assert spread[1] == pytest.approx(16 * spread[0], rel=1e-9)  # Sigma ~ eps^2
-    # The mean moves off the nominal only at second order.
+    assert spread[1] == pytest.approx(16 * spread[0], rel=1e-9)
     shift = [np.abs(p.mean_states - nominal.states).max() for p in (low, high)]
     assert shift[1] == pytest.approx(16 * shift[0], rel=1e-6)
+    # On the shipped car T-LQR's clips at its bounds shift the mean at first order.
+    car_nominal = nominal_plan(car)
+    low, high = predict(car, "tlqr", [0.005, 0.02], car_nominal)
+    shift = [np.abs(p.mean_states - car_nominal.states).max() for p in (low, high)]
+    assert 3.5 < shift[1] / shift[0] < 8
