@@ -26,7 +26,8 @@ from tlqr_drake.analysis.scaling import (MAX_FIT_EPSILON, SMALL_NOISE_EPSILON, s
                                          scaling_markdown)
 from tlqr_drake.analysis.frontier import (MARGIN, cheapest_markdown, frontier, frontier_markdown,
                                          is_frontier_study)
-from tlqr_drake.analysis.sweep_data import SweepData, algorithm_label, load_sweep_data, read_runs
+from tlqr_drake.analysis.sweep_data import (
+    SweepData, algorithm_label, load_sweep_data, read_runs, varied_fields)
 from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
 from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.robot_description import has_dynamics
@@ -60,10 +61,11 @@ _FIGURE_CAPTIONS = {
 FIGURE_NAMES = tuple(_FIGURE_CAPTIONS)
 
 
-def summary_cells(store_path: Path | str) -> tuple[list[CellSummary], dict[str, str]]:
-    """Every cell of the latest sweep's scenario, with the algorithms' labels."""
+def summary_cells(store_path: Path | str, by: str | None = None
+                  ) -> tuple[list[CellSummary], dict[str, str]]:
+    """Every cell of the latest sweep's scenario (grouped by the field ``by``), with labels."""
     with ResultsStore(store_path, readonly=True) as store:
-        inputs = load_sweep_data(store)
+        inputs = load_sweep_data(store, by)
     return inputs.summaries, {a: algorithm_label(a, inputs.num_agents) for a in inputs.algorithms}
 
 
@@ -74,11 +76,15 @@ def setting_line(store_path: Path | str) -> str:
     return setting.markdown() if setting is not None else ""
 
 
-def write_summary(store_path: Path | str, out_dir: Path | str) -> str:
+def write_summary(store_path: Path | str, out_dir: Path | str, by: str | None = None) -> str:
     """Write summary.csv and summary.md next to the store; returns the Markdown
-    (the table under the line that names its replan solver and trigger)."""
+    (the table under the line that names its replan solver and trigger).
+
+    ``by``: a varied field whose values get rows of their own (a column named
+    by its path); without it the cells are at the scenario's own values.
+    """
     out_dir = Path(out_dir)
-    cells, labels = summary_cells(store_path)
+    cells, labels = summary_cells(store_path, by)
     with naming(out_dir / SUMMARY_CSV):
         write_csv(cells, out_dir / SUMMARY_CSV)
     setting = setting_line(store_path)
@@ -130,7 +136,7 @@ def _ci(e, digits: int) -> str:
 
 def report_markdown(store_path: Path | str, page_dir: Path | str,
                     figures: Sequence[Path] = (), report_spec: ReportSpec | None = None,
-                    header: Sequence[str] = ()) -> str:
+                    header: Sequence[str] = (), by: str | None = None) -> str:
     """The report page as text; figure links are relative to ``page_dir``.
 
     Args:
@@ -139,9 +145,10 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         figures: PNGs to show.
         report_spec: the scenario's claims (None: no claims section).
         header: lines put above the title (a results page's provenance).
+        by: a varied field the summary is grouped by.
     """
     with ResultsStore(store_path, readonly=True) as store:
-        data = load_sweep_data(store)
+        data = load_sweep_data(store, by)
         # data holds the scenario's own trigger; a trigger study stores others too.
         frame = read_runs(store.path, data.manifest["scenario_hash"])
     manifest = data.manifest
@@ -161,7 +168,8 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
              *([f"- **Partial: {grid['runs']} runs a cell (fewer than 100): read the "
                  "intervals, not the digits.**"] if int(grid["runs"]) < 100 else []),
              f"- sweep command: `{manifest['command']}`",
-             *([f"- {setting.markdown()}"] if setting is not None else []), "",
+             *([f"- {setting.markdown()}"] if setting is not None else []),
+             *_varied_line(frame, by), "",
              f"## Summary (95% bootstrap intervals of the mean; differences paired with "
              f"{algorithm_label(REFERENCE_ALGORITHM, data.num_agents)} by run)", "",
              markdown_table(cells, labels)]
@@ -185,6 +193,15 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         relative = os.path.relpath(path, page_dir)
         lines += [f"![{path.stem}]({relative})", "", _FIGURE_CAPTIONS.get(path.name, ""), ""]
     return "\n".join(lines)
+
+
+def _varied_line(frame: pd.DataFrame, by: str | None) -> list[str]:
+    """Which fields the stored sweeps varied and what the summary shows of them."""
+    fields = varied_fields(frame)
+    if not fields:
+        return []
+    shown = f"grouped by `{by}`" if by else "at the scenario's own values (`--by FIELD` groups)"
+    return [f"- varied fields: {', '.join(f'`{f}`' for f in fields)}; the summary is {shown}"]
 
 
 def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
@@ -217,12 +234,13 @@ def steppable(scenario: Scenario | None) -> Scenario | None:
 
 
 def write_report(store_path: Path | str, out_dir: Path | str,
-                 figures: Sequence[Path] = (), report_spec: ReportSpec | None = None) -> Path:
+                 figures: Sequence[Path] = (), report_spec: ReportSpec | None = None,
+                 by: str | None = None) -> Path:
     """Write summary.csv/md and DIR/report.md (table, claims, figures); returns its path."""
     out_dir = Path(out_dir)
-    write_summary(store_path, out_dir)
+    write_summary(store_path, out_dir, by)
     report = out_dir / REPORT_MD
-    text = report_markdown(store_path, out_dir, figures, report_spec)
+    text = report_markdown(store_path, out_dir, figures, report_spec, by=by)
     with naming(report):
         report.write_text(text)
     return report
@@ -254,7 +272,7 @@ def solver_failure_warning(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def write_results_page(store_path: Path | str, page: Path | str, figures: Sequence[Path],
                        report_spec: ReportSpec | None, command: str,
-                       note: str | None = None) -> Path:
+                       note: str | None = None, by: str | None = None) -> Path:
     """The report as a page of its own (e.g. docs/results/car.md), figures copied beside it.
 
     The figures go to ``<page folder>/img/<page name>/`` so that the page
@@ -270,7 +288,7 @@ def write_results_page(store_path: Path | str, page: Path | str, figures: Sequen
             shutil.copyfile(path, copies[-1])
     header = [f"*Generated by `{command}` from the store it names; regenerate, "
               "do not edit.*", ""] + ([f"**{note}**", ""] if note else [])
-    text = report_markdown(store_path, page.parent, copies, report_spec, header)
+    text = report_markdown(store_path, page.parent, copies, report_spec, header, by)
     with naming(page):
         page.write_text(text)
     return page

@@ -13,19 +13,22 @@ import argparse
 import importlib
 import sys
 
-from tlqr_drake.cli.errors import run_command
+from tlqr_drake.cli.errors import EXIT_INTERRUPTED, run_command
 from tlqr_drake.cli.options import Parser
 
 #: command -> (module that configures and runs it, one-line summary)
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("tlqr_drake.cli.simulate", "run one closed loop and print its metrics"),
-    "sweep": ("tlqr_drake.cli.sweep", "Monte Carlo sweep over algorithm x epsilon x run"),
+    "sweep": ("tlqr_drake.cli.sweep",
+              "Monte Carlo sweep over scenario variant x algorithm x epsilon x run"),
     "plot": ("tlqr_drake.cli.sweep", "write the figures of a results folder"),
     "report": ("tlqr_drake.cli.sweep",
                "one Markdown page with the summary table, claims and figures"),
     "check-store": ("tlqr_drake.cli.sweep",
                     "check a results store for damage (SQLite's integrity check)"),
     "export": ("tlqr_drake.cli.sweep", "one row a run as CSV / Parquet"),
+    "migrate": ("tlqr_drake.cli.sweep",
+                "bring a results folder of an older store schema to this version's"),
     "animate": ("tlqr_drake.cli.animate",
                 "a Meshcat page (HTML) or GIF of one run, simulated or stored"),
     "predict": ("tlqr_drake.cli.predict",
@@ -58,8 +61,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     named = next((word for word in argv if not word.startswith("-")), "")
-    args = build_parser(named if named in COMMANDS else "").parse_args(argv)
-    return run_command(args)
+    try:
+        parser = build_parser(named if named in COMMANDS else "")
+    except KeyboardInterrupt:   # Ctrl-C while the command's modules (Drake) import
+        print(f"tlqr-drake {named or 'tlqr-drake'}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return run_command(parser.parse_args(argv))
 
 
 if __name__ == "__main__":
