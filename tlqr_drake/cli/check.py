@@ -41,7 +41,6 @@ DIFFERENCE_STEP = 1e-6
 def configure(command: str, parser: argparse.ArgumentParser) -> None:
     """The options of ``check``."""
     parser.description = __doc__.split("\n\n", 1)[1]
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("scenario", help="shipped name or YAML path")
     parser.add_argument("--points", type=options.non_negative_int, default=20,
                         help="random points near the starts and goals")
