@@ -15,8 +15,11 @@ from pathlib import Path
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
+from tlqr_drake.cli.sweep import check_run_memory
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.file_errors import naming
+from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.scenario import Scenario, load_scenario
 from tlqr_drake.diagrams.simulate import SimulationResult, simulate
@@ -56,9 +59,11 @@ def simulated_runs(scenario: Scenario, algorithms: Sequence[str], epsilon: float
                    control_horizon: int | None = None) -> list[AnimatedRun]:
     """Simulate each algorithm on the same noise (same seed): one pane each."""
     out = []
+    scenario = with_fields(scenario, {field: value for field, value in (
+        ("trigger.threshold", threshold), ("control_horizon", control_horizon))
+        if value is not None})
     for name in algorithms:
-        result: SimulationResult = simulate(scenario, name, epsilon, seed, threshold=threshold,
-                                            control_horizon=control_horizon)
+        result: SimulationResult = simulate(scenario, name, epsilon, seed)
         out.append(AnimatedRun.from_result(
             result, get_algorithm(name).display_name(scenario.num_agents)))
     return out
@@ -93,6 +98,8 @@ def animate_command(args: argparse.Namespace) -> int:
                                           "folder (or --seed)")
         try:
             scenario = load_scenario(args.scenario or "car")
+            check_run_memory("animate", scenario, algorithms,
+                             [args.control_horizon or scenario.control_horizon], SizeLimits())
             runs = simulated_runs(scenario, algorithms, args.epsilon, args.seed or 0,
                                   args.threshold, args.control_horizon)
         except PlanningError as error:

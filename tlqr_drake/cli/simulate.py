@@ -12,6 +12,7 @@ from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
 from tlqr_drake.cli.sweep import check_run_memory
 from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.planner import PlanningError
 from tlqr_drake.core.predict import predict, tracking_algorithm
 from tlqr_drake.core.scenario import load_scenario, with_solvers
@@ -66,10 +67,12 @@ def simulate_command(args: argparse.Namespace) -> int:
                          [args.control_horizon or scenario.control_horizon], limits)
         if args.tube:
             tracking_algorithm(args.algorithm)
-        result = simulate(scenario, args.algorithm, args.epsilon, args.seed,
-                          threshold=args.threshold,
-                          control_horizon=args.control_horizon, trigger=args.trigger,
-                          trigger_scope=args.trigger_scope)
+        scenario = with_fields(scenario, {
+            field: value for field, value in (
+                ("trigger.threshold", args.threshold), ("control_horizon", args.control_horizon),
+                ("trigger.rule", args.trigger), ("trigger.scope", args.trigger_scope))
+            if value is not None})
+        result = simulate(scenario, args.algorithm, args.epsilon, args.seed)
     except PlanningError as error:
         raise CommandError("simulate", f"the nominal plan failed: {error}") from None
     except ValueError as error:
