@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from tlqr_drake.core.conventions import describe
-from tlqr_drake.core.scenario import ScenarioError, parse_scenario
+from tlqr_drake.core.robot_description import stored_scenario
+from tlqr_drake.core.scenario import ScenarioError
 from tlqr_drake.core.solver_labels import is_converged, solver_label
 
 #: What each solver label means, for the pages.
@@ -59,7 +60,9 @@ class RunSetting:
 def run_setting(manifest: Mapping[str, Any]) -> RunSetting | None:
     """The setting of the manifest's scenario; None if its stored text no longer parses."""
     try:
-        scenario = parse_scenario(manifest["scenario_text"], manifest["scenario_name"])
+        # Read as a store is read: never importing its robot (robot_description).
+        scenario = stored_scenario(manifest["scenario_text"], manifest["scenario_name"],
+                                   manifest.get("robot"))
     except ScenarioError:
         return None
     replan, trigger = scenario.solvers.replan, scenario.trigger
