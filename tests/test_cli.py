@@ -30,7 +30,7 @@ def test_threshold_and_horizon_overrides_reach_the_run(car, tmp_path, capsys):
     main(["simulate", "--algorithm", "mpc-sh", "--epsilon", "0.3", "--seed", "1",
           "--control-horizon", "3", "--json", "--plot", str(tmp_path / "b.png")])
     assert json.loads(capsys.readouterr().out)["J"] == simulate(
-        car, "mpc-sh", 0.3, 1, control_horizon=3).J
+        car.replace(control_horizon=3), "mpc-sh", 0.3, 1).J
 
 
 def test_human_readable_output(tmp_path, capsys):
@@ -56,7 +56,7 @@ def _refused(argv, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--epsilon", "-1"], "argument --epsilon: must be a finite number >= 0 (got -1)"),
     (["--scenario", "nowhere"], "unknown scenario 'nowhere'"),
-    (["--horizon", "0"], "control_horizon: H_c must be an integer >= 1"),
+    (["--horizon", "0"], "control_horizon: must be >= 1 steps, got 0"),
     (["--algorithm", "lqg"], "argument --algorithm: algorithm: unknown 'lqg'; choose one of"),
     (["--seed", "4294967296"],
      "argument --seed: must be an integer in [0, 4294967295], got 4294967296"),

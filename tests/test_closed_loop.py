@@ -63,7 +63,8 @@ def _deviations(result, scenario):
 
 
 def test_zero_threshold_replans_wherever_the_cost_deviates(car):
-    result = simulate(car, "tlqr2", 0.3, seed=4, threshold=0.0, trigger="initial")
+    result = simulate(car.replace(trigger={"threshold": 0.0, "rule": "initial"}), "tlqr2", 0.3,
+                      seed=4)
     deviation = _deviations(result, car)
     # The trigger at step k looks at S_k, which ends with x_k's state cost.
     expected = [k for k in range(1, car.horizon) if deviation[k - 1] > 0]
@@ -71,12 +72,13 @@ def test_zero_threshold_replans_wherever_the_cost_deviates(car):
     # Step 0's noise is in x_1 already, so every test fires.
     assert deviation[0] > 0.0 and expected == list(range(1, car.horizon))
     # On stages, c(x_0, u_0) is the nominal's (noise first acts on x_1): one step later.
-    stages = simulate(car, "tlqr2", 0.3, seed=4, threshold=0.0, trigger="initial-stages")
+    stages = simulate(car.replace(trigger={"threshold": 0.0, "rule": "initial-stages"}),
+                      "tlqr2", 0.3, seed=4)
     assert stages.replan_steps == list(range(2, car.horizon))
 
 
 def test_infinite_threshold_never_replans_and_equals_tlqr(car):
-    result = simulate(car, "tlqr2", 1.0, seed=4, threshold=np.inf)
+    result = simulate(car.replace(trigger={"threshold": np.inf}), "tlqr2", 1.0, seed=4)
     assert result.replan_steps == []
     np.testing.assert_array_equal(result.states, simulate(car, "tlqr", 1.0, seed=4).states)
 
@@ -117,11 +119,15 @@ def test_failing_replans_keep_the_previous_plan_and_are_recorded(car):
     (dict(control_horizon=0), "control_horizon"),
     (dict(threshold=-0.01), "threshold"),
 ])
-def test_bad_run_arguments_fail_before_anything_is_built(car, kwargs, field):
+def test_bad_run_arguments_fail_before_anything_is_simulated(car, kwargs, field):
     arguments = dict(algorithm="tlqr2", epsilon=0.1, seed=0) | kwargs
     with pytest.raises(ValueError, match=field):
-        build_closed_loop(car, arguments.pop("algorithm"), arguments.pop("epsilon"),
-                          arguments.pop("seed"), **arguments)
+        scenario = car
+        if "control_horizon" in arguments:
+            scenario = car.replace(control_horizon=arguments.pop("control_horizon"))
+        if "threshold" in arguments:
+            scenario = car.replace(trigger={"threshold": arguments.pop("threshold")})
+        simulate(scenario, **arguments)
 
 
 def test_metrics_keys_and_values(car):

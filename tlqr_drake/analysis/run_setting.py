@@ -58,9 +58,11 @@ class RunSetting:
 
 
 def run_setting(manifest: Mapping[str, Any]) -> RunSetting | None:
-    """The setting of the manifest's scenario; None if its stored text no longer parses."""
+    """The setting of the manifest's scenario; None if its stored text no longer parses.
+
+    Read without importing the robot the store names (a store is data).
+    """
     try:
-        # Read as a store is read: never importing its robot (robot_description).
         scenario = stored_scenario(manifest["scenario_text"], manifest["scenario_name"],
                                    manifest.get("robot"))
     except ScenarioError:

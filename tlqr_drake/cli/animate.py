@@ -17,6 +17,7 @@ from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
 from tlqr_drake.cli.sweep import check_run_memory
 from tlqr_drake.core.algorithms import get_algorithm
+from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.size_limits import SizeLimits
 from tlqr_drake.core.planner import PlanningError
@@ -58,9 +59,11 @@ def simulated_runs(scenario: Scenario, algorithms: Sequence[str], epsilon: float
                    control_horizon: int | None = None) -> list[AnimatedRun]:
     """Simulate each algorithm on the same noise (same seed): one pane each."""
     out = []
+    scenario = with_fields(scenario, {field: value for field, value in (
+        ("trigger.threshold", threshold), ("control_horizon", control_horizon))
+        if value is not None})
     for name in algorithms:
-        result: SimulationResult = simulate(scenario, name, epsilon, seed, threshold=threshold,
-                                            control_horizon=control_horizon)
+        result: SimulationResult = simulate(scenario, name, epsilon, seed)
         out.append(AnimatedRun.from_result(
             result, get_algorithm(name).display_name(scenario.num_agents)))
     return out

@@ -23,9 +23,9 @@ import os
 import pickle
 import sys
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
-#: Names the file of (source, specs) the fork server runs at start.
+#: Names the file of (sources, specs) the fork server runs at start.
 ENVIRONMENT = "TLQR_DRAKE_WARM_START"
 #: RunSpec fields that differ between runs of one built closed loop.
 PER_RUN_FIELDS = ("epsilon", "run", "seed")
@@ -41,10 +41,11 @@ def warm_up_specs(specs: Iterable[Any]) -> list[Any]:
     return list(kinds.values())
 
 
-def write_plan(path: Path, source: Any, specs: Sequence[Any]) -> None:
-    """Store what the server runs at start: the worker's run of each spec."""
+def write_plan(path: Path, sources: Mapping[str, Any], specs: Sequence[Any]) -> None:
+    """Store what the server runs at start: the worker's run of each spec, on its
+    variant (``sources``: variant hash -> ScenarioSource)."""
     with open(path, "wb") as out:
-        pickle.dump((source, list(specs)), out)
+        pickle.dump((dict(sources), list(specs)), out)
 
 
 def run_plan(path: Path) -> int:
@@ -53,10 +54,10 @@ def run_plan(path: Path) -> int:
     from tlqr_drake.montecarlo.worker import run_task
 
     with open(path, "rb") as stored:
-        source, specs = pickle.load(stored)
+        sources, specs = pickle.load(stored)
     with stdout_silenced():
         for spec in specs:
-            run_task(source, spec)
+            run_task(sources[spec.variant], spec)
     return len(specs)
 
 
