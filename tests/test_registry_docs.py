@@ -37,3 +37,12 @@ def test_no_module_compares_an_algorithm_s_replan_setting_with_a_string():
     spelled = re.compile(r"\.replan\s*[!=]=\s*[\"']")
     offenders = [str(p.relative_to(ROOT)) for p in sources if spelled.search(p.read_text())]
     assert offenders == []
+
+
+def test_the_trigger_page_lists_the_registry_s_rules_in_its_yaml_and_its_table():
+    page = (ROOT / "docs" / "triggers.md").read_text()
+    comment = re.search(r"^\s*rule: \S+\s+# (.+)$", page, re.MULTILINE).group(1)
+    assert [name.strip() for name in comment.split("|")] == list(TRIGGERS)
+    table = page[page.index("| rule | fires when | threshold |"):]
+    rows = re.findall(r"^\| `([^`]+)` \|", table.split("\n\n")[0], re.MULTILINE)
+    assert rows == list(TRIGGERS)
