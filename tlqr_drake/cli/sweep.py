@@ -77,8 +77,8 @@ def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
                                    "run); one seed a results folder")
     options.add_solver_options(sweep)
     sweep.add_argument("--thresholds", default=None,
-                       help="trigger thresholds for a study, e.g. 0,0.02,0.05 (each in the "
-                            "rule's range: `tlqr-drake triggers`)")
+                       help=f"trigger thresholds for a study, e.g. 0,0.02,0.05; each in "
+                            f"its rule's range: {options.threshold_help()}")
     sweep.add_argument("--triggers", type=options.trigger_list, default=None,
                        help="trigger rules for a study, e.g. initial,spliced,current "
                             "(`tlqr-drake triggers`; default: the scenario's)")
