@@ -91,9 +91,9 @@ def _configure_sweep(sweep: argparse.ArgumentParser) -> None:
                             "by semicolons: --vary 'lqr.R=[1000,10000];[100,1000]' "
                             "(docs/sweeps.md)")
     sweep.add_argument("--thresholds", default=None,
-                       help="trigger thresholds for a study, e.g. 0,0.02,0.05 (each in the "
-                            "rule's range: `tlqr-drake triggers`; short for --vary "
-                            "trigger.threshold=...)")
+                       help=f"trigger thresholds for a study, e.g. 0,0.02,0.05 (short for "
+                            f"--vary trigger.threshold=...); each in its rule's range: "
+                            f"{options.threshold_help()}")
     sweep.add_argument("--triggers", type=options.trigger_list, default=None,
                        help="trigger rules for a study, e.g. initial,spliced,current "
                             "(`tlqr-drake triggers`; default: the scenario's; short for "
