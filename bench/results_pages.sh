@@ -8,6 +8,7 @@
 #
 #   bash bench/results_pages.sh                 # every scenario
 #   bash bench/results_pages.sh car three_cars  # some
+#   RUNS_A_CELL=30 bash bench/results_pages.sh car   # fewer runs a cell (a partial page)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TD=${TD:-.venv/bin/tlqr-drake}
@@ -39,7 +40,7 @@ declare -A OPTIONS=([acrobot]=$PLANT [cart_pole]=$PLANT)
 
 for name in "${@:-car car_trailers car_obstacles three_cars quadrotor acrobot cart_pole}"; do
     for scenario in $name; do
-        runs=${RUNS[$scenario]}
+        runs=${RUNS_A_CELL:-${RUNS[$scenario]}}
         if [ "$runs" -lt 100 ]; then
             note="Partial: $runs runs per cell (the paper's figures use 100), sized to a 2-core machine."
         else
