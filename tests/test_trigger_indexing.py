@@ -46,9 +46,10 @@ def test_replan_steps_equal_the_oracles(name, rule, epsilon, seed):
     result, oracle = _both(scenario, epsilon, seed)
     assert result.replan_steps == oracle.replan_steps
     assert result.replan_steps  # the case replans: the rule is doing the choosing
-    # 1e-9 relative: the solvers' own rounding (the quadrotor's SNOPT replans) shows there.
-    np.testing.assert_allclose(result.states, oracle.states, rtol=1e-9, atol=1e-9)
-    assert result.J == pytest.approx(oracle.J, rel=1e-9)
+    # The replan steps are exact; states to 1e-7: the SNOPT replans of the three cars and
+    # the quadrotor end at their tolerances, so two solves from one state differ there.
+    np.testing.assert_allclose(result.states, oracle.states, rtol=1e-7, atol=1e-7)
+    assert result.J == pytest.approx(oracle.J, rel=1e-8)
 
 
 @pytest.mark.parametrize("epsilon, seed", [(0.4, 3), pytest.param(0.7, 1, marks=SLOW)])
