@@ -19,6 +19,26 @@ def children(pid: int) -> list[int]:
     return found
 
 
+def pool_workers(pid: int) -> list[int]:
+    """The live worker processes of the sweep ``pid``: its children or, under the fork
+    server (whose workers it forks), the fork server's; never the fork server itself nor
+    the resource tracker, which run no runs."""
+    found = []
+    for child in children(pid):
+        if not alive(child) or b"multiprocessing.resource_tracker import" in _cmdline(child):
+            continue
+        forked = [c for c in children(child) if alive(c)]
+        found.extend(forked if b"multiprocessing.forkserver import" in _cmdline(child) else [child])
+    return found
+
+
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""
+
+
 def alive(pid: int) -> bool:
     """Running (a zombie waiting for a reaper counts as gone)."""
     try:

@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from proc_tools import alive, children, kill, stored_runs, wait_for
+from proc_tools import alive, children, kill, pool_workers, stored_runs, wait_for
 
 pytestmark = pytest.mark.slow
 
@@ -45,7 +45,7 @@ def test_a_worker_sigkilled_from_outside_costs_nothing(tmp_path):
     process = _start(out, "--workers", "2")
     try:
         assert wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= 2, 300)
-        workers = [p for p in children(process.pid) if alive(p)]
+        workers = pool_workers(process.pid)
         assert workers
         kill(max(workers), signal.SIGKILL)
         status, err = _finish(process)
@@ -108,7 +108,8 @@ def test_the_parent_sigkilled_at_random_points_then_resumed_keeps_every_run_once
             target = len(finished) + extra_runs
             wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= target
                      or process.poll() is not None, 300)
-            wait_for(lambda: process.poll() is not None, rng.uniform(0, 1.5))
+            # within a few runs' time of the target (a run takes about 0.1 s here)
+            wait_for(lambda: process.poll() is not None, rng.uniform(0, 0.3))
         finally:
             kill(-process.pid, signal.SIGKILL)
             err = process.communicate()[1]
