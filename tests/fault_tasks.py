@@ -21,14 +21,18 @@ def _is_victim(spec) -> bool:
     return os.environ.get(VICTIM) == f"{spec.algorithm}:{spec.epsilon:g}:{spec.run}"
 
 
+def _first_try(name: str) -> bool:
+    """True once per marker name in ONCE_DIR (the first try of the victim run)."""
+    try:
+        (Path(os.environ[ONCE_DIR]) / name).touch(exist_ok=False)
+    except FileExistsError:
+        return False
+    return True
+
+
 def die_once(source, spec):
     """The victim's worker is SIGKILLed on its first try; every other try runs."""
-    if _is_victim(spec):
-        marker = Path(os.environ[ONCE_DIR]) / "died"
-        try:
-            marker.touch(exist_ok=False)
-        except FileExistsError:
-            return run_task(source, spec)
+    if _is_victim(spec) and _first_try("died"):
         os.kill(os.getpid(), signal.SIGKILL)
     return run_task(source, spec)
 
@@ -43,12 +47,7 @@ def die_always(source, spec):
 def stop_once(source, spec):
     """The victim's worker stops itself (SIGSTOP) on its first try: only a time limit
     ends it. Later tries run."""
-    if _is_victim(spec):
-        marker = Path(os.environ[ONCE_DIR]) / "stopped"
-        try:
-            marker.touch(exist_ok=False)
-        except FileExistsError:
-            return run_task(source, spec)
+    if _is_victim(spec) and _first_try("stopped"):
         os.kill(os.getpid(), signal.SIGSTOP)
     return run_task(source, spec)
 
