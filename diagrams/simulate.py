@@ -11,7 +11,9 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from tlqr_drake.core import costs, metrics
-from tlqr_drake.core.algorithms import Replan
+from tlqr_drake.core.algorithms import Replan, get_algorithm
+from tlqr_drake.core.nominal_reuse import check_start_plan
+from tlqr_drake.core.planner import Plan
 from tlqr_drake.diagrams.closed_loop import (
     CACHED_SCENARIOS, ClosedLoop, build_closed_loop, check_run_arguments)
 from tlqr_drake.core.scenario import Scenario
@@ -34,6 +36,7 @@ class SimulationResult:
         nominal_states, nominal_controls: the full-horizon nominal plan.
         nominal_stage_costs: (T + 1,) the same for the nominal; its sum is Jbar.
         plan_events: every replanning attempt (step, wall time, success).
+        plans: every plan in force: the one the run started from, then each adopted.
         initial_plan_time_s: wall time of the plan(s) made before step 0 (the
             nominal, and MPC-SH's short first plan), as first solved in this
             process: plans are cached per scenario, so later runs reuse them.
@@ -55,6 +58,7 @@ class SimulationResult:
     initial_plan_time_s: float
     wall_time_s: float
     goals: np.ndarray = field(repr=False, default=None)
+    plans: tuple[Plan, ...] = field(repr=False, default=())
     position_indices: tuple[int, ...] = (0, 1)
     interagent_radius: float = 0.0
     trigger: str = ""
@@ -166,7 +170,8 @@ class SimulationResult:
                 "state_bound_excess": metrics.state_bound_excess(self.states, lower, upper)}
 
 
-def run_closed_loop(loop: ClosedLoop, epsilon: float, seed: int) -> SimulationResult:
+def run_closed_loop(loop: ClosedLoop, epsilon: float, seed: int,
+                    start_plan: Plan | None = None) -> SimulationResult:
     """Simulate a built closed loop over the scenario's horizon.
 
     Args:
@@ -174,10 +179,15 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float, seed: int) -> SimulationRe
         epsilon, seed: this run's noise level and seed; a fresh context
             carries them, so reusing one loop for many runs gives the numbers
             of one build per run.
+        start_plan: the plan in force at step 0 (None: the algorithm's first
+            plan; core/nominal_reuse.py's chained runs pass the one left).
     """
     scenario = loop.scenario
     T, dt = scenario.horizon, scenario.dt
     context = loop.new_context(epsilon, seed)
+    if start_plan is not None:
+        loop.coordinator.start_from(loop.coordinator.GetMyMutableContextFromRoot(context),
+                                    start_plan)
     epsilon, seed = float(epsilon), int(seed)
     simulator = Simulator(loop.diagram, context)
     start = time.perf_counter()
@@ -207,7 +217,8 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float, seed: int) -> SimulationRe
     nominal_stage_costs = loop.nominal.stage_costs.copy()
     nominal_stage_costs[0] -= excluded
     coordinator_context = loop.coordinator.GetMyContextFromRoot(context)
-    events = loop.coordinator.coordinator_state(coordinator_context).events
+    coordinator_state = loop.coordinator.coordinator_state(coordinator_context)
+    events = coordinator_state.events
     return SimulationResult(
         scenario_name=scenario.name, algorithm=loop.algorithm.name, epsilon=epsilon,
         seed=seed, states=states, controls=controls, noise=noise,
@@ -215,6 +226,7 @@ def run_closed_loop(loop: ClosedLoop, epsilon: float, seed: int) -> SimulationRe
         nominal_controls=loop.nominal.controls,
         nominal_stage_costs=nominal_stage_costs, plan_events=events,
         initial_plan_time_s=loop.initial_plan_time_s, wall_time_s=wall, goals=scenario.goals,
+        plans=coordinator_state.plans,
         position_indices=scenario.model.position_indices,
         interagent_radius=scenario.interagent_radius,
         trigger=scenario.trigger.rule, trigger_scope=scenario.trigger.scope,
@@ -254,15 +266,20 @@ class ClosedLoopCache:
 LOOPS = ClosedLoopCache()
 
 
-def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int) -> SimulationResult:
+def simulate(scenario: Scenario, algorithm: str, epsilon: float, seed: int,
+             start_plan: Plan | None = None) -> SimulationResult:
     """One closed-loop run of ``algorithm`` on ``scenario`` at noise level eps with ``seed``.
 
     The Diagram is built once per (scenario, algorithm) and thread and reused
     (a fresh context a run gives the numbers of a fresh build). A variant
     (threshold, H_c, weights, ...) is another scenario: ``scenario.replace(...)``.
+    ``start_plan``: the plan in force at step 0 (None: the algorithm's first
+    plan); chained runs (``conventions.nominal_reuse``) need it.
 
     Raises:
-        ValueError: a bad algorithm, trigger, epsilon or seed, before any simulation.
+        ValueError: a bad algorithm, trigger, epsilon, seed or start plan, before
+            any simulation.
     """
     check_run_arguments(epsilon, seed)
-    return run_closed_loop(LOOPS.get(scenario, algorithm), epsilon, seed)
+    check_start_plan(scenario, get_algorithm(algorithm), start_plan)
+    return run_closed_loop(LOOPS.get(scenario, algorithm), epsilon, seed, start_plan)

@@ -31,10 +31,12 @@ class PlanEvent:
 
 @dataclass(frozen=True)
 class CoordinatorState:
-    """The coordinator's abstract state: the current plan and every attempt."""
+    """The coordinator's abstract state: the current plan, every attempt, and every
+    plan in force so far (the run's first, then each adopted one)."""
 
     plan: Plan
     events: tuple[PlanEvent, ...] = ()
+    plans: tuple[Plan, ...] = ()
 
 
 class PlanCoordinator(LeafSystem):
@@ -86,7 +88,7 @@ class PlanCoordinator(LeafSystem):
         self._request_port = self.DeclareVectorInputPort("replan_requested", 1)
         self._cost_port = self.DeclareVectorInputPort("accumulated_cost", 1)
         self._state_index = self.DeclareAbstractState(
-            AbstractValue.Make(CoordinatorState(initial_plan)))
+            AbstractValue.Make(CoordinatorState(initial_plan, plans=(initial_plan,))))
         self._plan_port = self.DeclareAbstractOutputPort(
             "plan", lambda: AbstractValue.Make(initial_plan), self._calc_plan,
             {self.abstract_state_ticket(self._state_index)})
@@ -121,6 +123,11 @@ class PlanCoordinator(LeafSystem):
         """The plan and the replanning record in this system's context."""
         return self._current(context)
 
+    def start_from(self, context, plan: Plan) -> None:
+        """Make ``plan`` the plan in force at step 0 of this (fresh) context."""
+        context.get_mutable_abstract_state(self._state_index).set_value(
+            CoordinatorState(plan, plans=(plan,)))
+
     def _current(self, context) -> CoordinatorState:
         return context.get_abstract_state(self._state_index).get_value()
 
@@ -140,5 +147,6 @@ class PlanCoordinator(LeafSystem):
         event = PlanEvent(step, outcome.wall_time_s, outcome.adopted, outcome.message,
                           outcome.rejected, outcome.fallback)
         state.get_mutable_abstract_state(self._state_index).set_value(
-            CoordinatorState(outcome.plan, current.events + (event,)))
+            CoordinatorState(outcome.plan, current.events + (event,),
+                             current.plans + ((outcome.plan,) if outcome.adopted else ())))
         return EventStatus.Succeeded()

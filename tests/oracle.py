@@ -30,6 +30,9 @@ class OracleRun:
     J: float
     Jbar: float
     replan_steps: list[int]
+    #: the authors' working arrays after the run (controls, states, gains written in
+    #: place at each replan), as a plan from step 0: what a chained run starts from
+    carried: Plan | None = None
 
 
 def _jacobians(step, x, u, p, dt):
@@ -290,8 +293,15 @@ def _plan_cost(planner, scenario, t: int, states, controls) -> float:
             + _cost(scenario, states[-1]))
 
 
+def _carried(scenario, U, X, L) -> Plan:
+    T = len(U)
+    stage = [_cost(scenario, X[t], U[t]) for t in range(T)] + [_cost(scenario, X[T])]
+    return Plan(0, X, U, L, np.array(stage), 0.0, 0.0, "oracle arrays")
+
+
 def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
-                    planner: NominalPlanner | None = None) -> OracleRun:
+                    planner: NominalPlanner | None = None,
+                    start_plan: Plan | None = None) -> OracleRun:
     """Algorithm 1 with the registry entry's knobs, fed a given noise sequence.
 
     Args:
@@ -301,6 +311,9 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
             is already scaled.
         noise: (T, M, m) actuator noise as the robots received it.
         planner: shared planner (a new one if None).
+        start_plan: the plan in force at step 0, with its gains (None: the
+            algorithm's first plan); a chained run passes the previous run's
+            ``carried``.
     """
     planner = planner or NominalPlanner(scenario)
     T, M = scenario.horizon, scenario.num_agents
@@ -311,7 +324,11 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
     Jbar = _total_cost(scenario, nominal.states, nominal.controls)
     cap = scenario.control_horizon if algorithm.short_horizon else T
     plan = nominal if cap >= T else planner.nominal(feedback=False, horizon=cap)
-    plan = _with_gains(scenario, algorithm, plan, zero)
+    plan = _with_gains(scenario, algorithm, plan, zero) if start_plan is None else start_plan
+    # The authors' car script's arrays, overwritten in place from each replan's step:
+    # controls and gains from r, predicted states x_{r+1} .. x_T (its arrays have no x_0).
+    arrays = (plan.controls.copy(), plan.states.copy(), plan.gains.copy()) if (
+        plan.horizon == T) else None
 
     x = np.empty((T + 1, M, scenario.model.num_states))
     u = np.empty((T, M, m))
@@ -325,6 +342,9 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
             if new is not None:
                 plan = _with_gains(scenario, algorithm, new, previous)
                 replans.append(t)
+                if arrays is not None:
+                    arrays[0][t:], arrays[2][t:] = plan.controls, plan.gains
+                    arrays[1][t + 1:] = plan.states[1:]
         k = min(t - plan.start_step, plan.horizon - 1)
         for j in range(M):
             raw = plan.controls[k, j] - plan.gains[k, j] @ (x[t, j] - plan.states[k, j])
@@ -339,4 +359,5 @@ def run_algorithm_1(scenario, algorithm, epsilon: float, noise: np.ndarray,
         if algorithm.replan == Replan.EVENT and t + 1 < T:
             exhausted = t + 1 - plan.start_step >= plan.horizon
             replan_now = exhausted or trigger.fires(t + 1, plan, x[t + 1], J)
-    return OracleRun(x, u, _total_cost(scenario, x, u), Jbar, replans)
+    carried = None if arrays is None else _carried(scenario, *arrays)
+    return OracleRun(x, u, _total_cost(scenario, x, u), Jbar, replans, carried)

@@ -13,9 +13,12 @@ can be measured alone (docs/results/reference-code.md):
   counted with W^x + W^x_f). The planner's objective follows (it differs from
   the paper's by the constant c(x_0, 0) and the terminal weight W^x + W^x_f).
 
-The script's third departure, reusing its nominal in place across noise
-levels (each level starts from the plan the previous level's last run left),
-is a property of a sequential driver, not of a run; it is not reproduced here.
+- ``nominal_reuse``: every run starts from the nominal (``paper``), or from
+  the plan the previous run of the same algorithm left (``reference_code``:
+  the script writes its replans into the nominal's arrays in place). That is a
+  property of a sequence of runs, not of one run: core/nominal_reuse.py says
+  what is reused, montecarlo/sequential.py runs the sequence, and a sweep of
+  independent runs refuses it.
 """
 
 
@@ -31,13 +34,21 @@ CONVENTIONS = ("paper", "reference_code")
 class ConventionsSpec:
     """The scenario file's ``conventions:`` section (every field optional)."""
 
+    #: ``paper``: the LQR at (xbar_t, ubar_t); ``reference_code``: at (xbar_{t+1}, ubar_t).
     gain_linearization: str = "paper"
+    #: ``paper``: J = sum c(x_t, u_t) + c_T(x_T); ``reference_code``: (u_t, x_{t+1}) pairs, x_0 out.
     cost_pairing: str = "paper"
+    #: ``paper``: every run from the nominal; ``reference_code``: T-LQR2 runs chained, each
+    #: from the plan the previous run left (core/nominal_reuse.py; sequential runs only).
+    nominal_reuse: str = "paper"
+
+#: The switches, in the order pages name them.
+SWITCHES = ("gain_linearization", "cost_pairing", "nominal_reuse")
 
 
 def check_conventions(spec: ConventionsSpec) -> None:
     """Raise ValueError naming the field unless every switch has an allowed value."""
-    for name in ("gain_linearization", "cost_pairing"):
+    for name in SWITCHES:
         value = getattr(spec, name)
         if value not in CONVENTIONS:
             raise ValueError(f"conventions.{name}: {value!r} not in {CONVENTIONS}")
@@ -66,4 +77,6 @@ def describe(spec: ConventionsSpec) -> str:
     linearization = ("LQR linearized at (xbar_{t+1}, ubar_t)"
                      if spec.gain_linearization == "reference_code"
                      else "LQR linearized at (xbar_t, ubar_t)")
-    return f"{pairing}; {linearization}"
+    reuse = ("; T-LQR2 runs chained, each from the plan the previous run left"
+             if spec.nominal_reuse == "reference_code" else "")
+    return f"{pairing}; {linearization}{reuse}"

@@ -20,6 +20,7 @@ import numpy as np
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.fields import field_value, parse_path, plain, with_fields
 from tlqr_drake.core.errors import ScenarioError
+from tlqr_drake.core.nominal_reuse import check_independent_runs
 from tlqr_drake.core.seeds import check_seed
 from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits
 
@@ -159,7 +160,8 @@ def build_grid(
 
     Raises:
         LimitExceeded: the grid has more than ``max_runs`` runs.
-        ScenarioError: an axis value the scenario's validation refuses.
+        ScenarioError: an axis value the scenario's validation refuses, or chained
+            runs (``conventions.nominal_reuse``), which a sweep cannot make.
         ValueError: runs < 1, a repeated axis, or a seed or epsilon out of range.
     """
     if runs < 1:
@@ -192,6 +194,7 @@ def build_grid(
             values = {path: base_values[path] if entry.ignores(path) else plain(value)
                       for path, value in combination.items()}
             variant = with_fields(scenario, values, limits=limits)
+            check_independent_runs(variant)
             variants.setdefault(variant.hash, Variant(variant, values))
             settings.setdefault((name, variant.hash), None)
     specs = []
