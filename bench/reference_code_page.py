@@ -1,15 +1,19 @@
 """docs/results/reference-code.md: the authors' code's conventions, one at a time.
 
 For the car and the three cars at eps 0.1, 0.4, 0.7, 1.0, every algorithm of
-the paper runs under the paper's conventions, under each reference-code
-convention alone (``conventions:`` in the scenario, core/conventions.py) and
-under both; run k of every setting sees the same noise, so the differences
-are paired. MPC and MPC-SH have no feedback gains, so the gain linearization
-leaves them unchanged: their runs are shared between the settings that
-differ only in it.
+the paper runs under the paper's conventions, under each of the three
+reference-code conventions alone (``conventions:`` in the scenario,
+core/conventions.py) and under all three together. Every setting runs as one
+sequence per algorithm (montecarlo/sequential.py: levels in increasing order,
+runs in order), which under ``nominal_reuse`` chains the T-LQR2 runs; run k
+at eps sees the same noise in every setting, so the differences are paired.
+A convention an algorithm cannot feel (the gain linearization without gains,
+the nominal reuse without T-LQR2's event replans) is dropped from its
+setting, and settings that then coincide share their runs.
 
-  .venv/bin/python bench/reference_code_page.py run --runs 10 --out results/reference-code.json
-  .venv/bin/python bench/reference_code_page.py page results/reference-code.json \\
+  .venv/bin/python bench/reference_code_page.py run --runs 40 --team-runs 10 \\
+      --out docs/results/reference-code.json
+  .venv/bin/python bench/reference_code_page.py page docs/results/reference-code.json \\
       --markdown docs/results/reference-code.md
 """
 
@@ -19,236 +23,272 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
 import tlqr_drake as td
-from tlqr_drake.montecarlo.grid import run_seed
+from tlqr_drake.core.nominal_reuse import carries_plan
+from tlqr_drake.montecarlo.sequential import run_sequence
 
 EPSILONS = (0.1, 0.4, 0.7, 1.0)
 ALGORITHMS = ("tlqr", "tlqr2", "mpc", "mpc-sh")
+REFERENCE = "reference_code"
 #: Setting name -> the scenario's ``conventions:`` section.
 SETTINGS = {
     "paper": {},
-    "gain linearization": {"gain_linearization": "reference_code"},
-    "cost pairing": {"cost_pairing": "reference_code"},
-    "both": {"gain_linearization": "reference_code", "cost_pairing": "reference_code"},
+    "gain linearization": {"gain_linearization": REFERENCE},
+    "cost pairing": {"cost_pairing": REFERENCE},
+    "nominal reuse": {"nominal_reuse": REFERENCE},
+    "all three": {"gain_linearization": REFERENCE, "cost_pairing": REFERENCE,
+                  "nominal_reuse": REFERENCE},
 }
-#: The setting whose MPC / MPC-SH runs a setting shares (no gains, same runs).
-SAME_WITHOUT_GAINS = {"gain linearization": "paper", "both": "cost pairing"}
-TRACKING = ("tlqr", "tlqr2")
+
+
+def effective(setting: str, algorithm: str) -> tuple[tuple[str, str], ...]:
+    """The switches of ``setting`` that can change ``algorithm``'s runs."""
+    entry = td.get_algorithm(algorithm)
+    switches = dict(SETTINGS[setting])
+    if entry.feedback is None:
+        switches.pop("gain_linearization", None)
+    if not carries_plan(entry):
+        switches.pop("nominal_reuse", None)
+    return tuple(sorted(switches.items()))
 
 
 def run(scenarios: list[str], runs: dict[str, int], base_seed: int) -> dict:
-    """Every (scenario, setting, algorithm, eps, run): J/Jbar and replans."""
-    rows = []
+    """Every (scenario, algorithm, distinct setting, eps, run): J/Jbar and replans."""
+    rows, start = [], time.perf_counter()
     for name in scenarios:
         base = td.load_scenario(name)
-        for setting, switches in SETTINGS.items():
-            scenario = base.replace(conventions=switches) if switches else base
-            for algorithm in ALGORITHMS:
-                if algorithm not in TRACKING and setting in SAME_WITHOUT_GAINS:
-                    continue
-                for epsilon in EPSILONS:
-                    for k in range(runs[name]):
-                        result = td.simulate(scenario, algorithm, epsilon,
-                                             run_seed(base_seed, epsilon, k))
-                        rows.append({"scenario": name, "setting": setting,
-                                     "algorithm": algorithm, "epsilon": epsilon, "run": k,
-                                     "J": result.J, "Jbar": result.Jbar,
-                                     "cost_ratio": result.J / result.Jbar,
-                                     "replans": len(result.attempt_steps),
-                                     "failures": len(result.solver_failures)})
+        for algorithm in ALGORITHMS:
+            for switches in dict.fromkeys(effective(s, algorithm) for s in SETTINGS):
+                scenario = base.replace(conventions=dict(switches)) if switches else base
+                for item in run_sequence(scenario, algorithm, EPSILONS, runs[name], base_seed):
+                    result = item.result
+                    rows.append({"scenario": name, "switches": dict(switches),
+                                 "algorithm": algorithm, "epsilon": item.epsilon,
+                                 "run": item.run, "J": result.J, "Jbar": result.Jbar,
+                                 "cost_ratio": result.J / result.Jbar,
+                                 "replans": len(result.attempt_steps),
+                                 "replan_steps": result.attempt_steps,
+                                 "failures": len(result.solver_failures),
+                                 "start_plan_cost": item.start_plan.cost})
     return {"runs_per_cell": runs, "base_seed": base_seed, "load": os.getloadavg(),
-            "rows": rows}
+            "wall_time_s": time.perf_counter() - start, "rows": rows}
 
 
-def _cell(rows, scenario, setting, algorithm, epsilon):
-    if algorithm not in TRACKING:
-        setting = SAME_WITHOUT_GAINS.get(setting, setting)
-    return sorted((r for r in rows if (r["scenario"], r["setting"], r["algorithm"])
-                   == (scenario, setting, algorithm) and r["epsilon"] == epsilon),
-                  key=lambda r: r["run"])
-
-
-def _mean_ci(values: np.ndarray) -> str:
-    from scipy import stats
-    if len(values) < 2:
-        return f"{values.mean():.3f}"
-    half = stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
-    return f"{values.mean():.3f} [{values.mean() - half:.3f}, {values.mean() + half:.3f}]"
-
-
-def decomposition_table(data: dict, scenario: str) -> str:
-    """J/Jbar mean [95% t CI] and mean replans per setting; paired change against the paper."""
-    rows = data["rows"]
-    lines = ["| algorithm | eps | " + " | ".join(f"{s}: J/J̄" for s in SETTINGS)
-             + " | T-LQR2 replans: " + " / ".join(SETTINGS) + " |",
-             "|---|---|" + "---|" * len(SETTINGS) + "---|"]
-    for algorithm in ALGORITHMS:
-        for epsilon in EPSILONS:
-            paper = np.array([r["cost_ratio"] for r in _cell(rows, scenario, "paper",
-                                                              algorithm, epsilon)])
-            cells = []
-            for setting in SETTINGS:
-                values = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
-                                                                   algorithm, epsilon)])
-                text = _mean_ci(values)
-                if setting != "paper" and len(values) == len(paper):
-                    text += f" (Δ {np.mean(values - paper):+.3f})"
-                cells.append(text)
-            replans = ""
-            if algorithm == "tlqr2":
-                replans = " / ".join(
-                    f"{np.mean([r['replans'] for r in _cell(rows, scenario, s, algorithm, epsilon)]):.1f}"
-                    for s in SETTINGS)
-            label = td.get_algorithm(algorithm).display_name(3 if scenario == "three_cars" else 1)
-            lines.append(f"| {label} | {epsilon:g} | " + " | ".join(cells) + f" | {replans} |")
-    return "\n".join(lines)
+def _cell(rows, scenario, setting, algorithm, epsilon, key="cost_ratio") -> np.ndarray:
+    switches = dict(effective(setting, algorithm))
+    chosen = sorted((r for r in rows if r["scenario"] == scenario and r["algorithm"] == algorithm
+                     and r["switches"] == switches and r["epsilon"] == epsilon),
+                    key=lambda r: r["run"])
+    return np.array([r[key] for r in chosen], dtype=float)
 
 
 def _interval(values: np.ndarray) -> tuple[float, float, float]:
+    """Mean and its 95% t interval."""
     from scipy import stats
     half = (stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
             if len(values) > 1 else np.inf)
     return values.mean(), values.mean() - half, values.mean() + half
 
 
-#: The paper's high-noise statements: (algorithm, what the paired gap to MPC must show).
+def _mean_ci(values: np.ndarray) -> str:
+    mean, low, high = _interval(values)
+    return f"{mean:.3f} [{low:.3f}, {high:.3f}]"
+
+
+def decomposition_table(data: dict, scenario: str) -> str:
+    """J/Jbar mean [95% t CI] per setting, the paired change against the paper; replans."""
+    rows = data["rows"]
+    lines = ["| algorithm | ε | " + " | ".join(f"{s}: J/J̄" for s in SETTINGS)
+             + " | T-LQR2 replans: " + " / ".join(SETTINGS) + " |",
+             "|---|---|" + "---|" * len(SETTINGS) + "---|"]
+    for algorithm in ALGORITHMS:
+        for epsilon in EPSILONS:
+            paper = _cell(rows, scenario, "paper", algorithm, epsilon)
+            cells = []
+            for setting in SETTINGS:
+                values = _cell(rows, scenario, setting, algorithm, epsilon)
+                text = _mean_ci(values)
+                if setting != "paper":
+                    text += f" (Δ {np.mean(values - paper):+.3f})"
+                cells.append(text)
+            replans = ""
+            if algorithm == "tlqr2":
+                replans = " / ".join(
+                    f"{_cell(rows, scenario, s, algorithm, epsilon, 'replans').mean():.1f}"
+                    for s in SETTINGS)
+            label = td.get_algorithm(algorithm).display_name(3 if scenario == "three_cars" else 1)
+            lines.append(f"| {label} | {epsilon:g} | " + " | ".join(cells) + f" | {replans} |")
+    return "\n".join(lines)
+
+
+def reuse_lines(data: dict, scenario: str) -> list[str]:
+    """What the chain does to T-LQR2: the plan each run starts from, and the paired change."""
+    rows = data["rows"]
+    fresh = _cell(rows, scenario, "paper", "tlqr2", EPSILONS[0], "start_plan_cost")[0]
+    out = ["| ε | runs starting from a changed plan | its cost (the trigger curve's total), "
+           "mean [min, max] | Δ J/J̄ against the paper [95% t] | runs whose replan steps "
+           "changed |", "|---|---|---|---|---|"]
+    for epsilon in EPSILONS:
+        starts = _cell(rows, scenario, "nominal reuse", "tlqr2", epsilon, "start_plan_cost")
+        change = (_cell(rows, scenario, "nominal reuse", "tlqr2", epsilon)
+                  - _cell(rows, scenario, "paper", "tlqr2", epsilon))
+        mean, low, high = _interval(change)
+        steps = [[r["replan_steps"] for r in sorted(
+            (r for r in rows if r["scenario"] == scenario and r["algorithm"] == "tlqr2"
+             and r["switches"] == dict(effective(s, "tlqr2")) and r["epsilon"] == epsilon),
+            key=lambda r: r["run"])] for s in ("paper", "nominal reuse")]
+        moved = sum(a != b for a, b in zip(*steps))
+        out.append(f"| {epsilon:g} | {np.sum(~np.isclose(starts, fresh))} of {len(starts)} | "
+                   f"{starts.mean():.0f} [{starts.min():.0f}, {starts.max():.0f}] | "
+                   f"{mean:+.3f} [{low:+.3f}, {high:+.3f}] | {moved} of {len(starts)} |")
+    return [f"The fresh nominal's cost: {fresh:.0f} (J̄ in every setting).", "", *out]
+
+
+#: The paper's statements its figures show: (algorithm, versus, test, quoted words, eps).
 STATEMENTS = {
-    "car": [("tlqr2", "par", "“T-LQR2 ... perform[s] on a par with MPC”"),
-            ("mpc-sh", "par", "“even MPC-SH perform[s] on a par with MPC”")],
-    "three_cars": [("tlqr2", "par", "“MT-LQR2 ... perform[s] on a par with MPC”"),
-                   ("mpc-sh", "better", "“MPC-SH with H_c=7 outperforms MPC with H_c=35”")],
+    "car": [
+        ("tlqr", "mpc", "par", "“the decoupled feedback law (T-LQR ...) shows near-optimal "
+         "performance compared to MPC” (low noise)", (0.1,)),
+        ("tlqr2", "tlqr", "better", "“Beyond a limit replanning (T-LQR2 ...) is essential to "
+         "constrain the cost” (medium noise)", (0.4, 0.7)),
+        ("tlqr2", "mpc", "par", "“T-LQR2 ... perform[s] on a par with MPC” (high noise)",
+         (0.7, 1.0)),
+        ("mpc-sh", "mpc", "par", "“even MPC-SH perform[s] on a par with MPC” (high noise)",
+         (0.7, 1.0))],
+    "three_cars": [
+        ("tlqr", "mpc", "par", "“the decoupled feedback law (... MT-LQR) shows near-optimal "
+         "performance compared to MPC” (low noise)", (0.1,)),
+        ("tlqr2", "tlqr", "better", "“Beyond a limit replanning (... MT-LQR2) is essential to "
+         "constrain the cost” (medium noise)", (0.4, 0.7)),
+        ("tlqr2", "mpc", "par", "“MT-LQR2 ... perform[s] on a par with MPC” (high noise)",
+         (0.7, 1.0)),
+        ("mpc-sh", "mpc", "better", "“MPC-SH with H_c=7 outperforms MPC with H_c=35” "
+         "(high noise)", (0.7, 1.0))],
 }
 
 
-def _statement_verdict(kind: str, low: float, high: float) -> str:
+def _verdict(kind: str, low: float, high: float) -> str:
     """On a par: not ruled out while the interval holds 0 (weak with few runs);
-    outperforms: the interval below 0."""
+    better: the interval below 0."""
     if kind == "par":
         return "not ruled out" if low <= 0 <= high else "not on a par"
     return "shown" if high < 0 else "not shown" if low >= 0 else "inconclusive"
 
 
-def verdict_changes(data: dict, scenario: str) -> list[str]:
-    """The statements whose verdict differs between the paper's and all the code's conventions."""
-    rows, changes = data["rows"], []
-    for algorithm, kind, words in STATEMENTS[scenario]:
-        for epsilon in (0.7, 1.0):
-            verdicts = []
-            for setting in ("paper", "both"):
-                mpc = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting, "mpc",
-                                                                epsilon)])
-                ours = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
-                                                                 algorithm, epsilon)])
-                _, low, high = _interval(ours - mpc)
-                verdicts.append(_statement_verdict(kind, low, high))
-            if verdicts[0] != verdicts[1]:
-                changes.append(f"{words} at ε {epsilon:g}: {verdicts[0]} → {verdicts[1]}")
-    return changes
+def _gap(rows, scenario, setting, algorithm, versus, epsilon) -> np.ndarray:
+    return (_cell(rows, scenario, setting, algorithm, epsilon)
+            - _cell(rows, scenario, setting, versus, epsilon))
 
 
-def largest_change(data: dict, scenario: str) -> tuple[float, str, float]:
-    """The largest paired |Δ J/J̄| of all conventions together: (value, algorithm, eps)."""
-    best = (0.0, "", 0.0)
-    for algorithm in ALGORITHMS:
-        for epsilon in EPSILONS:
-            paper = np.array([r["cost_ratio"] for r in _cell(data["rows"], scenario, "paper",
-                                                              algorithm, epsilon)])
-            both = np.array([r["cost_ratio"] for r in _cell(data["rows"], scenario, "both",
-                                                             algorithm, epsilon)])
-            change = float(np.mean(both - paper))
-            if abs(change) > abs(best[0]):
-                best = (change, algorithm, epsilon)
-    return best
-
-
-def high_noise_lines(data: dict, scenario: str) -> list[str]:
-    """The paper's high-noise statements at eps 0.7 and 1: the paired J/J̄ gap to MPC
-    per setting, and whether it shows the statement (on a par: the 95% interval holds
-    0; outperforms: it lies below 0; else not, or inconclusive when it straddles)."""
+def statement_lines(data: dict, scenario: str) -> list[str]:
+    """Each statement's paired J/J̄ gap per setting and its verdict."""
     rows = data["rows"]
-    out = ["| statement | ε | " + " | ".join(f"{s}: gap to MPC" for s in SETTINGS) + " |",
+    out = ["| statement | ε | " + " | ".join(f"{s}: gap" for s in SETTINGS) + " |",
            "|---|---|" + "---|" * len(SETTINGS)]
-    for algorithm, kind, words in STATEMENTS[scenario]:
-        for epsilon in (0.7, 1.0):
+    for algorithm, versus, kind, words, epsilons in STATEMENTS[scenario]:
+        label = td.get_algorithm(versus).display_name(3 if scenario == "three_cars" else 1)
+        for epsilon in epsilons:
             cells = []
             for setting in SETTINGS:
-                mpc = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting, "mpc",
-                                                                epsilon)])
-                ours = np.array([r["cost_ratio"] for r in _cell(rows, scenario, setting,
-                                                                 algorithm, epsilon)])
-                if not len(mpc) or len(ours) != len(mpc):
-                    cells.append("—")
-                    continue
-                mean, low, high = _interval(ours - mpc)
+                mean, low, high = _interval(_gap(rows, scenario, setting, algorithm, versus,
+                                                 epsilon))
                 cells.append(f"{mean:+.3f} [{low:+.3f}, {high:+.3f}] "
-                             f"{_statement_verdict(kind, low, high)}")
-            out.append(f"| {words} | {epsilon:g} | " + " | ".join(cells) + " |")
+                             f"{_verdict(kind, low, high)}")
+            out.append(f"| {words}, gap to {label} | {epsilon:g} | " + " | ".join(cells) + " |")
+    return out
+
+
+def reading(data: dict, scenario: str) -> list[str]:
+    """Per statement: the verdict under the paper and under all three, and how much of
+    the gap the three differences account for (the paired change of the gap)."""
+    rows, out, missed, recovered, lost = data["rows"], [], 0, 0, 0
+    for algorithm, versus, kind, words, epsilons in STATEMENTS[scenario]:
+        for epsilon in epsilons:
+            paper = _gap(rows, scenario, "paper", algorithm, versus, epsilon)
+            together = _gap(rows, scenario, "all three", algorithm, versus, epsilon)
+            verdicts = [_verdict(kind, *_interval(g)[1:]) for g in (paper, together)]
+            held = [v in ("not ruled out", "shown") for v in verdicts]
+            missed += not held[0]
+            recovered += held[1] and not held[0]
+            lost += held[0] and not held[1]
+            shift, low, high = _interval(together - paper)
+            explained = (f"the three together move the gap by {shift:+.3f} [{low:+.3f}, "
+                         f"{high:+.3f}] (paired), from {paper.mean():+.3f} to "
+                         f"{together.mean():+.3f}")
+            out.append(f"- {words} at ε {epsilon:g}: paper's conventions {verdicts[0]}, "
+                       f"all three {verdicts[1]}; {explained}.")
+    out.append(f"- In all: {missed} statement-level(s) not reproduced under the paper's "
+               f"conventions; all three differences together reproduce {recovered} of them, "
+               f"and lose {lost} that the paper's conventions reproduce.")
     return out
 
 
 def page(data: dict, command: str) -> str:
     runs = data["runs_per_cell"]
-    load = data["load"]
     failures = sum(r["failures"] for r in data["rows"])
     lines = [
-        f"*Generated by `{command}` from the JSON it names; regenerate, do not edit.*", "",
+        f"*Generated by `{command}` from the JSON it names (made by `python "
+        f"bench/reference_code_page.py run --runs {runs.get('car')} --team-runs "
+        f"{runs.get('three_cars')} --out ...`); regenerate, do not edit.*", "",
         "# The authors' code's conventions, measured one by one", "",
         f"**Partial: {', '.join(f'{n} {k} runs a cell' for n, k in runs.items())} "
-        "(fewer than 100; 2 shared cores). Read the intervals, not the digits.**", "",
-        "The paper's rules are the package's defaults: the cost J = Σ_{t<T} c(x_t, u_t) + "
-        "c_T(x_T) and the LQR linearized at (x̄_t, ū_t). The authors' car script "
-        "(`car_like/MT_LQR_2.py`) departs from them in two ways a scenario can switch on "
-        "(`conventions:`, `tlqr_drake/core/conventions.py`):", "",
-        "- **gain linearization** `reference_code`: A_t, B_t of the LQR at (x̄_{t+1}, ū_t) "
-        "(an index shift in the script's Riccati recursion);",
-        "- **cost pairing** `reference_code`: J = Σ_{t<T} c(x_{t+1}, u_t) + e_T' W^x_f e_T, "
-        "each control with the state it leads to, x_0 left out (J̄ 16984 against the "
-        "paper's 17709 on the car), x_T's state cost counted with W^x + W^x_f (the planner "
-        "optimizes that objective too).", "",
-        "A third, its in-place reuse of the nominal across noise levels (each level "
-        "starting from the plan the previous level's last run left), is not reproduced: "
-        "the runs here, as in every sweep, start from the nominal. The trigger follows "
-        "the authors' indexing in every setting (docs/triggers.md). MPC and MPC-SH have "
-        "no gains, so the gain linearization does not change them.", "",
-        f"Replan solver: each scenario's default (car: converged SQP; three cars: SNOPT). "
-        f"Runs with a failed re-solve: {failures}. Load average when the runs were made: "
-        f"{load[0]:.1f}.", ""]
+        f"(fewer than 100; {len(data['rows'])} runs in {data['wall_time_s']:.0f} s on one "
+        f"process, load average {data['load'][0]:.1f}). Read the intervals, not the "
+        "digits.**", "",
+        "The paper's rules are the package's defaults. The authors' car script "
+        "(`car_like/MT_LQR_2.py`, also the three cars) departs from them in three ways, "
+        "each a switch of the scenario's `conventions:` section "
+        "(`tlqr_drake/core/conventions.py`):", "",
+        "- **gain linearization** (`gain_linearization: reference_code`): A_t, B_t of the "
+        "LQR at (x̄_{t+1}, ū_t) instead of (x̄_t, ū_t), an index shift in the script's "
+        "Riccati recursion;",
+        "- **cost pairing** (`cost_pairing: reference_code`): J = Σ_{t<T} c(x_{t+1}, u_t) + "
+        "e_T' W^x_f e_T instead of Σ_{t<T} c(x_t, u_t) + c_T(x_T): each control with the "
+        "state it leads to, x_0 left out (J̄ 16984 against the paper's 17709 on the car), "
+        "x_T's state cost counted with W^x + W^x_f (the planner optimizes that objective);",
+        "- **nominal reuse** (`nominal_reuse: reference_code`): the script's T-LQR2 writes "
+        "each replan into the nominal's own arrays (controls, predicted states, gains, the "
+        "trigger's cost curve), so every later run in the process starts from the plan the "
+        "previous run left: the next run of the same ε and, levels running in increasing "
+        "order, the next level's first run. A carried plan has, at step m, the control and "
+        "gains of the plan in force at m in the previous run and the state that the plan "
+        "in force at m − 1 predicted. J̄ stays the fresh nominal's (the script prints it "
+        "once and writes only mean J). MPC, MPC-SH and T-LQR are unchanged by it (their "
+        "scripts rebind or never replan). `tlqr_drake/core/nominal_reuse.py` lists what "
+        "is reused and where the trailers and quadrotor scripts differ; such runs go "
+        "through `tlqr_drake.montecarlo.sequential.run_sequence` (a sweep refuses them).", "",
+        "Every setting runs as one sequence per algorithm in that order; run k at ε sees "
+        "the same noise in every setting (paired). The trigger follows the authors' "
+        "indexing in every setting (docs/triggers.md). Replan solver: each scenario's "
+        f"default (car: converged SQP; three cars: SNOPT). Runs with a failed re-solve: "
+        f"{failures}.", ""]
     for scenario in runs:
         lines += [f"## {scenario}", "",
                   "J/J̄ mean [95% t interval] per setting; (Δ ...) the paired mean change "
                   "against the paper's conventions (same noise, run by run).", "",
                   decomposition_table(data, scenario), "",
-                  "The paper's high-noise statements: the paired J/J̄ gap to MPC [95% t "
-                  "interval] under each setting. With a handful of runs a cell, \"on a par\" "
-                  "(the interval holds 0) is easy to show and weak evidence.", "",
-                  *high_noise_lines(data, scenario), ""]
-    lines += ["## Reading", ""]
-    for scenario in runs:
-        change, algorithm, epsilon = largest_change(data, scenario)
-        changed = verdict_changes(data, scenario)
-        raised = all(np.mean(
-            [r["cost_ratio"] for r in _cell(data["rows"], scenario, "both", a, e)])
-            >= np.mean([r["cost_ratio"] for r in _cell(data["rows"], scenario, "paper", a, e)])
-            - 1e-3 for a in ALGORITHMS for e in EPSILONS)
-        lines.append(
-            f"- {scenario}: all conventions together move J/J̄ by at most {change:+.3f} "
-            f"(paired mean; {algorithm} at ε {epsilon:g})"
-            + (", never down by more than 0.001 (the cost pairing divides by a smaller J̄)"
-               if raised else "") + ". "
-            + ("They change no high-noise verdict." if not changed else
-               "Verdicts that change: " + "; ".join(changed) + "."))
-    lines += ["", "The gaps to MPC barely move with the conventions (compare the columns "
-              "above): what separates the paper's high-noise statements from these runs, "
-              "where they are not reproduced, is not the cost pairing or the gain "
-              "linearization. Candidates this "
-              "page does not measure: the script's reuse of the nominal across noise levels "
-              "(above), its per-run reuse of replanned plans (the working copies alias the "
-              "nominal, so one run's replans leak into the next), its Ipopt replans, and the "
-              "paper's own run counts and noise draws.", ""]
+                  "The nominal reuse alone, T-LQR2 (the only algorithm it reaches):", "",
+                  *reuse_lines(data, scenario), "",
+                  "The paper's statements about what its cost figures show: the paired J/J̄ "
+                  "gap [95% t interval] under each setting. \"On a par\" is not ruled out "
+                  "while the interval holds 0, which with a handful of runs is weak "
+                  "evidence; \"better\" is shown when the interval lies below 0.", "",
+                  *statement_lines(data, scenario), "",
+                  "### Reading", "", *reading(data, scenario), ""]
+    lines += [
+        "## What this does and does not explain", "",
+        "The shift columns above are measured: they say how far the authors' three "
+        "differences, together, move each gap the paper's statements rest on. Where a "
+        "statement is not reproduced under the paper's conventions and the shift is small "
+        "against the remaining gap, these differences do not explain it. Not measured "
+        "here: the script's Ipopt replans (ours: each scenario's converged solver), its "
+        "noise draws (one fixed seed a level) and run counts, and its other details "
+        "(no feedback and no rate limit on the step after a replan).", ""]
     return "\n".join(lines)
 
 
@@ -257,8 +297,8 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     runner = sub.add_parser("run")
-    runner.add_argument("--runs", type=int, default=10, help="car runs a cell")
-    runner.add_argument("--team-runs", type=int, default=5, help="three-car runs a cell")
+    runner.add_argument("--runs", type=int, default=40, help="car runs a cell")
+    runner.add_argument("--team-runs", type=int, default=10, help="three-car runs a cell")
     runner.add_argument("--seed", type=int, default=0)
     runner.add_argument("--out", type=Path, required=True)
     writer = sub.add_parser("page")

@@ -325,4 +325,15 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput("--vary and its short form on one field", lambda d: _sweep(
         d, "--vary", "trigger.threshold=0.1", "--thresholds", "0.2"), 2,
         "trigger.threshold is also given with --vary"),
+    # chained runs (conventions.nominal_reuse): a sweep's runs are independent
+    BadInput("chained runs swept", lambda d: _sweep(d, scenario=_text(
+        d, CAR.text + "conventions:\n  nominal_reuse: reference_code\n")), 2,
+        "conventions.nominal_reuse: 'reference_code' chains runs"),
+    BadInput("chained runs on a sweep axis", lambda d: _sweep(
+        d, "--vary", "conventions.nominal_reuse=paper,reference_code"), 2,
+        "--vary: conventions.nominal_reuse: 'reference_code' chains runs"),
+    BadInput("one chained T-LQR2 run simulated alone", lambda d: [
+        "simulate", "--scenario", _text(d, CAR.text + "conventions:\n  nominal_reuse: "
+                                          "reference_code\n"), "--algorithm", "tlqr2"], 2,
+        "conventions.nominal_reuse: 'reference_code' starts each T-LQR2 run from the plan"),
 )
