@@ -66,7 +66,7 @@ def test_the_dense_qp_solution_is_the_kkt_point_clarabel_finds(seed, path):
     if path == "interior_point":
         x, active, _ = dense_qp._interior_point(qp, dense_qp.DEFAULT_MAX_ITER, 1e-11)
     elif path == "primal_active_set":
-        found = dense_qp._primal_active_set(qp, np.zeros(len(qp.g)), dense_qp._tight(qp, 1e-11),
+        found = dense_qp._primal_active_set(qp, np.zeros(len(qp.g)), dense_qp.tight_at_zero(qp, 1e-11),
                                             500, 1e-11)
         assert found is not None
         x, active, _ = found
@@ -106,7 +106,7 @@ def test_the_condensed_step_is_the_full_space_qp_step(name):
     qp = planner.qp_program(H)
     condensed = qp.condensed()
     condensed.begin()
-    subproblem = condensed.subproblem(states, controls)
+    subproblem = condensed.subproblem(states, controls, exact_hessian=False)  # Drake's model
     step = dense_qp.solve(subproblem).x
     full: DrakeQp = qp.drake()
     full.linearize_at(states, controls)

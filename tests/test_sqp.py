@@ -115,6 +115,9 @@ def test_a_failed_qp_keeps_the_previous_plan_in_the_loop(car):
     ({"max_iterations": 3}, "solvers.replan.options.max_iterations: rti takes exactly one"),
     ({"qp_solver": "gurobi"}, "solvers.replan.options.qp_solver: 'gurobi' not in"),
     ({"tolerance": -1.0}, "solvers.replan.options.tolerance: must be > 0"),
+    ({"hessian": "bfgs"}, "solvers.replan.options.hessian: 'bfgs' not in"),
+    ({"hessian": "exact", "qp_solver": "osqp"},
+     "solvers.replan.options.hessian: exact needs qp_solver condensed"),
 ])
 def test_bad_qp_family_options_name_the_field(options, message):
     with pytest.raises(ScenarioError, match=message.replace("(", r"\(")):

@@ -15,12 +15,15 @@ that couples two steps is refused.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg.lapack as lapack
 import scipy.sparse as sparse
 from pydrake.solvers import LinearCost, QuadraticCost
 
+from tlqr_drake.core import dense_qp
 from tlqr_drake.core.dense_qp import DenseQp
 from tlqr_drake.core.jacobians import (convexified, penalty_derivatives, penalty_values,
-                                       step_jacobians)
+                                       curvature_coordinates, step_jacobians,
+                                       weighted_step_hessians)
 from tlqr_drake.core.scenario import Scenario
 
 #: Description prefixes of the NLP's penalty costs and dynamics constraints.
@@ -77,6 +80,7 @@ class CondensedQp:
                                  "the QP solvers cannot model it")
         self._blocks_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._rows_of: dict[int, np.ndarray] = {}
+        self._curved: np.ndarray | None = None  # curvature_coordinates, found on first use
 
     def _stage_groups(self, where: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """Per step t: the term's positions that are x_t or u_t, and their place in (x_t, u_t)."""
@@ -94,16 +98,19 @@ class CondensedQp:
         its stage blocks (most terms never change; the cost-to-go terminal does).
         """
         self.terms = []
-        blocks = np.zeros_like(self._blocks_of[0][1]) if self._blocks_of else None
+        exact = convex = None
         for k, (evaluator, where, groups, name) in enumerate(self.quadratic):
             Q, b, c = evaluator.Q(), evaluator.b(), evaluator.c()
             self.terms.append((Q, b, c, where))
             cached = self._blocks_of.get(k)
             if cached is None or not np.array_equal(cached[0], Q):
-                self._blocks_of[k] = (Q, self._term_blocks(Q, evaluator.is_convex(), groups,
-                                                           name))
-            blocks = self._blocks_of[k][1] if blocks is None else blocks + self._blocks_of[k][1]
-        self.blocks = blocks if blocks is not None else self._zero_blocks()
+                self._blocks_of[k] = (Q, *self._term_blocks(Q, evaluator.is_convex(), groups,
+                                                            name))
+            _, term_exact, term_convex = self._blocks_of[k]
+            exact = term_exact if exact is None else exact + term_exact
+            convex = term_convex if convex is None else convex + term_convex
+        self.blocks = exact if exact is not None else self._zero_blocks()
+        self.convex_blocks = convex if convex is not None else self.blocks
         self.linear_terms = [(evaluator.a(), evaluator.b(), where)
                              for evaluator, where in self.linear]
         self._read_constraints()
@@ -112,18 +119,24 @@ class CondensedQp:
         W = self.M * (self.n + self.m)
         return np.zeros((self.H + 1, W, W))
 
-    def _term_blocks(self, Q: np.ndarray, convex: bool, groups, name: str) -> np.ndarray:
-        """A quadratic term's Hessian as stage blocks over (x_t, u_t); PSD part if not convex."""
-        blocks = self._zero_blocks()
-        model = Q if convex else _psd_part(Q)
+    def _term_blocks(self, Q: np.ndarray, convex: bool, groups, name: str
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """A quadratic term's Hessian as stage blocks over (x_t, u_t), and its PSD part's."""
+        exact = self._zero_blocks()
         covered = 0.0
         for t, positions, offset in groups:
-            blocks[t][np.ix_(offset, offset)] += model[np.ix_(positions, positions)]
+            exact[t][np.ix_(offset, offset)] += Q[np.ix_(positions, positions)]
             covered += np.abs(Q[np.ix_(positions, positions)]).sum()
         if covered < np.abs(Q).sum() * (1 - 1e-12):
             raise ValueError(f"solvers: cost {name!r} couples different steps; the "
                              "condensed QP needs costs of one step's states and controls")
-        return blocks
+        if convex:
+            return exact, exact
+        model = _psd_part(Q)
+        blocks = self._zero_blocks()
+        for t, positions, offset in groups:
+            blocks[t][np.ix_(offset, offset)] += model[np.ix_(positions, positions)]
+        return exact, blocks
 
     def _gradient(self, z: np.ndarray) -> np.ndarray:
         gradient = np.zeros(len(z))
@@ -193,8 +206,17 @@ class CondensedQp:
             total += float(np.sum(penalty_values(self.scenario, states[self.penalty_steps])))
         return float(total)
 
-    def subproblem(self, states: np.ndarray, controls: np.ndarray) -> DenseQp:
-        """The QP in the control step du about a rolled-out iterate (states, controls)."""
+    def subproblem(self, states: np.ndarray, controls: np.ndarray,
+                   exact_hessian: bool = True) -> DenseQp:
+        """The QP in the control step du about a rolled-out iterate (states, controls).
+
+        With ``exact_hessian`` the QP's Hessian is the objective's own (Newton's
+        step): each stage adds the dynamics' curvature weighted by its costate
+        and the penalties' and costs' full Hessians. Where that Hessian is not
+        positive definite (far from a minimum), or without ``exact_hessian``,
+        it is the Gauss-Newton model: the costs' convex parts through the
+        linearized dynamics.
+        """
         H, M, n, m = self.H, self.M, self.n, self.m
         Mn, Mm, N = M * n, M * m, self.num_u
         _, A, B = step_jacobians(self.scenario, states[:-1].reshape(-1, n),
@@ -208,15 +230,64 @@ class CondensedQp:
             for j in agents:
                 G[t + 1, j, :, end + j * m:end + (j + 1) * m] = B[t, j]
         G = G.reshape(H + 1, Mn, N)
-        blocks = self.blocks.copy()
         z = np.concatenate([states.ravel(), controls.ravel()])
         gradient = self._gradient(z)
         grad_x = gradient[:self.num_x].reshape(H + 1, Mn)
+        penalty_hessians = None
         if self.penalty_steps:
             steps = self.penalty_steps
-            _, pg, ph = penalty_derivatives(self.scenario, states[steps])
+            _, pg, penalty_hessians = penalty_derivatives(self.scenario, states[steps])
             grad_x[steps] += pg
-            blocks[steps, :Mn, :Mn] += convexified(ph)
+        flat = G.reshape(-1, N)
+        g = flat.T @ grad_x.ravel() + gradient[self.num_x:]
+        u = controls.ravel()
+        rows = self.row_u_dense
+        if self.row_touches_later_x.any():
+            rows = rows + self.row_x @ flat
+        value = self.row_x @ states.ravel() + self.row_u @ u
+        qp = DenseQp(None, g, self.lower - u, self.upper - u,
+                     rows, self.row_lower - value, self.row_upper - value)
+        if exact_hessian:
+            blocks = self.blocks.copy()
+            if penalty_hessians is not None:
+                blocks[self.penalty_steps, :Mn, :Mn] += penalty_hessians
+            blocks[:H] += self._dynamics_curvature(states, controls, A, B, grad_x)
+            qp.H = _held_convex(qp, self._condensed_hessian(G, blocks))
+        if qp.H is None:
+            blocks = self.convex_blocks.copy()
+            if penalty_hessians is not None:
+                blocks[self.penalty_steps, :Mn, :Mn] += convexified(penalty_hessians)
+            qp.H = self._condensed_hessian(G, blocks)
+        return qp
+
+    def _dynamics_curvature(self, states: np.ndarray, controls: np.ndarray, A: np.ndarray,
+                            B: np.ndarray, grad_x: np.ndarray) -> np.ndarray:
+        """Stage blocks (H, W, W) of sum_i lambda_{t+1,i} d2 f_i(x_t, u_t), lambda the costates.
+
+        The costate lambda_t = dJ/dx_t runs backward from the terminal state:
+        lambda_t = grad_x_t + A_t' lambda_{t+1}.
+        """
+        H, M, n, m = self.H, self.M, self.n, self.m
+        Mn = M * n
+        costate = np.empty((H + 1, M, n))
+        costate[H] = grad_x[H].reshape(M, n)
+        for t in range(H - 1, 0, -1):
+            costate[t] = grad_x[t].reshape(M, n) + np.einsum("jik,ji->jk", A[t], costate[t + 1])
+        points = states[:-1].reshape(-1, n), controls.reshape(-1, m)
+        if self._curved is None:
+            self._curved = curvature_coordinates(self.scenario, *points)
+        jacobian = np.concatenate([A.reshape(-1, n, n), B.reshape(-1, n, m)], axis=2)
+        curvature = weighted_step_hessians(self.scenario, *points, costate[1:].reshape(-1, n),
+                                           self._curved, jacobian).reshape(H, M, n + m, n + m)
+        blocks = np.zeros((H, Mn + M * m, Mn + M * m))
+        for j in range(M):
+            at = np.concatenate([j * n + np.arange(n), Mn + j * m + np.arange(m)])
+            blocks[:, at[:, None], at[None, :]] += curvature[:, j]
+        return blocks
+
+    def _condensed_hessian(self, G: np.ndarray, blocks: np.ndarray) -> np.ndarray:
+        """sum_t [G_t; E_t]' P_t [G_t; E_t] for stage blocks P_t over (x_t, u_t)."""
+        H, Mn, Mm, N = self.H, self.M * self.n, self.M * self.m, self.num_u
         Pxx, Pxu, Puu = blocks[:, :Mn, :Mn], blocks[:H, :Mn, Mn:], blocks[:H, Mn:, Mn:]
         flat = G.reshape(-1, N)
         hessian = flat.T @ (Pxx @ G).reshape(-1, N)
@@ -225,14 +296,33 @@ class CondensedQp:
         hessian = hessian.reshape(H, Mm, H, Mm)
         hessian[np.arange(H), :, np.arange(H), :] += Puu
         hessian = hessian.reshape(N, N)
-        g = flat.T @ grad_x.ravel() + gradient[self.num_x:]
-        u = controls.ravel()
-        rows = self.row_u_dense
-        if self.row_touches_later_x.any():
-            rows = rows + self.row_x @ flat
-        value = self.row_x @ states.ravel() + self.row_u @ u
-        return DenseQp(0.5 * (hessian + hessian.T), g, self.lower - u, self.upper - u,
-                       rows, self.row_lower - value, self.row_upper - value)
+        return 0.5 * (hessian + hessian.T)
+
+
+#: Relative tolerance at which a bound or row counts as holding at the iterate.
+HELD = 1e-9
+
+
+def _held_convex(qp: DenseQp, hessian: np.ndarray) -> np.ndarray | None:
+    """The exact Hessian made convex along the constraints that hold at the iterate, or
+    None where it is not convex on the rest (far from a minimum: take Gauss-Newton).
+
+    At a bound or row that holds now and stays active, the step has no
+    component along it (du_i = 0, a'du = 0), so curvature added there changes
+    neither the QP's step nor its multipliers; where the constraint is
+    released, the added curvature only damps the step along it. A strict
+    local minimum's Hessian is positive definite on what the active
+    constraints leave free, so near one this keeps Newton's step exactly.
+    """
+    held = dense_qp.tight_at_zero(qp, HELD)
+    weight = 10.0 * (1.0 + np.abs(np.diag(hessian)).max())
+    model = hessian.copy()
+    model[np.diag_indices_from(model)] += weight * (held.bounds != 0)
+    rows = qp.C[held.rows != 0]
+    if len(rows):
+        model += weight * (rows.T @ rows) / np.maximum(1e-300, (rows * rows).sum(axis=1).max())
+    _, info = lapack.dpotrf(model, lower=0, clean=0)
+    return model if info == 0 else None
 
 
 def _psd_part(Q: np.ndarray) -> np.ndarray:

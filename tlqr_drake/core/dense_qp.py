@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg.lapack as lapack
-import scipy.sparse as sparse
 
 #: Interior-point iterations unless the caller gives a limit.
 DEFAULT_MAX_ITER = 60
@@ -86,7 +85,7 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None, max_iter: int = DEFAULT_M
             return QpSolution(x, guess, solves, 0)
     zero = np.zeros(len(qp.g))
     if _feasible(qp, zero, tolerance):
-        found = _primal_active_set(qp, zero, _tight(qp, tolerance),
+        found = _primal_active_set(qp, zero, tight_at_zero(qp, tolerance),
                                    min(max_iter, PRIMAL_ITERATIONS), tolerance)
         if found is not None:
             x, active, count = found
@@ -113,7 +112,7 @@ def _feasible(qp: DenseQp, x: np.ndarray, tolerance: float) -> bool:
                 and np.all(Cx >= qp.c_lower - tolerance) and np.all(Cx <= qp.c_upper + tolerance))
 
 
-def _tight(qp: DenseQp, tolerance: float) -> ActiveSet:
+def tight_at_zero(qp: DenseQp, tolerance: float) -> ActiveSet:
     """The constraints that hold with equality at x = 0."""
     def side(lower, upper):
         out = np.zeros(len(lower), int)
@@ -177,7 +176,7 @@ def _primal_active_set(qp: DenseQp, x: np.ndarray, working: ActiveSet, max_iter:
 
 
 #: Primal active-set iterations before the interior point takes over.
-PRIMAL_ITERATIONS = 6
+PRIMAL_ITERATIONS = 30
 
 
 def _equality_qp(qp: DenseQp, active: ActiveSet):
@@ -255,7 +254,7 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
     """Mehrotra's predictor-corrector on G x + s = h, s >= 0, with multipliers z >= 0.
 
     G stacks the finite sides: x <= upper, -x <= -lower, C x <= c_upper, -C x <= -c_lower;
-    G'WG is formed as a diagonal plus C' W C (sparse), never as the stack.
+    G'WG is formed as a diagonal plus C' W C, never as the stack.
     """
     # Multipliers of order one: the cost weights (thousands) otherwise double
     # the iterations from the standard start z = 1.
@@ -287,8 +286,10 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
         d, r = fold(v, -1.0)
         return d + C.T @ r
 
-    # The rows (rate limits: two entries each) enter C' W C sparse.
-    rows_sparse = sparse.csr_matrix(C)
+    # C' W C over the columns the rows touch (dense: the rows are few and short).
+    touched = np.flatnonzero(np.abs(C).max(axis=0, initial=0.0) > 0)
+    C_touched = C[:, touched]
+    block = np.ix_(touched, touched)
     x, s, z = np.zeros(n), np.ones(m), np.ones(m)
     scale_d = 1.0 + np.abs(g).max()
     scale_p = 1.0 + np.abs(h).max()
@@ -302,7 +303,8 @@ def _interior_point(qp: DenseQp, max_iter: int, tolerance: float
                 and s @ z <= tolerance * gap_scale):
             break
         d, r = fold(z / s, 1.0)
-        K = (rows_sparse.T @ rows_sparse.multiply(r[:, None])).toarray() + H
+        K = H.copy()
+        K[block] += (C_touched.T * r) @ C_touched
         K[np.diag_indices(n)] += d
         factor, info = lapack.dpotrf(K, lower=0, clean=0)
         if info != 0:

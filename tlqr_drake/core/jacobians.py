@@ -79,6 +79,78 @@ def step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
     return out.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:]
 
 
+#: Relative forward step over the complex-step Jacobians that gives the dynamics'
+#: curvature (error ~ step relative: it shapes Newton's steps, not the optimum).
+CURVATURE_STEP = 1e-7
+
+
+def curvature_coordinates(scenario: Scenario, states: np.ndarray,
+                          controls: np.ndarray) -> np.ndarray:
+    """The coordinates of z = (x, u) the step's Jacobian depends on: the only rows and
+    columns where the step has second derivatives (the car's heading and speed).
+
+    Probed at up to four of the given points, each moved at random (fixed
+    seed) so no coincidental zero hides a dependence.
+
+    Args:
+        states: (N, n), controls: (N, m): points where the step is defined.
+    """
+    n = states.shape[1]
+    z = np.concatenate([states, controls], axis=1)[:4]
+    k = z.shape[1]
+    z = z + 1e-2 * (1.0 + np.abs(z)) * np.random.default_rng(0).standard_normal(z.shape)
+    shifts = np.eye(k)[None] * (1e-3 * (1.0 + np.abs(z)))[:, :, None]
+    points = np.concatenate([z, (z[:, None, :] + shifts).reshape(-1, k)])
+    _, A, B = step_jacobians(scenario, points[:, :n], points[:, n:])
+    jacobian = np.concatenate([A, B], axis=2)
+    base, moved = jacobian[:len(z)], jacobian[len(z):].reshape(len(z), k, n, k)
+    change = np.abs(moved - base[:, None]).max(axis=(0, 2, 3))
+    return np.flatnonzero(change > 1e-10 * (1.0 + np.abs(jacobian).max()))
+
+
+def weighted_step_hessians(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
+                           weights: np.ndarray, coordinates: np.ndarray,
+                           jacobian: np.ndarray) -> np.ndarray:
+    """sum_i w_i d2 f_i / dz2 over z = (x, u) at N points: the dynamics' curvature
+    weighted by the costates, the term Gauss-Newton leaves out of an SQP Hessian.
+
+    Forward differences of complex-step Jacobians, over ``coordinates`` only
+    (curvature_coordinates: elsewhere the second derivatives are zero), every
+    shifted point of every sample in one batched call.
+
+    Args:
+        states: (N, n), controls: (N, m), weights: (N, n).
+        coordinates: (q,) indices into z.
+        jacobian: (N, n, k) df/dz at the points (k = n + m).
+    Returns:
+        (N, k, k), symmetric, zero outside the coordinates' rows and columns.
+    """
+    N, n = states.shape
+    k, q = n + controls.shape[1], len(coordinates)
+    out = np.zeros((N, k, k))
+    if q == 0:
+        return out
+    z = np.concatenate([states, controls], axis=1)
+    h = CURVATURE_STEP * np.maximum(1.0, np.abs(z[:, coordinates]))        # (N, q)
+    shifted = np.repeat(z[:, None, :], q, axis=1)                          # (N, q, k)
+    shifted[:, np.arange(q), coordinates] += h
+    shifted = shifted.reshape(N * q, k)
+    if scenario.model.symbolic:
+        directions = np.zeros((q, k))
+        directions[np.arange(q), coordinates] = COMPLEX_STEP
+        probes = (shifted[:, None, :] + 1j * directions[None]).reshape(N * q * q, k)
+        values = batched_step(scenario, probes[:, :n], probes[:, n:])
+        moved = values.imag.reshape(N, q, q, n).transpose(0, 1, 3, 2) / COMPLEX_STEP
+    else:
+        _, A, B = step_jacobians(scenario, shifted[:, :n], shifted[:, n:])
+        moved = np.concatenate([A, B], axis=2)[:, :, coordinates].reshape(N, q, n, q)
+    # moved[s, b, i, a] = d f_i / d z_a at z + h_b e_b, a and b over the coordinates
+    change = (moved - jacobian[:, None][:, :, :, coordinates]) / h[:, :, None, None]
+    block = np.einsum("sbia,si->sab", change, weights)
+    out[:, coordinates[:, None], coordinates[None, :]] = 0.5 * (block + block.transpose(0, 2, 1))
+    return out
+
+
 def _autodiff_step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """step_jacobians by AutoDiffXd, one sample at a time (a step without complex numbers)."""

@@ -100,7 +100,8 @@ class SolverSpec:
             convergence, or ``max_iterations``) or ``rti`` (one QP).
         options: solver options by name; ``sqp``/``rti`` read
             ``max_iterations``, ``tolerance``, ``backtracks``, ``qp_solver``
-            (``clarabel`` or ``osqp``) and pass the rest to the QP solver.
+            (``condensed``, ``clarabel`` or ``osqp``), ``hessian`` (``exact`` or
+            ``gauss_newton``) and pass the rest to the QP solver.
     """
 
     solver: str = "ipopt"
@@ -324,6 +325,9 @@ class Scenario:
 SOLVER_ROLES = ("initial", "replan", "fallback")
 #: The QP solvers of ``sqp``/``rti`` (option ``qp_solver``; the first is the default).
 QP_SOLVERS = ("condensed", "clarabel", "osqp")
+#: The SQP subproblem's Hessian (option ``hessian``): the objective's own
+#: (Newton, condensed QP only) or the Gauss-Newton model.
+HESSIANS = ("exact", "gauss_newton")
 
 
 def list_scenarios() -> list[str]:
@@ -674,6 +678,14 @@ def check_solver(where: str, spec: SolverSpec) -> None:
     if options.get("qp_solver", QP_SOLVERS[0]) not in QP_SOLVERS:
         raise ScenarioError(f"{where}.options.qp_solver: {options['qp_solver']!r} not in "
                             f"{QP_SOLVERS}")
+    if "hessian" in options:
+        if options["hessian"] not in HESSIANS:
+            raise ScenarioError(f"{where}.options.hessian: {options['hessian']!r} not in "
+                                f"{HESSIANS}")
+        if options["hessian"] == "exact" and options.get("qp_solver",
+                                                         QP_SOLVERS[0]) != QP_SOLVERS[0]:
+            raise ScenarioError(f"{where}.options.hessian: exact needs qp_solver "
+                                f"{QP_SOLVERS[0]}; {options['qp_solver']} takes gauss_newton")
 
 
 def _state_box(spec: ScenarioSpec, model: RobotModel) -> tuple[np.ndarray, np.ndarray]:

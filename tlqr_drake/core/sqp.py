@@ -65,6 +65,11 @@ class SqpSettings:
         qp_solver: ``condensed``, ``clarabel`` or ``osqp``.
         qp_options: passed to the QP solver's SolverOptions as given
             (``condensed``: ``max_iter``, its interior point's iteration limit).
+        exact_hessian: the condensed QP's Hessian is the objective's own
+            (Newton steps: a few QPs to the tolerance where Gauss-Newton takes
+            tens on the quadrotor), falling back to Gauss-Newton where it is
+            not positive definite; False: Gauss-Newton throughout (the only
+            model the Drake QP solvers take).
     """
 
     max_iterations: int
@@ -75,6 +80,7 @@ class SqpSettings:
     backtracks: int = 8
     qp_solver: str = CONDENSED
     qp_options: tuple[tuple[str, float | int | str], ...] = ()
+    exact_hessian: bool = True
 
 
 class DrakeQp:
@@ -383,7 +389,7 @@ class SqpSolver:
 
         def step_of(states, controls, iteration):
             nonlocal active
-            qp = problem.subproblem(states, controls)
+            qp = problem.subproblem(states, controls, self.settings.exact_hessian)
             _require_finite(qp.H, qp.g, qp.C)   # bounds may be infinite (absent sides)
             try:
                 solution = dense_qp.solve(qp, active, max_iter=self.max_iter)
@@ -414,7 +420,7 @@ class SqpSolver:
 
 
 #: Option keys the QP family reads itself; any other key goes to the QP solver.
-SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver")
+SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver", "hessian")
 #: Clarabel's tolerances under ``sqp`` unless the scenario sets them (at 1e-10
 #: the QP's step is too coarse for the SQP tolerance above).
 SQP_CLARABEL_TOLERANCES = {"tol_gap_abs": 1e-13, "tol_gap_rel": 1e-13, "tol_feas": 1e-13,
@@ -445,4 +451,5 @@ def sqp_settings(name: str, options: dict, max_iterations: int | None) -> SqpSet
         max_iterations=int(own.get("max_iterations", max_iterations or DEFAULT_MAX_ITERATIONS)),
         tolerance=float(own.get("tolerance", SqpSettings.tolerance)),
         backtracks=int(own.get("backtracks", SqpSettings.backtracks)),
-        qp_solver=qp_solver, qp_options=tuple(qp_options.items()))
+        qp_solver=qp_solver, qp_options=tuple(qp_options.items()),
+        exact_hessian=qp_solver == CONDENSED and own.get("hessian", "exact") == "exact")
