@@ -220,12 +220,34 @@ def reading(data: dict, scenario: str) -> list[str]:
             explained = (f"the three together move the gap by {shift:+.3f} [{low:+.3f}, "
                          f"{high:+.3f}] (paired), from {paper.mean():+.3f} to "
                          f"{together.mean():+.3f}")
+            if not held[0] and paper.mean() > 0:
+                share = -shift / paper.mean()
+                explained += (f": they close {share:.0%} of the gap" if share >= 0 else
+                              f": they widen the gap by {-share:.0%}")
             out.append(f"- {words} at ε {epsilon:g}: paper's conventions {verdicts[0]}, "
                        f"all three {verdicts[1]}; {explained}.")
     out.append(f"- In all: {missed} statement-level(s) not reproduced under the paper's "
                f"conventions; all three differences together reproduce {recovered} of them, "
                f"and lose {lost} that the paper's conventions reproduce.")
     return out
+
+
+def single_differences(data: dict, scenario: str) -> list[str]:
+    """T-LQR2's largest paired change under each difference alone, its sign range, and
+    how far the inherited plans' costs drift from J̄ under the reuse."""
+    rows, parts = data["rows"], []
+    for setting in list(SETTINGS)[1:-1]:
+        changes = [np.mean(_cell(rows, scenario, setting, "tlqr2", e)
+                           - _cell(rows, scenario, "paper", "tlqr2", e)) for e in EPSILONS]
+        parts.append(f"{setting} {min(changes):+.3f} .. {max(changes):+.3f}")
+    jbar = _cell(rows, scenario, "paper", "tlqr2", EPSILONS[0], "Jbar")[0]
+    drift = [_cell(rows, scenario, "nominal reuse", "tlqr2", e, "start_plan_cost").max() / jbar
+             for e in EPSILONS]
+    return [f"- {scenario}: T-LQR2's paired mean change of J/J̄ over the four levels, each "
+            f"difference alone: {'; '.join(parts)}. Under the reuse the plan a run inherits "
+            f"costs up to {', '.join(f'{d:.2f}' for d in drift)} × J̄ (ε "
+            f"{', '.join(f'{e:g}' for e in EPSILONS)}); the runs whose replan steps it "
+            f"changed are counted in the reuse table above."]
 
 
 def page(data: dict, command: str) -> str:
@@ -282,13 +304,15 @@ def page(data: dict, command: str) -> str:
                   "### Reading", "", *reading(data, scenario), ""]
     lines += [
         "## What this does and does not explain", "",
-        "The shift columns above are measured: they say how far the authors' three "
-        "differences, together, move each gap the paper's statements rest on. Where a "
-        "statement is not reproduced under the paper's conventions and the shift is small "
-        "against the remaining gap, these differences do not explain it. Not measured "
-        "here: the script's Ipopt replans (ours: each scenario's converged solver), its "
-        "noise draws (one fixed seed a level) and run counts, and its other details "
-        "(no feedback and no rate limit on the step after a replan).", ""]
+        "The readings above are measured: each says how far the authors' three "
+        "differences, together and paired run by run, move the gap a statement rests on, "
+        "and for a statement the paper's conventions do not reproduce, how much of the gap "
+        "that closes. A difference that closes little of a gap does not explain it.", "",
+        *[line for scenario in runs for line in single_differences(data, scenario)], "",
+        "Not measured here, so not ruled out: the script's Ipopt "
+        "replans (ours: each scenario's converged solver), its noise draws (one fixed "
+        "seed a level) and run counts, and its other details (no feedback and no rate "
+        "limit on the step after a replan).", ""]
     return "\n".join(lines)
 
 
