@@ -39,12 +39,11 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from tlqr_drake.core import costs
 from tlqr_drake.core.algorithms import Algorithm, Replan
 from tlqr_drake.core.errors import ScenarioError
-from tlqr_drake.core.planner import Plan
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # Drake only where a plan is made: the sweep's checks load without it
+    from tlqr_drake.core.planner import Plan
     from tlqr_drake.core.scenario import Scenario
 
 
@@ -59,13 +58,15 @@ def carries_plan(algorithm: Algorithm) -> bool:
     return algorithm.replan == Replan.EVENT and not algorithm.short_horizon
 
 
-def carried_plan(plans: Sequence[Plan], scenario: "Scenario") -> Plan:
+def carried_plan(plans: Sequence["Plan"], scenario: "Scenario") -> "Plan":
     """The plan the authors' arrays hold after a run whose plans in force were ``plans``.
 
     Args:
         plans: the plan the run started from (step 0, the whole horizon), then
             each plan it adopted, in the order adopted (each to the horizon's end).
     """
+    from tlqr_drake.core import costs
+    from tlqr_drake.core.planner import Plan
     start, T = plans[0], scenario.horizon
     if start.start_step != 0 or start.horizon != T:
         raise ValueError(f"plans[0]: must start at step 0 and span the horizon {T}, got "
@@ -86,7 +87,8 @@ def carried_plan(plans: Sequence[Plan], scenario: "Scenario") -> Plan:
                 cost_at_start=0.0, solve_time_s=0.0, solver="carried", previous_gains=previous)
 
 
-def check_start_plan(scenario: "Scenario", algorithm: Algorithm, start_plan: Plan | None) -> None:
+def check_start_plan(scenario: "Scenario", algorithm: Algorithm,
+                     start_plan: "Plan | None") -> None:
     """One error naming the field unless a run of ``algorithm`` may start from ``start_plan``.
 
     A run whose scenario chains runs needs the plan the previous run left; a
