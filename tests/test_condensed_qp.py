@@ -59,31 +59,26 @@ def kkt_of_active_set(qp: DenseQp, active: ActiveSet) -> np.ndarray:
 
 
 @pytest.mark.parametrize("seed", range(4))
-@pytest.mark.parametrize("path", ["interior_point", "primal_active_set", "exact_guess"])
-def test_the_dense_qp_solution_is_the_kkt_point_clarabel_finds(seed, path):
+@pytest.mark.parametrize("start", ["cold", "exact_guess", "wrong_guess"])
+def test_the_dense_qp_solution_is_the_kkt_point_clarabel_finds(seed, start):
     qp = random_qp(seed)
     reference = clarabel(qp)
-    if path == "interior_point":
-        x, active, _ = dense_qp._interior_point(qp, dense_qp.DEFAULT_MAX_ITER, 1e-11)
-    elif path == "primal_active_set":
-        found = dense_qp._primal_active_set(qp, np.zeros(len(qp.g)), dense_qp.tight_at_zero(qp, 1e-11),
-                                            500, 1e-11)
-        assert found is not None
-        x, active, _ = found
-    else:
-        _, active, _ = dense_qp._interior_point(qp, dense_qp.DEFAULT_MAX_ITER, 1e-11)
-        solution = dense_qp.solve(qp, guess=active)
-        assert (solution.kkt_solves, solution.interior_iterations) == (1, 0)
-        x = solution.x
+    cold = dense_qp.solve(qp)
+    guess = {"cold": None, "exact_guess": cold.active,
+             "wrong_guess": ActiveSet(-np.ones(len(qp.g), int), np.zeros(len(qp.C), int))}[start]
+    solution = dense_qp.solve(qp, guess=guess)
+    x, active = solution.x, solution.active
+    if start == "exact_guess":
+        assert solution.iterations <= 1  # the optimum's own set: nothing to change
     np.testing.assert_allclose(x, reference, atol=1e-6)
     np.testing.assert_allclose(x, kkt_of_active_set(qp, active), atol=1e-7)
     assert np.all(x >= qp.lower - 1e-9) and np.all(x <= qp.upper + 1e-9)
     assert np.all(qp.C @ x >= qp.c_lower - 1e-9) and np.all(qp.C @ x <= qp.c_upper + 1e-9)
 
 
-def test_the_interior_point_reports_its_iteration_limit():
-    with pytest.raises(dense_qp.QpNotSolved, match="did not converge in 2 iterations"):
-        dense_qp._interior_point(random_qp(0), 2, 1e-11)
+def test_the_qp_solver_reports_its_iteration_limit():
+    with pytest.raises(dense_qp.QpNotSolved, match="exit flag -4 .*iteration limit"):
+        dense_qp.solve(random_qp(0), max_iter=1)
 
 
 @pytest.mark.parametrize("name", ["car", "car_obstacles", "three_cars"])

@@ -253,6 +253,7 @@ class CondensedQp:
                 blocks[self.penalty_steps, :Mn, :Mn] += penalty_hessians
             blocks[:H] += self._dynamics_curvature(states, controls, A, B, grad_x)
             qp.H = _held_convex(qp, self._condensed_hessian(G, blocks))
+            qp.exact_hessian = qp.H is not None
         if qp.H is None:
             blocks = self.convex_blocks.copy()
             if penalty_hessians is not None:
@@ -269,16 +270,19 @@ class CondensedQp:
         """
         H, M, n, m = self.H, self.M, self.n, self.m
         Mn = M * n
-        costate = np.empty((H + 1, M, n))
-        costate[H] = grad_x[H].reshape(M, n)
+        costate = np.empty((H + 1, M, n, 1))
+        costate[H, :, :, 0] = grad_x[H].reshape(M, n)
+        transposed, grad = A.transpose(0, 1, 3, 2), grad_x.reshape(H + 1, M, n, 1)
         for t in range(H - 1, 0, -1):
-            costate[t] = grad_x[t].reshape(M, n) + np.einsum("jik,ji->jk", A[t], costate[t + 1])
+            costate[t] = grad[t] + transposed[t] @ costate[t + 1]
         points = states[:-1].reshape(-1, n), controls.reshape(-1, m)
         if self._curved is None:
             self._curved = curvature_coordinates(self.scenario, *points)
         jacobian = np.concatenate([A.reshape(-1, n, n), B.reshape(-1, n, m)], axis=2)
         curvature = weighted_step_hessians(self.scenario, *points, costate[1:].reshape(-1, n),
                                            self._curved, jacobian).reshape(H, M, n + m, n + m)
+        if M == 1:  # one agent's blocks are ordered (x_t, u_t) already
+            return curvature[:, 0]
         blocks = np.zeros((H, Mn + M * m, Mn + M * m))
         for j in range(M):
             at = np.concatenate([j * n + np.arange(n), Mn + j * m + np.arange(m)])

@@ -3,9 +3,9 @@
 Two forms of the same subproblem, chosen by the ``qp_solver`` option:
 
 - ``condensed`` (the default): the QP in the controls alone
-  (``core/condensed_qp.py``), solved by the dense active-set / interior-point
-  solver of ``core/dense_qp.py``, whose active set carries over from one
-  iteration (and one warm-started solve) to the next.
+  (``core/condensed_qp.py``), solved by DAQP's dense dual active-set method
+  (``core/dense_qp.py``), whose active set carries over from one iteration to
+  the next.
 - ``clarabel`` / ``osqp``: the QP of one horizon as a Drake program, built once
   from the nonlinear program (NLP) of the same horizon and updated in place. It
   shares the NLP's quadratic and linear cost evaluators and its bound and linear
@@ -64,7 +64,7 @@ class SqpSettings:
         backtracks: step halvings tried before a step is rejected.
         qp_solver: ``condensed``, ``clarabel`` or ``osqp``.
         qp_options: passed to the QP solver's SolverOptions as given
-            (``condensed``: ``max_iter``, its interior point's iteration limit).
+            (``condensed``: ``max_iter``, DAQP's limit on active-set changes).
         exact_hessian: the condensed QP's Hessian is the objective's own
             (Newton steps: a few QPs to the tolerance where Gauss-Newton takes
             tens on the quadrotor), falling back to Gauss-Newton where it is
@@ -356,7 +356,7 @@ class SqpSolver:
         states = rollout_batched(s, x0, controls)
         cost = problem.objective(states, controls)
         for iteration in range(1, settings.max_iterations + 1):
-            step, predicted = step_of(states, controls, iteration)
+            step, predicted, newton = step_of(states, controls, iteration)
             if predicted <= settings.tolerance * abs(cost):
                 break  # stationary to the tolerance: nothing left to gain
             alpha = 1.0
@@ -381,6 +381,8 @@ class SqpSolver:
             controls, states, cost = trial, trial_states, trial_cost
             if moved <= settings.tolerance or decrease <= settings.tolerance * abs(cost):
                 break
+            if newton and alpha == 1.0 and predicted <= NEWTON_FINAL * abs(cost):
+                break  # converging quadratically: the next decrease is below the tolerance
         return controls, iteration
 
     def _condensed_step(self, problem: CondensedQp):
@@ -400,7 +402,7 @@ class SqpSolver:
             active = solution.active
             du = solution.x
             predicted = -(qp.g @ du + 0.5 * du @ (qp.H @ du))
-            return du.reshape(controls.shape), predicted
+            return du.reshape(controls.shape), predicted, qp.exact_hessian
         return step_of
 
     def _drake_step(self, problem: DrakeQp):
@@ -415,10 +417,14 @@ class SqpSolver:
             step = result.GetSolution(problem.u.ravel()).reshape(controls.shape) - controls
             # The warm start is feasible for the QP and its model is exact
             # there, so this is the decrease the QP predicts.
-            return step, problem.model_value(guess) - result.get_optimal_cost()
+            return step, problem.model_value(guess) - result.get_optimal_cost(), False
         return step_of
 
 
+#: A full Newton step that predicted a relative decrease below this ends the
+#: solve: with quadratic convergence the next one would be below the square of
+#: it, the SQP tolerance (1e-12) (one QP fewer a converged car step).
+NEWTON_FINAL = 1e-6
 #: Option keys the QP family reads itself; any other key goes to the QP solver.
 SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver", "hessian")
 #: Clarabel's tolerances under ``sqp`` unless the scenario sets them (at 1e-10
