@@ -85,8 +85,14 @@ def trajectory_stage_costs(states: np.ndarray, controls: np.ndarray,
     Returns:
         (H + 1,) array; its sum is the trajectory's cost J.
     """
-    running = [stage_cost(states[t], controls[t], scenario) for t in range(len(controls))]
-    return np.array(running + [terminal_cost(states[-1], scenario)], dtype=float)
+    E, D = states - scenario.goals, controls - scenario.u_ref
+    out = np.empty(len(states))
+    out[:-1] = np.einsum("tji,ik,tjk->t", E[:-1], scenario.state_weight, E[:-1]) + np.einsum(
+        "tji,ik,tjk->t", D, scenario.control_weight, D)
+    out[-1] = np.einsum("ji,ik,jk->", E[-1], scenario.terminal_weight, E[-1])
+    if has_penalties(scenario):
+        out += [float(penalties(X, scenario)) for X in states]
+    return out
 
 
 def agent_stage_costs(X: np.ndarray, U: np.ndarray, scenario: Scenario) -> np.ndarray:

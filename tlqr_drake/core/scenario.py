@@ -100,8 +100,9 @@ class SolverSpec:
             convergence, or ``max_iterations``) or ``rti`` (one QP).
         options: solver options by name; ``sqp``/``rti`` read
             ``max_iterations``, ``tolerance``, ``backtracks``, ``qp_solver``
-            (``condensed``, ``clarabel`` or ``osqp``), ``hessian`` (``exact`` or
-            ``gauss_newton``) and pass the rest to the QP solver.
+            (``condensed``, ``clarabel`` or ``osqp``), ``hessian`` (``exact``,
+            the default of ``sqp``, or ``gauss_newton``, that of ``rti``) and
+            pass the rest to the QP solver.
     """
 
     solver: str = "ipopt"

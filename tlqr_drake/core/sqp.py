@@ -69,7 +69,9 @@ class SqpSettings:
             (Newton steps: a few QPs to the tolerance where Gauss-Newton takes
             tens on the quadrotor), falling back to Gauss-Newton where it is
             not positive definite; False: Gauss-Newton throughout (the only
-            model the Drake QP solvers take).
+            model the Drake QP solvers take, and ``rti``'s default: its one
+            step starts from a shifted plan, where the exact Hessian is
+            rarely convex).
     """
 
     max_iterations: int
@@ -391,7 +393,10 @@ class SqpSolver:
 
         def step_of(states, controls, iteration):
             nonlocal active
-            qp = problem.subproblem(states, controls, self.settings.exact_hessian)
+            # The first QP starts from a shifted or rolled-out guess, where the
+            # exact Hessian is seldom convex: Gauss-Newton's step gets closer.
+            exact = self.settings.exact_hessian and iteration > 1
+            qp = problem.subproblem(states, controls, exact)
             _require_finite(qp.H, qp.g, qp.C)   # bounds may be infinite (absent sides)
             try:
                 solution = dense_qp.solve(qp, active, max_iter=self.max_iter)
@@ -458,4 +463,5 @@ def sqp_settings(name: str, options: dict, max_iterations: int | None) -> SqpSet
         tolerance=float(own.get("tolerance", SqpSettings.tolerance)),
         backtracks=int(own.get("backtracks", SqpSettings.backtracks)),
         qp_solver=qp_solver, qp_options=tuple(qp_options.items()),
-        exact_hessian=qp_solver == CONDENSED and own.get("hessian", "exact") == "exact")
+        exact_hessian=qp_solver == CONDENSED and own.get(
+            "hessian", "gauss_newton" if max_iterations == 1 else "exact") == "exact")
