@@ -189,12 +189,17 @@ def our_figures(scenario: Scenario, name: str, repeats: int, states, controls,
     still = np.repeat(scenario.starts[None], H + 1, axis=0)
     cold = [planner.solve(scenario.starts, np.zeros((M, m)), H, still, np.zeros((H, M, m)),
                           "initial")[1] for _ in range(repeats)]
-    for k in range(1, steps + 1):  # build the tail programs outside the timing
-        planner.program(H - k), planner.qp_program(H - k)
-    warm, previous = [], plan
-    for k in range(1, steps + 1):
-        previous = planner.replan(previous, k, states[k], controls[k - 1], H - k, False, 0.0)
-        warm.append(previous.solve_time_s)
+    def warm_steps() -> list[float]:
+        previous, times = plan, []
+        for k in range(1, steps + 1):
+            previous = planner.replan(previous, k, states[k], controls[k - 1], H - k, False,
+                                      0.0)
+            times.append(previous.solve_time_s)
+        return times
+    # As for CasADi (each start solved twice, the second timed): the first pass
+    # builds every horizon's programs and condensed QP, the second is timed.
+    warm_steps()
+    warm = warm_steps()
     is_rti = spec["solver"] == "rti"
     return {"nominal_ms": None if is_rti else 1e3 * statistics.median(cold),
             "nominal_cost": None if is_rti else plan.cost,
