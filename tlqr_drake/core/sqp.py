@@ -358,7 +358,7 @@ class SqpSolver:
         states = rollout_batched(s, x0, controls)
         cost = problem.objective(states, controls)
         for iteration in range(1, settings.max_iterations + 1):
-            step, predicted, newton = step_of(states, controls, iteration)
+            step, predicted, newton = step_of(states, controls, iteration, cost)
             if predicted <= settings.tolerance * abs(cost):
                 break  # stationary to the tolerance: nothing left to gain
             alpha = 1.0
@@ -388,15 +388,23 @@ class SqpSolver:
         return controls, iteration
 
     def _condensed_step(self, problem: CondensedQp):
-        """(step, predicted decrease) of the condensed QP; its active set carries over."""
-        active = None
+        """(step, predicted decrease, whether Newton's) of the condensed QP; its
+        active set carries over.
 
-        def step_of(states, controls, iteration):
-            nonlocal active
-            # The first QP starts from a shifted or rolled-out guess, where the
-            # exact Hessian is seldom convex: Gauss-Newton's step gets closer.
-            exact = self.settings.exact_hessian and iteration > 1
+        The first QP starts from a shifted or rolled-out guess, where the exact
+        Hessian is seldom convex: Gauss-Newton's step gets closer. Once the
+        exact Hessian was not convex, it is tried again only when the last QP
+        predicted a relative decrease below NEWTON_RETRY (near the minimum),
+        so far-off iterates do not pay for it (the quadrotor's first QPs).
+        """
+        active, rejected, last_decrease = None, False, np.inf
+
+        def step_of(states, controls, iteration, cost):
+            nonlocal active, rejected, last_decrease
+            exact = (self.settings.exact_hessian and iteration > 1
+                     and (not rejected or last_decrease <= NEWTON_RETRY))
             qp = problem.subproblem(states, controls, exact)
+            rejected = rejected or (exact and not qp.exact_hessian)
             _require_finite(qp.H, qp.g, qp.C)   # bounds may be infinite (absent sides)
             try:
                 solution = dense_qp.solve(qp, active, max_iter=self.max_iter)
@@ -407,12 +415,13 @@ class SqpSolver:
             active = solution.active
             du = solution.x
             predicted = -(qp.g @ du + 0.5 * du @ (qp.H @ du))
+            last_decrease = predicted / max(abs(cost), 1e-300)
             return du.reshape(controls.shape), predicted, qp.exact_hessian
         return step_of
 
     def _drake_step(self, problem: DrakeQp):
-        """(step, predicted decrease) of the Drake QP at the iterate."""
-        def step_of(states, controls, iteration):
+        """(step, predicted decrease, False: Gauss-Newton) of the Drake QP at the iterate."""
+        def step_of(states, controls, iteration, cost):
             problem.linearize_at(states, controls)
             guess = np.concatenate([states.ravel(), controls.ravel()])
             result = self.solver.Solve(problem.prog, guess, self.options)
@@ -430,6 +439,9 @@ class SqpSolver:
 #: solve: with quadratic convergence the next one would be below the square of
 #: it, the SQP tolerance (1e-12) (one QP fewer a converged car step).
 NEWTON_FINAL = 1e-6
+#: After the exact Hessian was not convex, a QP that predicted a relative
+#: decrease above this keeps Gauss-Newton for the next one.
+NEWTON_RETRY = 1e-3
 #: Option keys the QP family reads itself; any other key goes to the QP solver.
 SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver", "hessian")
 #: Clarabel's tolerances under ``sqp`` unless the scenario sets them (at 1e-10
