@@ -72,34 +72,59 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
     """The QP's minimizer, warm started from ``guess`` (else from the constraints
     that hold at x = 0, which for an SQP step are those holding at the iterate).
 
+    The rows enter DAQP only as they are needed: first those of the warm
+    start, then each row the solution violates, until none is (most rate
+    limits never bind, and every row DAQP holds costs it a dense product per
+    solve). A solution of the kept rows that meets the others is the QP's.
+
     Raises:
         QpNotSolved: DAQP's exit flag was not optimal; the message names it.
     """
     n = len(qp.g)
-    upper = np.minimum(np.concatenate([qp.upper, qp.c_upper]), INFINITY)
-    lower = np.maximum(np.concatenate([qp.lower, qp.c_lower]), -INFINITY)
     start = guess if guess is not None else tight_at_zero(qp, 1e-9)
-    side = np.concatenate([start.bounds, start.rows])
+    above = qp.c_upper + PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_upper))  # inf stays inf
+    below = qp.c_lower - PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_lower))
+    kept = np.flatnonzero(start.rows != 0)
+    iterations = 0
+    while True:
+        x, multipliers, count = _solve_rows(qp, start, kept, max_iter)
+        iterations += count
+        Cx = qp.C @ x
+        violated = np.flatnonzero((Cx > above) | (Cx < below))
+        if not len(violated):
+            break
+        kept = np.union1d(kept, violated)
+    rows = np.zeros(len(qp.C), int)
+    rows[kept] = multipliers[n:]
+    return QpSolution(x, ActiveSet(multipliers[:n], rows), iterations)
+
+
+def _solve_rows(qp: DenseQp, start: ActiveSet, kept: np.ndarray, max_iter: int
+                ) -> tuple[np.ndarray, np.ndarray, int]:
+    """DAQP on the bounds and the ``kept`` rows: x, the multipliers' signs, iterations."""
+    upper = np.minimum(np.concatenate([qp.upper, qp.c_upper[kept]]), INFINITY)
+    lower = np.maximum(np.concatenate([qp.lower, qp.c_lower[kept]]), -INFINITY)
+    side = np.concatenate([start.bounds, start.rows[kept]])
     sense = np.where(side < 0, ACTIVE | LOWER, np.where(side > 0, ACTIVE, 0)).astype(np.int32)
     # A side that is absent cannot hold: DAQP must not start with it active.
     sense[((side > 0) & (upper >= INFINITY)) | ((side < 0) & (lower <= -INFINITY))] = 0
-    x, exitflag, info = _daqp(qp, upper, lower, sense, max_iter)
+    C = qp.C[kept]
+    x, exitflag, info = _daqp(qp, C, upper, lower, sense, max_iter)
     if exitflag != OPTIMAL and sense.any():
         # A guessed set DAQP cannot start from (dependent rows: a rate limit
         # between two controls held at their bounds): start it cold instead.
-        x, exitflag, info = _daqp(qp, upper, lower, np.zeros_like(sense), max_iter)
+        x, exitflag, info = _daqp(qp, C, upper, lower, np.zeros_like(sense), max_iter)
     if exitflag != OPTIMAL:
         raise QpNotSolved(f"DAQP exit flag {exitflag} after {info['iterations']} iterations"
                           f" ({EXIT_FLAGS.get(exitflag, 'unknown')})")
-    multipliers = np.sign(np.asarray(info["lam"])).astype(int)
-    return QpSolution(np.asarray(x), ActiveSet(multipliers[:n], multipliers[n:]),
-                      int(info["iterations"]))
+    return (np.asarray(x), np.sign(np.asarray(info["lam"])).astype(int),
+            int(info["iterations"]))
 
 
-def _daqp(qp: DenseQp, upper: np.ndarray, lower: np.ndarray, sense: np.ndarray,
-          max_iter: int):
+def _daqp(qp: DenseQp, C: np.ndarray, upper: np.ndarray, lower: np.ndarray,
+          sense: np.ndarray, max_iter: int):
     x, _, exitflag, info = daqp.solve(np.ascontiguousarray(qp.H), np.ascontiguousarray(qp.g),
-                                      np.ascontiguousarray(qp.C), upper, lower, sense.copy(),
+                                      np.ascontiguousarray(C), upper, lower, sense.copy(),
                                       primal_tol=PRIMAL_TOLERANCE, iter_limit=max_iter)
     return x, exitflag, info
 
