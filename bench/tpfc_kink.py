@@ -86,16 +86,15 @@ def expected_gap(eps: float, slack: float) -> float:
 
 
 def main() -> None:
-    epsilons = np.array([0.005, 0.01, 0.02, 0.04, 0.08, 0.16, 0.32])
+    epsilons = np.array([0.01, 0.02, 0.04, 0.08, 0.16, 0.32])
     print("| slack s of u1 on the nominal | E[J_T-PFC − J_MPC] at ε = "
-          + ", ".join(f"{e:g}" for e in epsilons) + " | local slopes | slope over ε 0.01-0.1 "
-          "(0.01, 0.02, 0.04, 0.08) |")
+          + ", ".join(f"{e:g}" for e in epsilons) + " | local slopes | slope over ε 0.01-0.08 |")
     print("|---|---|---|---|")
     for slack in (0.0, 0.003, 0.01, 0.03):
         gaps = np.array([expected_gap(e, slack) for e in epsilons])
         with np.errstate(divide="ignore", invalid="ignore"):
             slopes = np.diff(np.log(gaps)) / np.diff(np.log(epsilons))
-        fit = np.polyfit(np.log(epsilons[1:5]), np.log(gaps[1:5]), 1)[0]
+        fit = np.polyfit(np.log(epsilons[:4]), np.log(gaps[:4]), 1)[0]
         print(f"| {slack:g} | " + ", ".join(f"{g:.3g}" for g in gaps) + " | "
               + ", ".join(f"{b:.2f}" for b in slopes) + f" | {fit:.2f} |")
     print(f"without the bound (s = 1e9): gap {expected_gap(0.1, 1e9):.1e} at ε 0.1")

@@ -33,7 +33,7 @@ from tlqr_drake.analysis.scaling import MIN_FIT_POINTS, fit_power_law
 from tlqr_drake.core.cost_to_go import expand
 from tlqr_drake.core.gains import active_controls, tpfc_gains
 from tlqr_drake.core.scenario import Scenario, load_scenario
-from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.diagrams.closed_loop import first_plan, nominal_plan
 
 CONVERGED_REPLANS = {"replan": {"solver": "sqp",
                                 "options": {"max_iterations": 100, "tolerance": 1e-10}}}
@@ -205,6 +205,41 @@ def margins(args: argparse.Namespace) -> None:
         for what, t, i, value, _ in sorted((r for r in rows if r[4] == kind),
                                            key=lambda r: r[3])[:args.show]:
             print(f"  step {t:2d} control {i}: {what}, {kind} {value:.3g}")
+    _, t, i, slack, _ = min((r for r in rows if r[0] == "bound, inactive"), key=lambda r: r[3])
+    crossing(scenario, t, i, slack, args)
+
+
+def crossing(scenario: Scenario, t: int, i: int, slack: float, args: argparse.Namespace) -> None:
+    """How far T-PFC's unclipped control at (t, i) moves at eps, and one run's active-set changes."""
+    plan = first_plan(scenario, scenario.horizon, "tpfc")
+    raw = []
+    for seed in range(args.runs):
+        r = td.simulate(scenario, "tpfc", args.epsilon, seed)
+        du = (-plan.gains[t, 0] @ (r.states[t, 0] - plan.states[t, 0])
+              - plan.previous_gains[t, 0] @ (r.controls[t - 1, 0] - plan.controls[t - 1, 0]))
+        raw.append(du[i])
+    raw = np.array(raw)
+    side = np.sign(plan.controls[t, 0, i] - 0.5 * (scenario.control_lower[i]
+                                                   + scenario.control_upper[i]))
+    print(f"T-PFC's unclipped deviation of control {i} at step {t}, {args.runs} runs at eps "
+          f"{args.epsilon:g}: std {raw.std():.3g} ({raw.std() / args.epsilon:.3g} eps), the "
+          f"slack is {slack / raw.std():.2f} std; {np.mean(side * raw > slack):.0%} of the runs "
+          "pass it")
+    mpc = td.simulate(scenario, "mpc", args.epsilon, args.seed)
+    previous = np.zeros(mpc.controls.shape[1:])
+    names = ("bound", "rate limit")
+    changes = [f"step {k} control {c} {name} {'engaged' if run[k, 0, c] else 'released'}"
+               for name, run, planned in zip(names, active_controls(scenario, mpc.controls,
+                                                                    previous),
+                                             active_controls(scenario, plan.controls, previous))
+               for k, c in zip(*np.nonzero(run[:, 0] != planned[:, 0]))]
+    tpfc = td.simulate(scenario, "tpfc", args.epsilon, args.seed)
+    difference = np.abs(tpfc.controls - mpc.controls)[:, 0]
+    print(f"seed {args.seed} at eps {args.epsilon:g}, MPC against the nominal: "
+          + ("; ".join(sorted(changes, key=lambda c: int(c.split()[1]))) or "no change"))
+    print(f"  largest |u_T-PFC - u_MPC| per control: "
+          + ", ".join(f"{difference[:, c].max():.2g} at step {difference[:, c].argmax()}"
+                      for c in range(difference.shape[1])))
 
 
 def main(argv: list[str]) -> None:
@@ -220,6 +255,9 @@ def main(argv: list[str]) -> None:
     g = commands.add_parser("margins")
     g.add_argument("--variant", default="shipped")
     g.add_argument("--show", type=int, default=4)
+    g.add_argument("--epsilon", type=float, default=0.01)
+    g.add_argument("--runs", type=int, default=200)
+    g.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     {"run": run, "table": table, "margins": margins}[args.command](args)
 
