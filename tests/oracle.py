@@ -138,12 +138,18 @@ def _relative(actual, reference, two_sided):
 
 def _tracking_rollout_cost(scenario, plan, i, X):
     """Cost from plan index i to the end of the plan, tracking it from X without
-    noise and without bounds (what the cost-to-go expands)."""
+    noise and without bounds, the control before i on its plan (what the
+    cost-to-go expands)."""
     x = X.copy()
     total = 0.0
+    last = None  # at t = i the previous control is on its plan: no previous-gain term
     for t in range(i, plan.horizon):
         u = np.array([plan.controls[t, j] - plan.gains[t, j] @ (x[j] - plan.states[t, j])
                       for j in range(len(x))])
+        if plan.previous_gains is not None and t > i:
+            u = u - np.array([plan.previous_gains[t, j] @ (last[j] - plan.controls[t - 1, j])
+                              for j in range(len(x))])
+        last = u
         total += _cost(scenario, x, u)
         x = np.array([scenario.model.step(x[j], u[j], scenario.parameters, scenario.dt)
                       for j in range(len(x))])

@@ -8,19 +8,25 @@ from tlqr_drake.core.cost_to_go import (block_diagonal, evaluate_gains, expand,
                                         plan_cost_to_go)
 from tlqr_drake.core.gains import linearize
 from tlqr_drake.core.scenario import load_scenario
-from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.diagrams.closed_loop import first_plan, nominal_plan
 
 from oracle import _cost as oracle_cost
 
 
-def _closed_loop_cost(scenario, plan, gains, t, x):
-    """Cost from step t on of the unconstrained affine law u = ubar - L (x - xbar), by loops."""
+def _closed_loop_cost(scenario, plan, gains, t, x, previous_gains=None, previous=None):
+    """Cost from step t on of the unconstrained law u = ubar - L (x - xbar) - K du_{k-1},
+    by loops; ``previous`` is u_{t-1} (None: on its plan)."""
     M, n = scenario.num_agents, scenario.model.num_states
     X = np.array(x, dtype=float).reshape(M, n)
+    last = plan.controls[t - 1] if previous is None else np.asarray(previous, float)
     total = 0.0
     for k in range(t, scenario.horizon):
         U = np.array([plan.controls[k, j] - gains[k, j] @ (X[j] - plan.states[k, j])
                       for j in range(M)])
+        if previous_gains is not None:
+            U = U - np.array([previous_gains[k, j] @ (last[j] - plan.controls[k - 1, j])
+                              for j in range(M)])
+        last = U
         total += oracle_cost(scenario, X, U)
         X = np.array([scenario.model.step(X[j], U[j], scenario.parameters, scenario.dt)
                       for j in range(M)])
@@ -55,6 +61,39 @@ def test_gradient_and_hessian_equal_finite_differences_of_rollouts(name, steps, 
                                    atol=1e-6 * np.abs(gradient).max())
         np.testing.assert_allclose(ctg.hessian[t], hessian, rtol=0,
                                    atol=1e-4 * np.abs(hessian).max())
+
+
+def test_tpfc_law_cost_to_go_equals_finite_differences_of_its_rollouts(car):
+    # T-PFC's steering follows the previous control on the rate-tied steps 10-12
+    # (K = -1 there); the cost-to-go of the law must carry that, both in x_t
+    # and in the previous control u_{t-1}.
+    plan = first_plan(car, car.horizon, "tpfc")
+    assert np.any(plan.previous_gains[10:13] != 0.0)
+    ctg = plan_cost_to_go(car, plan.states, plan.controls, plan.gains, plan.previous_gains)
+    held = plan_cost_to_go(car, plan.states, plan.controls, plan.gains)
+    for t in (5, 10):
+        x0 = plan.states[t].ravel()
+        cost = lambda x: _closed_loop_cost(car, plan, plan.gains, t, x,  # noqa: E731
+                                           plan.previous_gains)
+        # The rate-tied steps make the rollout stiff: a smaller step keeps the
+        # Hessian's truncation error (which falls as h^2) inside the tolerance.
+        gradient, hessian = _finite_differences(cost, x0, h_hessian=3e-5)
+        assert ctg.value[t] == pytest.approx(cost(x0), rel=1e-12)
+        np.testing.assert_allclose(ctg.gradient[t], gradient, rtol=0,
+                                   atol=1e-6 * np.abs(gradient).max())
+        np.testing.assert_allclose(ctg.hessian[t], hessian, rtol=0,
+                                   atol=1e-4 * np.abs(hessian).max())
+        u0 = plan.controls[t - 1].ravel()
+        in_previous = lambda u: _closed_loop_cost(  # noqa: E731
+            car, plan, plan.gains, t, x0, plan.previous_gains, u.reshape(1, -1))
+        previous_gradient = _finite_differences(in_previous, u0)[0]
+        np.testing.assert_allclose(ctg.previous_control_gradient[t], previous_gradient,
+                                   rtol=0, atol=1e-6 * np.abs(gradient).max())
+    # Without the previous-control term the recursion holds the tied controls,
+    # another law: from step 5 the free steering of step 9 moves the tied ones
+    # after it (another Hessian); from step 10 the previous control moves them.
+    assert np.abs(held.hessian[5] - ctg.hessian[5]).max() > 1e-2 * np.abs(ctg.hessian[5]).max()
+    assert np.abs(previous_gradient).max() > 1e-2 * np.abs(gradient).max()
 
 
 def test_prediction_error_is_third_order_in_the_deviation(car):

@@ -41,11 +41,11 @@ def team():
     return load_scenario("three_cars")
 
 
-def _agree(scenario, rule, threshold, scope, epsilon, seed, dwell=0):
+def _agree(scenario, rule, threshold, scope, epsilon, seed, dwell=0, algorithm="tlqr2"):
     variant = scenario.replace(trigger={"threshold": threshold, "rule": rule, "scope": scope,
                                         "dwell": dwell})
-    result = simulate(variant, "tlqr2", epsilon, seed)
-    oracle = run_algorithm_1(variant, ALGORITHMS["tlqr2"], epsilon, result.noise,
+    result = simulate(variant, algorithm, epsilon, seed)
+    oracle = run_algorithm_1(variant, ALGORITHMS[algorithm], epsilon, result.noise,
                              shared_planner(scenario))
     assert result.replan_steps == oracle.replan_steps
     np.testing.assert_allclose(result.states, oracle.states, rtol=0, atol=1e-6)
@@ -76,3 +76,10 @@ def test_dwell_agrees_with_the_oracle_and_spaces_replans(car):
     spaced = _agree(car, "spliced", 0.02, "team", 0.4, seed=3, dwell=4)
     assert np.diff(spaced.replan_steps).min() >= 4 and spaced.replan_steps[0] >= 4
     assert np.diff(free.replan_steps).min() < 4
+
+
+def test_tpfc2_cost_to_go_rule_agrees_with_the_oracle(car):
+    # T-PFC's law follows the previous control on rate-tied steps; the rule's
+    # V_k is the cost-to-go of that law, the oracle's a rollout of it.
+    result = _agree(car, "cost-to-go", 0.02, "team", 0.4, seed=3, algorithm="tpfc2")
+    assert 0 < len(result.replan_steps) < car.horizon - 2

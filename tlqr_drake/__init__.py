@@ -26,8 +26,8 @@ Monte Carlo sweeps. Each name is documented where it is defined:
 - ``ALGORITHMS``: the algorithm registry (``tlqr``, ``tlqr2``, ``mpc``, ``tpfc``, ...).
 - ``predict(scenario, algorithm, epsilons, nominal)``: predicted mean and std of
   J/Jbar and the state covariances of a tracking policy, without simulation;
-  ``plan_cost_to_go(scenario, states, controls, gains)``: the second-order
-  cost-to-go of a deviation from a plan (``CostToGo``).
+  ``plan_cost_to_go(scenario, states, controls, gains, previous_gains)``: the
+  second-order cost-to-go of a deviation from a plan (``CostToGo``).
 - ``TRIGGERS``: the replan trigger registry (``initial``, ``spliced``, ``current``,
   ``cost-to-go``, ``mahalanobis``, ``state``); ``TriggerSpec`` is a rule plus
   its threshold, dwell and scope (``scenario.replace(trigger={...})`` changes them);

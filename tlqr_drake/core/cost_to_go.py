@@ -121,48 +121,41 @@ class CostToGo:
         return P, G - P @ xbar, float(self.value[t] - G @ xbar + 0.5 * xbar @ P @ xbar)
 
 
-# A gain rule sees (t, Q_z, Q_zz) of the Q-function's expansion at step t and
-# returns L_t (du = -L_t dx).
-GainRule = Callable[[int, np.ndarray, np.ndarray], np.ndarray]
+def evaluate_gains(local: LocalModel, gains: np.ndarray,
+                   previous_gains: np.ndarray | None = None) -> CostToGo:
+    """The cost-to-go of a deviation under the law du_t = -L_t dx_t - K_t du_{t-1}.
 
-
-def backward_pass(local: LocalModel, rule: GainRule,
-                  optimal: bool = False) -> tuple[np.ndarray, CostToGo]:
-    """The recursion of the module docstring, with L_t chosen by ``rule`` at each step.
+    With K (T-PFC's rate-tied controls follow the previous one) the previous
+    control is part of the state: the recursion of the module docstring runs
+    over y_t = (dx_t, du_{t-1}), with Z_t = [[I, 0], [-L_t, -K_t]] and the
+    step (dx, du_t) -> (dx_{t+1}, du_t). The result is V_t with the previous
+    control on its plan (du_{t-1} = 0): its x blocks, and dV_t/du_{t-1} as
+    ``previous_control_gradient``. Without K it is the plain recursion.
 
     Args:
-        optimal: the trajectory is a (constrained) optimum and the gains are
-            its optimal law's: G_t is then the costate c_x + G_{t+1} f_x (the
-            envelope theorem; the supplement's G recursion), whose control
-            part Q_u is balanced by the active constraints' multipliers
-            rather than by the gains.
-    Returns:
-        (gains (H, U, N), the cost-to-go under them).
+        gains: (H, U, N) L_t; previous_gains: (H, U, U) K_t (None: zero).
     """
     H, N = local.horizon, local.num_states
     U = local.controls.shape[1]
-    G = np.empty((H + 1, N))
-    P = np.empty((H + 1, N, N))
-    L = np.empty((H, U, N))
-    G[H], P[H] = local.terminal_x, local.terminal_xx
+    gains = np.asarray(gains, dtype=float)
+    K = np.zeros((H, U, U)) if previous_gains is None else np.asarray(previous_gains, float)
+    G = np.zeros((H + 1, N + U))
+    P = np.zeros((H + 1, N + U, N + U))
+    G[H, :N], P[H, :N, :N] = local.terminal_x, local.terminal_xx
+    # (dx, du_t) -> (dx_{t+1}, du_t)
+    next_rows = np.hstack([np.zeros((U, N)), np.eye(U)])
     for t in reversed(range(H)):
-        F = local.f_z[t]
-        Q_z = local.c_z[t] + G[t + 1] @ F
-        Q_zz = (local.c_zz[t] + np.einsum("i,ijk->jk", G[t + 1], local.f_zz[t])
-                + F.T @ P[t + 1] @ F)
-        L[t] = rule(t, Q_z, Q_zz)
-        Z = np.vstack([np.eye(N), -L[t]])
-        G[t] = Q_z[:N] if optimal else Q_z @ Z
+        advance = np.vstack([local.f_z[t], next_rows])
+        Q_z = local.c_z[t] + G[t + 1] @ advance
+        Q_zz = (local.c_zz[t] + np.einsum("i,ijk->jk", G[t + 1, :N], local.f_zz[t])
+                + advance.T @ P[t + 1] @ advance)
+        Z = np.block([[np.eye(N), np.zeros((N, U))], [-gains[t], -K[t]]])
+        G[t] = Q_z @ Z
         P[t] = Z.T @ Q_zz @ Z
         P[t] = 0.5 * (P[t] + P[t].T)
     value = np.cumsum(local.c[::-1])[::-1]
-    return L, CostToGo(local.states, value, G, P)
-
-
-def evaluate_gains(local: LocalModel, gains: np.ndarray) -> CostToGo:
-    """The cost-to-go of a deviation under given gains L_t (H, U, N), du = -L_t dx."""
-    gains = np.asarray(gains, dtype=float)
-    return backward_pass(local, lambda t, Q_z, Q_zz: gains[t])[1]
+    return CostToGo(local.states, value, G[:, :N], P[:, :N, :N],
+                    previous_control_gradient=G[:, N:])
 
 
 def expand_functions(step: Callable, stage_cost: Callable, terminal_cost: Callable,
@@ -191,13 +184,16 @@ def expand(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> Loca
 
 
 def plan_cost_to_go(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
-                    gains: np.ndarray) -> CostToGo:
+                    gains: np.ndarray, previous_gains: np.ndarray | None = None) -> CostToGo:
     """The team's cost-to-go of a deviation from a plan tracked with per-agent gains.
 
     Args:
-        states: (H + 1, M, n), controls: (H, M, m), gains: (H, M, m, n) as in a Plan.
+        states: (H + 1, M, n), controls: (H, M, m), gains: (H, M, m, n) and
+            previous_gains: (H, M, m, m) or None, as in a Plan.
     """
-    return evaluate_gains(expand(scenario, states, controls), block_diagonal(gains))
+    joint_previous = None if previous_gains is None else block_diagonal(previous_gains)
+    return evaluate_gains(expand(scenario, states, controls), block_diagonal(gains),
+                          joint_previous)
 
 
 def block_diagonal(gains: np.ndarray) -> np.ndarray:

@@ -331,9 +331,10 @@ class CostToGo(Trigger):
     """Predicted total J_{0:k-1} + V_k(x_k) against the current plan's predicted total.
 
     V_k(x) = the plan's remaining cost + G_k x~ + 1/2 x~' P_k x~ (second order
-    about the plan under its tracking gains, terminal cost included); the
-    plan's own prediction is its cost at start plus its cost (Jbar for the
-    nominal).
+    about the plan under its tracking law, terminal cost included; T-PFC's
+    rate-tied controls follow the previous control, which V_k takes on its
+    plan); the plan's own prediction is its cost at start plus its cost (Jbar
+    for the nominal).
     """
 
     name = "cost-to-go"
@@ -344,7 +345,8 @@ class CostToGo(Trigger):
 
     def plan_data(self, plan):
         from tlqr_drake.core.cost_to_go import plan_cost_to_go
-        return plan_cost_to_go(self.scenario, plan.states, plan.controls, plan.gains)
+        return plan_cost_to_go(self.scenario, plan.states, plan.controls, plan.gains,
+                               plan.previous_gains)
 
     def exceeds(self, memory, inputs):
         plan = inputs.plan
