@@ -3,9 +3,9 @@
 Two forms of the same subproblem, chosen by the ``qp_solver`` option:
 
 - ``condensed`` (the default): the QP in the controls alone
-  (``core/condensed_qp.py``), solved by the dense active-set / interior-point
-  solver of ``core/dense_qp.py``, whose active set carries over from one
-  iteration (and one warm-started solve) to the next.
+  (``core/condensed_qp.py``), solved by DAQP's dense dual active-set method
+  (``core/dense_qp.py``), whose active set carries over from one iteration to
+  the next.
 - ``clarabel`` / ``osqp``: the QP of one horizon as a Drake program, built once
   from the nonlinear program (NLP) of the same horizon and updated in place. It
   shares the NLP's quadratic and linear cost evaluators and its bound and linear
@@ -64,7 +64,14 @@ class SqpSettings:
         backtracks: step halvings tried before a step is rejected.
         qp_solver: ``condensed``, ``clarabel`` or ``osqp``.
         qp_options: passed to the QP solver's SolverOptions as given
-            (``condensed``: ``max_iter``, its interior point's iteration limit).
+            (``condensed``: ``max_iter``, DAQP's limit on active-set changes).
+        exact_hessian: the condensed QP's Hessian is the objective's own
+            (Newton steps: a few QPs to the tolerance where Gauss-Newton takes
+            tens on the quadrotor), falling back to Gauss-Newton where it is
+            not positive definite; False: Gauss-Newton throughout (the only
+            model the Drake QP solvers take, and ``rti``'s default: its one
+            step starts from a shifted plan, where the exact Hessian is
+            rarely convex).
     """
 
     max_iterations: int
@@ -75,6 +82,7 @@ class SqpSettings:
     backtracks: int = 8
     qp_solver: str = CONDENSED
     qp_options: tuple[tuple[str, float | int | str], ...] = ()
+    exact_hessian: bool = True
 
 
 class DrakeQp:
@@ -350,7 +358,7 @@ class SqpSolver:
         states = rollout_batched(s, x0, controls)
         cost = problem.objective(states, controls)
         for iteration in range(1, settings.max_iterations + 1):
-            step, predicted = step_of(states, controls, iteration)
+            step, predicted, newton = step_of(states, controls, iteration, cost)
             if predicted <= settings.tolerance * abs(cost):
                 break  # stationary to the tolerance: nothing left to gain
             alpha = 1.0
@@ -375,15 +383,28 @@ class SqpSolver:
             controls, states, cost = trial, trial_states, trial_cost
             if moved <= settings.tolerance or decrease <= settings.tolerance * abs(cost):
                 break
+            if newton and alpha == 1.0 and predicted <= NEWTON_FINAL * abs(cost):
+                break  # converging quadratically: the next decrease is below the tolerance
         return controls, iteration
 
     def _condensed_step(self, problem: CondensedQp):
-        """(step, predicted decrease) of the condensed QP; its active set carries over."""
-        active = None
+        """(step, predicted decrease, whether Newton's) of the condensed QP; its
+        active set carries over.
 
-        def step_of(states, controls, iteration):
-            nonlocal active
-            qp = problem.subproblem(states, controls)
+        The first QP starts from a shifted or rolled-out guess, where the exact
+        Hessian is seldom convex: Gauss-Newton's step gets closer. Once the
+        exact Hessian was not convex, it is tried again only when the last QP
+        predicted a relative decrease below NEWTON_RETRY (near the minimum),
+        so far-off iterates do not pay for it (the quadrotor's first QPs).
+        """
+        active, rejected, last_decrease = None, False, np.inf
+
+        def step_of(states, controls, iteration, cost):
+            nonlocal active, rejected, last_decrease
+            exact = (self.settings.exact_hessian and iteration > 1
+                     and (not rejected or last_decrease <= NEWTON_RETRY))
+            qp = problem.subproblem(states, controls, exact)
+            rejected = rejected or (exact and not qp.exact_hessian)
             _require_finite(qp.H, qp.g, qp.C)   # bounds may be infinite (absent sides)
             try:
                 solution = dense_qp.solve(qp, active, max_iter=self.max_iter)
@@ -394,12 +415,13 @@ class SqpSolver:
             active = solution.active
             du = solution.x
             predicted = -(qp.g @ du + 0.5 * du @ (qp.H @ du))
-            return du.reshape(controls.shape), predicted
+            last_decrease = predicted / max(abs(cost), 1e-300)
+            return du.reshape(controls.shape), predicted, qp.exact_hessian
         return step_of
 
     def _drake_step(self, problem: DrakeQp):
-        """(step, predicted decrease) of the Drake QP at the iterate."""
-        def step_of(states, controls, iteration):
+        """(step, predicted decrease, False: Gauss-Newton) of the Drake QP at the iterate."""
+        def step_of(states, controls, iteration, cost):
             problem.linearize_at(states, controls)
             guess = np.concatenate([states.ravel(), controls.ravel()])
             result = self.solver.Solve(problem.prog, guess, self.options)
@@ -409,12 +431,19 @@ class SqpSolver:
             step = result.GetSolution(problem.u.ravel()).reshape(controls.shape) - controls
             # The warm start is feasible for the QP and its model is exact
             # there, so this is the decrease the QP predicts.
-            return step, problem.model_value(guess) - result.get_optimal_cost()
+            return step, problem.model_value(guess) - result.get_optimal_cost(), False
         return step_of
 
 
+#: A full Newton step that predicted a relative decrease below this ends the
+#: solve: with quadratic convergence the next one would be below the square of
+#: it, the SQP tolerance (1e-12) (one QP fewer a converged car step).
+NEWTON_FINAL = 1e-6
+#: After the exact Hessian was not convex, a QP that predicted a relative
+#: decrease above this keeps Gauss-Newton for the next one.
+NEWTON_RETRY = 1e-3
 #: Option keys the QP family reads itself; any other key goes to the QP solver.
-SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver")
+SQP_OPTION_KEYS = ("max_iterations", "tolerance", "backtracks", "qp_solver", "hessian")
 #: Clarabel's tolerances under ``sqp`` unless the scenario sets them (at 1e-10
 #: the QP's step is too coarse for the SQP tolerance above).
 SQP_CLARABEL_TOLERANCES = {"tol_gap_abs": 1e-13, "tol_gap_rel": 1e-13, "tol_feas": 1e-13,
@@ -445,4 +474,6 @@ def sqp_settings(name: str, options: dict, max_iterations: int | None) -> SqpSet
         max_iterations=int(own.get("max_iterations", max_iterations or DEFAULT_MAX_ITERATIONS)),
         tolerance=float(own.get("tolerance", SqpSettings.tolerance)),
         backtracks=int(own.get("backtracks", SqpSettings.backtracks)),
-        qp_solver=qp_solver, qp_options=tuple(qp_options.items()))
+        qp_solver=qp_solver, qp_options=tuple(qp_options.items()),
+        exact_hessian=qp_solver == CONDENSED and own.get(
+            "hessian", "gauss_newton" if max_iterations == 1 else "exact") == "exact")
