@@ -20,8 +20,10 @@ page() {  # scenario runs epsilons note [sweep options]
     local name=$1 runs=$2 epsilons=$3 note=$4
     local out=results/pages/$name
     local start=$SECONDS
+    # Exit status 5: some runs were stored diverged (the quadrotor at high eps); the
+    # page reports them, so it is still written.
     "$TD" sweep --scenario "$name" --epsilons "$epsilons" --runs "$runs" --out "$out" \
-        --no-progress --no-figures ${5:-}
+        --no-progress --no-figures ${5:-} || [ $? -eq 5 ]
     echo "$name: sweep $((SECONDS - start)) s wall, load: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
     # --force: the tracked pages were written by an earlier clone (no record of them here).
     "$TD" report "$out" --markdown "docs/results/$name.md" --note "$note" --force
