@@ -4,9 +4,14 @@ import numpy as np
 import pytest
 
 from tlqr_drake.core.algorithms import ALGORITHMS
+from tlqr_drake.core.condensed_qp import CondensedQp
+from tlqr_drake.core.gains import plan_tpfc_gains, tpfc_cost_to_go
+from tlqr_drake.core.planner import NominalPlanner
 from tlqr_drake.core.scenario import SolverSpec, load_scenario
 from tlqr_drake.diagrams.closed_loop import shared_planner
 from tlqr_drake.diagrams.simulate import simulate
+
+from oracle import _cost as oracle_cost
 
 
 def _short_horizon_ctg():
@@ -61,3 +66,87 @@ def test_terminal_is_the_nominals_remaining_cost_at_the_nominal(car):
     # Plans reaching T end in the scenario's terminal cost; shorter ones in V.
     assert planner.terminal_step(30, 5) is None
     assert planner.terminal_step(10, 7) == 17
+
+
+def _stationary_car_nominal():
+    """The car's nominal solved by SQP to its tolerance: stationary to ~1e-10, where
+    Ipopt's leaves the cost-to-go gradient ~3e-5 (relative) off its rollouts'."""
+    car = load_scenario("car").replace(solvers={"initial": SolverSpec("sqp", {})})
+    return car, NominalPlanner(car).nominal(feedback=None)
+
+
+def _richardson_derivatives(f, y0, h):
+    """Gradient and Hessian of f at y0 by central differences, Richardson-extrapolated
+    from steps h and h/2 (truncation error O(h^4))."""
+    basis = np.eye(len(y0))
+
+    def central(h):
+        gradient = np.array([(f(y0 + h * e) - f(y0 - h * e)) / (2 * h) for e in basis])
+        hessian = np.array([[(f(y0 + h * (a + b)) - f(y0 + h * (a - b))
+                              - f(y0 - h * (a - b)) + f(y0 - h * (a + b))) / (4 * h * h)
+                             for b in basis] for a in basis])
+        return gradient, hessian
+
+    (g1, h1), (g2, h2) = central(h), central(h / 2)
+    return (4 * g2 - g1) / 3, (4 * h2 - h1) / 3
+
+
+def test_terminal_cost_to_go_is_the_full_quadratic_of_tpfc_rollouts():
+    # A short plan ending at T inside the car's rate-tied steering (steps 10-12)
+    # leaves u_T tied to u_{T-1}: the cost of the rest of the run under T-PFC's
+    # law depends on (x_T, u_{T-1}) jointly, cross and u_{T-1} u_{T-1} terms included.
+    car, nominal = _stationary_car_nominal()
+    n, m, H = car.model.num_states, car.model.num_inputs, car.horizon
+    ctg = tpfc_cost_to_go(car, nominal.states, nominal.controls, np.zeros((1, m)))
+    law = plan_tpfc_gains(car, nominal.states, nominal.controls, np.zeros((1, m)))
+    L, K = law.gains[:, 0], law.previous_gains[:, 0]
+    xbar, ubar = nominal.states[:, 0], nominal.controls[:, 0]
+
+    def remaining_cost(t, y):
+        x, last, total = y[:n], y[n:], 0.0
+        for k in range(t, H):
+            u = ubar[k] - L[k] @ (x - xbar[k]) - K[k] @ (last - ubar[k - 1])
+            total += oracle_cost(car, x[None], u[None])
+            x, last = car.model.step(x, u, car.parameters, car.dt), u
+        return total + oracle_cost(car, x[None])
+
+    for T in (10, 12):
+        y0 = np.concatenate([xbar[T], ubar[T - 1]])
+        gradient, hessian = _richardson_derivatives(lambda y: remaining_cost(T, y), y0, 5e-4)
+        cross, tied = ctg.previous_control_cross[T], ctg.previous_control_hessian[T]
+        full = np.block([[ctg.hessian[T], cross], [cross.T, tied]])
+        assert ctg.value[T] == pytest.approx(remaining_cost(T, y0), rel=1e-10)
+        np.testing.assert_allclose(
+            np.concatenate([ctg.gradient[T], ctg.previous_control_gradient[T]]), gradient,
+            rtol=0, atol=1e-6 * np.abs(gradient).max())
+        np.testing.assert_allclose(full, hessian, rtol=0, atol=1e-6 * np.abs(hessian).max())
+        # The second-order terms in u_{T-1} are not small against the state's.
+        assert np.abs(cross).max() > 0.05 * np.abs(ctg.hessian[T]).max()
+        assert np.abs(tied).max() > 1e-3 * np.abs(ctg.hessian[T]).max()
+        dy = 1e-3 * (y0 - np.roll(y0, 1))
+        assert ctg(T, xbar[T] + dy[:n], dy[n:]) == pytest.approx(
+            ctg.value[T] + gradient @ dy + 0.5 * dy @ hessian @ dy, rel=1e-10)
+
+
+def test_condensed_qp_refuses_a_terminal_over_the_last_state_and_last_control(car):
+    # Why the short plan's terminal carries only V's x part and its first-order
+    # term in u_{T-1}: the terms the full quadratic adds couple x_T (step T's
+    # state) with u_{T-1} (step T-1's control), and the default replan QP takes
+    # costs of one step's states and controls. u_{T-1}'s own block alone it takes.
+    planner = shared_planner(car, "cost-to-go")
+    ctg, n, m, T = planner.terminal, car.model.num_states, car.model.num_inputs, 10
+    cross, tied = ctg.previous_control_cross[T], ctg.previous_control_hessian[T]
+    assert np.abs(cross).max() > 0 and np.abs(tied).max() > 0
+    for Q, accepted in ((np.block([[np.zeros((n, n)), cross], [cross.T, tied]]), False),
+                        (np.block([[np.zeros((n, n)), np.zeros((n, m))],
+                                   [np.zeros((m, n)), tied]]), True)):
+        program = NominalPlanner(car, terminal=ctg).program(7, cost_to_go_terminal=True)
+        program.prog.AddQuadraticCost(Q, np.zeros(n + m), 0.0, np.concatenate(
+            [program.x[7].ravel(), program.u[6].ravel()])).evaluator().set_description(
+            "terminal_cost_to_go_previous_control_second_order")
+        qp = CondensedQp(car, program)
+        if accepted:
+            qp.begin()
+        else:
+            with pytest.raises(ValueError, match="couples different steps"):
+                qp.begin()

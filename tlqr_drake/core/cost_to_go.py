@@ -101,6 +101,10 @@ class CostToGo:
         previous_control_gradient: (H + 1, U) or None: dV_t/du_{t-1}, non-zero
             where a rate limit against the previous control binds (T-PFC's
             cost-to-go of a constrained nominal sets it).
+        previous_control_cross: (H + 1, N, U) or None: d2V_t/dx du_{t-1}.
+        previous_control_hessian: (H + 1, U, U) or None: d2V_t/du_{t-1}^2.
+            With these V_t is the full quadratic in (dx, du_{t-1}); the
+            short-plan terminal cannot carry them (docs/theory.md).
     """
 
     states: np.ndarray
@@ -108,12 +112,21 @@ class CostToGo:
     gradient: np.ndarray
     hessian: np.ndarray
     previous_control_gradient: np.ndarray | None = None
+    previous_control_cross: np.ndarray | None = None
+    previous_control_hessian: np.ndarray | None = None
 
-    def __call__(self, t: int, x: np.ndarray) -> float:
-        """The predicted cost from step t on, from joint state x (N,) or (M, n)."""
+    def __call__(self, t: int, x: np.ndarray,
+                 previous_control_deviation: np.ndarray | None = None) -> float:
+        """The predicted cost from step t on, from joint state x (N,) or (M, n), and
+        u_{t-1} off its plan by ``previous_control_deviation`` (None: on it)."""
         dx = np.ravel(x) - self.states[t]
-        return float(self.value[t] + self.gradient[t] @ dx
-                     + 0.5 * dx @ self.hessian[t] @ dx)
+        cost = self.value[t] + self.gradient[t] @ dx + 0.5 * dx @ self.hessian[t] @ dx
+        if previous_control_deviation is not None:
+            du = np.ravel(previous_control_deviation)
+            cost += (self.previous_control_gradient[t] @ du
+                     + dx @ self.previous_control_cross[t] @ du
+                     + 0.5 * du @ self.previous_control_hessian[t] @ du)
+        return float(cost)
 
     def quadratic(self, t: int) -> tuple[np.ndarray, np.ndarray, float]:
         """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c in the joint state z: (Q, b, c)."""
@@ -128,9 +141,9 @@ def evaluate_gains(local: LocalModel, gains: np.ndarray,
     With K (T-PFC's rate-tied controls follow the previous one) the previous
     control is part of the state: the recursion of the module docstring runs
     over y_t = (dx_t, du_{t-1}), with Z_t = [[I, 0], [-L_t, -K_t]] and the
-    step (dx, du_t) -> (dx_{t+1}, du_t). The result is V_t with the previous
-    control on its plan (du_{t-1} = 0): its x blocks, and dV_t/du_{t-1} as
-    ``previous_control_gradient``. Without K it is the plain recursion.
+    step (dx, du_t) -> (dx_{t+1}, du_t). The result is V_t in both: its x
+    blocks, and its first and second derivatives in du_{t-1} as the
+    ``previous_control_*`` fields. Without K it is the plain recursion.
 
     Args:
         gains: (H, U, N) L_t; previous_gains: (H, U, U) K_t (None: zero).
@@ -155,7 +168,8 @@ def evaluate_gains(local: LocalModel, gains: np.ndarray,
         P[t] = 0.5 * (P[t] + P[t].T)
     value = np.cumsum(local.c[::-1])[::-1]
     return CostToGo(local.states, value, G[:, :N], P[:, :N, :N],
-                    previous_control_gradient=G[:, N:])
+                    previous_control_gradient=G[:, N:], previous_control_cross=P[:, :N, N:],
+                    previous_control_hessian=P[:, N:, N:])
 
 
 def expand_functions(step: Callable, stage_cost: Callable, terminal_cost: Callable,

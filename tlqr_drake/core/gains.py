@@ -101,8 +101,9 @@ class TpfcLaw:
 
     Attributes:
         gains: (H, U, N); previous_gains: (H, U, U).
-        cost_to_go: the optimal cost-to-go about the nominal (x part; the
-            previous control enters to first order through its multipliers).
+        cost_to_go: the optimal cost-to-go about the nominal, a quadratic in
+            (dx_t, du_{t-1}) (its gradient in du_{t-1} from the rate limits'
+            multipliers).
     """
 
     gains: np.ndarray
@@ -183,7 +184,8 @@ def tpfc_gains(local: LocalModel, at_bound: np.ndarray | None = None,
     for t in reversed(range(H)):
         nu[t] = np.where(tied[t], nu[t + 1] - control_gradients[t], 0.0)
     value = np.cumsum(local.c[::-1])[::-1]
-    ctg = CostToGo(local.states, value, G, P[:, :N, :N], previous_control_gradient=-nu)
+    ctg = CostToGo(local.states, value, G, P[:, :N, :N], previous_control_gradient=-nu,
+                   previous_control_cross=P[:, :N, N:], previous_control_hessian=P[:, N:, N:])
     return TpfcLaw(gains, previous_gains, ctg)
 
 
