@@ -36,6 +36,12 @@ class CoordinatorState:
     plan: Plan
     events: tuple[PlanEvent, ...] = ()
 
+    def __deepcopy__(self, memo) -> "CoordinatorState":
+        # Immutable (a plan and a tuple of frozen events). Drake copies the
+        # abstract state at every step; copying the growing event history was
+        # a quarter of an MPC-SH run.
+        return self
+
 
 class PlanCoordinator(LeafSystem):
     """Replans for the whole team in an unrestricted update when asked.
