@@ -147,10 +147,20 @@ def test_sqp_reaches_snopt_on_the_own_robot_example(monkeypatch):
     assert sqp.cost == pytest.approx(snopt.cost, rel=1e-6)
 
 
-def test_a_cost_coupling_two_steps_is_refused_by_name(car):
-    planner = NominalPlanner(solved_by(car, SolverSpec("sqp", {})))
-    program = planner.program(car.horizon)
-    program.prog.AddQuadraticCost((program.x[3, 0, 0] - program.x[4, 0, 0]) ** 2).evaluator(
-    ).set_description("smoothness")
-    with pytest.raises(ValueError, match="cost 'smoothness' couples different steps"):
-        planner.nominal(feedback=False)
+@pytest.mark.parametrize("hessian", ["exact", "gauss_newton"])
+def test_a_cost_coupling_two_steps_is_condensed_and_sqp_reaches_snopt(car, hessian):
+    # A smoothness cost on x_3 - x_4 and u_10 - u_11 couples steps: the condensed
+    # QP takes it whole, through its variables' sensitivities.
+    costs = {}
+    for name, spec in (("snopt", SolverSpec("snopt", {})),
+                       ("sqp", SolverSpec("sqp", {"hessian": hessian}))):
+        planner = NominalPlanner(solved_by(car, spec))
+        program = planner.program(car.horizon)
+        program.prog.AddQuadraticCost(
+            1e6 * (program.x[3, 0, 0] - program.x[4, 0, 0]) ** 2
+            + 1e6 * (program.u[10, 0, 1] - program.u[11, 0, 1]) ** 2).evaluator(
+        ).set_description("smoothness")
+        costs[name] = planner.nominal(feedback=False).cost
+    free = NominalPlanner(solved_by(car, SolverSpec("snopt", {}))).nominal(feedback=False)
+    assert costs["snopt"] > free.cost * (1 + 1e-3)  # the term changes the optimum
+    assert costs["sqp"] == pytest.approx(costs["snopt"], rel=1e-6)

@@ -128,25 +128,19 @@ def test_terminal_cost_to_go_is_the_full_quadratic_of_tpfc_rollouts():
             ctg.value[T] + gradient @ dy + 0.5 * dy @ hessian @ dy, rel=1e-10)
 
 
-def test_condensed_qp_refuses_a_terminal_over_the_last_state_and_last_control(car):
-    # Why the short plan's terminal carries only V's x part and its first-order
-    # term in u_{T-1}: the terms the full quadratic adds couple x_T (step T's
-    # state) with u_{T-1} (step T-1's control), and the default replan QP takes
-    # costs of one step's states and controls. u_{T-1}'s own block alone it takes.
+def test_condensed_qp_takes_a_terminal_over_the_last_state_and_last_control(car):
+    # The full quadratic's second-order terms couple x_T (step T's state) with
+    # u_{T-1} (step T-1's control); the condensed QP takes such a cost whole,
+    # and its SQP reaches SNOPT's optimum with it.
     planner = shared_planner(car, "cost-to-go")
     ctg, n, m, T = planner.terminal, car.model.num_states, car.model.num_inputs, 10
     cross, tied = ctg.previous_control_cross[T], ctg.previous_control_hessian[T]
     assert np.abs(cross).max() > 0 and np.abs(tied).max() > 0
-    for Q, accepted in ((np.block([[np.zeros((n, n)), cross], [cross.T, tied]]), False),
-                        (np.block([[np.zeros((n, n)), np.zeros((n, m))],
-                                   [np.zeros((m, n)), tied]]), True)):
-        program = NominalPlanner(car, terminal=ctg).program(7, cost_to_go_terminal=True)
-        program.prog.AddQuadraticCost(Q, np.zeros(n + m), 0.0, np.concatenate(
-            [program.x[7].ravel(), program.u[6].ravel()])).evaluator().set_description(
-            "terminal_cost_to_go_previous_control_second_order")
-        qp = CondensedQp(car, program)
-        if accepted:
-            qp.begin()
-        else:
-            with pytest.raises(ValueError, match="couples different steps"):
-                qp.begin()
+    Q = np.block([[np.zeros((n, n)), cross], [cross.T, tied]])
+    program = NominalPlanner(car, terminal=ctg).program(7, cost_to_go_terminal=True)
+    program.prog.AddQuadraticCost(Q, np.zeros(n + m), 0.0, np.concatenate(
+        [program.x[7].ravel(), program.u[6].ravel()])).evaluator().set_description(
+        "terminal_cost_to_go_previous_control_second_order")
+    qp = CondensedQp(car, program)
+    qp.begin()
+    assert len(qp.coupled) == 1 and qp.coupled[0][1] is not None

@@ -8,8 +8,9 @@ over (x_t, u_t), the cost's own plus, for Newton steps, the dynamics' curvature
 weighted by the costates (Gauss-Newton leaves that out), its constraints are the control bounds and any row over states and controls (the
 rate limits; a state bound becomes a row through G). The horizon's costs and
 constraints are read from the nonlinear program (NLP) once per solve, so
-bounds set for a solve and quadratic terms added to the NLP are seen; a cost
-that couples two steps is refused.
+bounds set for a solve and quadratic terms added to the NLP are seen; a
+quadratic cost that couples two steps is condensed whole, through the
+sensitivities of its variables.
 """
 
 from __future__ import annotations
@@ -97,16 +98,18 @@ class CondensedQp:
         A term whose coefficients did not change since the last solve keeps
         its stage blocks (most terms never change; the cost-to-go terminal does).
         """
-        self.terms = []
+        self.terms, self.coupled = [], []
         exact = convex = None
         for k, (evaluator, where, groups, name) in enumerate(self.quadratic):
             Q, b, c = evaluator.Q(), evaluator.b(), evaluator.c()
             self.terms.append((Q, b, c, where))
             cached = self._blocks_of.get(k)
             if cached is None or not np.array_equal(cached[0], Q):
-                self._blocks_of[k] = (Q, *self._term_blocks(Q, evaluator.is_convex(), groups,
-                                                            name))
+                self._blocks_of[k] = (Q, *self._term_blocks(Q, evaluator.is_convex(), groups))
             _, term_exact, term_convex = self._blocks_of[k]
+            if term_exact is None:  # couples steps: condensed as a whole
+                self.coupled.append((where, Q, Q if evaluator.is_convex() else _psd_part(Q)))
+                continue
             exact = term_exact if exact is None else exact + term_exact
             convex = term_convex if convex is None else convex + term_convex
         self.blocks = exact if exact is not None else self._zero_blocks()
@@ -119,17 +122,18 @@ class CondensedQp:
         W = self.M * (self.n + self.m)
         return np.zeros((self.H + 1, W, W))
 
-    def _term_blocks(self, Q: np.ndarray, convex: bool, groups, name: str
-                     ) -> tuple[np.ndarray, np.ndarray]:
-        """A quadratic term's Hessian as stage blocks over (x_t, u_t), and its PSD part's."""
+    def _term_blocks(self, Q: np.ndarray, convex: bool, groups
+                     ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """A quadratic term's Hessian as stage blocks over (x_t, u_t), and its PSD part's;
+        (None, None) for a term that couples different steps (a smoothness cost on
+        u_t - u_{t-1}, a terminal over (x_T, u_{T-1})), which is condensed whole."""
         exact = self._zero_blocks()
         covered = 0.0
         for t, positions, offset in groups:
             exact[t][np.ix_(offset, offset)] += Q[np.ix_(positions, positions)]
             covered += np.abs(Q[np.ix_(positions, positions)]).sum()
         if covered < np.abs(Q).sum() * (1 - 1e-12):
-            raise ValueError(f"solvers: cost {name!r} couples different steps; the "
-                             "condensed QP needs costs of one step's states and controls")
+            return None, None
         if convex:
             return exact, exact
         model = _psd_part(Q)
@@ -252,13 +256,13 @@ class CondensedQp:
             if penalty_hessians is not None:
                 blocks[self.penalty_steps, :Mn, :Mn] += penalty_hessians
             blocks[:H] += self._dynamics_curvature(states, controls, A, B, grad_x)
-            qp.H = _held_convex(qp, self._condensed_hessian(G, blocks))
+            qp.H = _held_convex(qp, self._condensed_hessian(G, blocks, exact=True))
             qp.exact_hessian = qp.H is not None
         if qp.H is None:
             blocks = self.convex_blocks.copy()
             if penalty_hessians is not None:
                 blocks[self.penalty_steps, :Mn, :Mn] += convexified(penalty_hessians)
-            qp.H = self._condensed_hessian(G, blocks)
+            qp.H = self._condensed_hessian(G, blocks, exact=False)
         return qp
 
     def _dynamics_curvature(self, states: np.ndarray, controls: np.ndarray, A: np.ndarray,
@@ -289,8 +293,10 @@ class CondensedQp:
             blocks[:, at[:, None], at[None, :]] += curvature[:, j]
         return blocks
 
-    def _condensed_hessian(self, G: np.ndarray, blocks: np.ndarray) -> np.ndarray:
-        """sum_t [G_t; E_t]' P_t [G_t; E_t] for stage blocks P_t over (x_t, u_t)."""
+    def _condensed_hessian(self, G: np.ndarray, blocks: np.ndarray, exact: bool) -> np.ndarray:
+        """sum_t [G_t; E_t]' P_t [G_t; E_t] for stage blocks P_t over (x_t, u_t), plus
+        S' Q S for each term that couples steps (S: its variables' sensitivities to the
+        controls; Q's PSD part unless ``exact``)."""
         H, Mn, Mm, N = self.H, self.M * self.n, self.M * self.m, self.num_u
         Pxx, Pxu, Puu = blocks[:, :Mn, :Mn], blocks[:H, :Mn, Mn:], blocks[:H, Mn:, Mn:]
         flat = G.reshape(-1, N)
@@ -300,6 +306,12 @@ class CondensedQp:
         hessian = hessian.reshape(H, Mm, H, Mm)
         hessian[np.arange(H), :, np.arange(H), :] += Puu
         hessian = hessian.reshape(N, N)
+        for where, Q, convex in self.coupled:
+            is_x = where < self.num_x
+            S = np.zeros((len(where), N))
+            S[is_x] = flat[where[is_x]]
+            S[np.flatnonzero(~is_x), where[~is_x] - self.num_x] = 1.0
+            hessian += S.T @ (Q if exact else convex) @ S
         return 0.5 * (hessian + hessian.T)
 
 
