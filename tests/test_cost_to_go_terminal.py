@@ -144,3 +144,21 @@ def test_condensed_qp_takes_a_terminal_over_the_last_state_and_last_control(car)
     qp = CondensedQp(car, program)
     qp.begin()
     assert len(qp.coupled) == 1 and qp.coupled[0][1] is not None
+
+def test_the_short_plans_terminal_is_the_full_quadratic_over_last_state_and_control(car):
+    # The program's terminal evaluated at (x_T, u_{T-1}) against CostToGo's own
+    # full quadratic in (dx_T, du_{T-1}) (checked above against T-PFC rollouts).
+    planner = shared_planner(car, "cost-to-go")
+    ctg, H, start = planner.terminal, 7, 3
+    T = start + H
+    program = planner._program_ending_at(H, planner.terminal_step(start, H))
+    evaluator = program.terminal.evaluator()
+    rng = np.random.default_rng(5)
+    values = []
+    for _ in range(3):
+        dx, du = 0.05 * rng.normal(size=4), 0.05 * rng.normal(size=2)
+        z = np.concatenate([ctg.states[T] + dx, ctg.controls[T - 1] + du])
+        value = evaluator.Eval(z)[0]
+        assert value == pytest.approx(ctg(T, ctg.states[T] + dx, du), rel=1e-10)
+        values.append(value - ctg(T, ctg.states[T] + dx))  # the previous-control part
+    assert max(abs(v) for v in values) > 1e-3 * ctg.value[T]  # it is there

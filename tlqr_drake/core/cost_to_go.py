@@ -103,8 +103,9 @@ class CostToGo:
             cost-to-go of a constrained nominal sets it).
         previous_control_cross: (H + 1, N, U) or None: d2V_t/dx du_{t-1}.
         previous_control_hessian: (H + 1, U, U) or None: d2V_t/du_{t-1}^2.
-            With these V_t is the full quadratic in (dx, du_{t-1}); the
-            short-plan terminal cannot carry them (docs/theory.md).
+            With these V_t is the full quadratic in (dx, du_{t-1}).
+        controls: (H, U) or None: the trajectory's controls, the u_{t-1} that
+            du_{t-1} is measured from.
     """
 
     states: np.ndarray
@@ -114,6 +115,7 @@ class CostToGo:
     previous_control_gradient: np.ndarray | None = None
     previous_control_cross: np.ndarray | None = None
     previous_control_hessian: np.ndarray | None = None
+    controls: np.ndarray | None = None
 
     def __call__(self, t: int, x: np.ndarray,
                  previous_control_deviation: np.ndarray | None = None) -> float:
@@ -132,6 +134,22 @@ class CostToGo:
         """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c in the joint state z: (Q, b, c)."""
         xbar, G, P = self.states[t], self.gradient[t], self.hessian[t]
         return P, G - P @ xbar, float(self.value[t] - G @ xbar + 0.5 * xbar @ P @ xbar)
+
+
+    def joint_quadratic(self, t: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c over z = (x_t, u_{t-1}): the
+        short plan's terminal, whose previous-control terms couple its last state
+        with its last control (t >= 1)."""
+        xbar, ubar = self.states[t], self.controls[t - 1]
+        U = len(ubar)
+        if self.previous_control_gradient is None:
+            a, C, D = np.zeros(U), np.zeros((len(xbar), U)), np.zeros((U, U))
+        else:
+            a, C = self.previous_control_gradient[t], self.previous_control_cross[t]
+            D = self.previous_control_hessian[t]
+        W = np.block([[self.hessian[t], C], [C.T, D]])
+        w, zbar = np.concatenate([self.gradient[t], a]), np.concatenate([xbar, ubar])
+        return W, w - W @ zbar, float(self.value[t] - w @ zbar + 0.5 * zbar @ W @ zbar)
 
 
 def evaluate_gains(local: LocalModel, gains: np.ndarray,
@@ -169,7 +187,7 @@ def evaluate_gains(local: LocalModel, gains: np.ndarray,
     value = np.cumsum(local.c[::-1])[::-1]
     return CostToGo(local.states, value, G[:, :N], P[:, :N, :N],
                     previous_control_gradient=G[:, N:], previous_control_cross=P[:, :N, N:],
-                    previous_control_hessian=P[:, N:, N:])
+                    previous_control_hessian=P[:, N:, N:], controls=local.controls)
 
 
 def expand_functions(step: Callable, stage_cost: Callable, terminal_cost: Callable,

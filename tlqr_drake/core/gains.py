@@ -185,7 +185,8 @@ def tpfc_gains(local: LocalModel, at_bound: np.ndarray | None = None,
         nu[t] = np.where(tied[t], nu[t + 1] - control_gradients[t], 0.0)
     value = np.cumsum(local.c[::-1])[::-1]
     ctg = CostToGo(local.states, value, G, P[:, :N, :N], previous_control_gradient=-nu,
-                   previous_control_cross=P[:, :N, N:], previous_control_hessian=P[:, N:, N:])
+                   previous_control_cross=P[:, :N, N:], previous_control_hessian=P[:, N:, N:],
+                   controls=local.controls)
     return TpfcLaw(gains, previous_gains, ctg)
 
 

@@ -184,17 +184,15 @@ class _Program:
         goal = np.tile(scenario.goals.ravel(), H + 1)
         prog.AddQuadraticCost(2 * W, -2 * W @ goal, goal @ W @ goal, self.x.ravel(),
                               is_convex=True).evaluator().set_description("goal_tracking")
-        self.terminal = self.terminal_previous_control = None
+        self.terminal = None
         if cost_to_go_terminal:
+            # V over (x_H, u_{H-1}): its previous-control terms carry the rate
+            # limit that ties the last control to the next (unplanned) one.
+            k = M * (n + m)
             self.terminal = prog.AddQuadraticCost(
-                np.zeros((M * n, M * n)), np.zeros(M * n), 0.0, self.x[H].ravel())
+                np.zeros((k, k)), np.zeros(k), 0.0,
+                np.concatenate([self.x[H].ravel(), self.u[H - 1].ravel()]))
             self.terminal.evaluator().set_description("terminal_cost_to_go")
-            # V's first-order term in the last control, through the rate limit
-            # that ties it to the next (unplanned) control.
-            self.terminal_previous_control = prog.AddLinearCost(
-                np.zeros(M * m), 0.0, self.u[H - 1].ravel())
-            self.terminal_previous_control.evaluator().set_description(
-                "terminal_cost_to_go_previous_control")
         # (u - u_ref)' W^u (u - u_ref) at every step.
         Wu = np.kron(np.eye(H * M), scenario.control_weight)
         u_ref = np.tile(scenario.u_ref, H * M)
@@ -281,10 +279,7 @@ class NominalPlanner:
         program = self.program(horizon, terminal_step is not None)
         if terminal_step is not None:
             program.terminal.evaluator().UpdateCoefficients(
-                *self.terminal.quadratic(terminal_step))
-            if self.terminal.previous_control_gradient is not None:
-                program.terminal_previous_control.evaluator().UpdateCoefficients(
-                    self.terminal.previous_control_gradient[terminal_step], 0.0)
+                *self.terminal.joint_quadratic(terminal_step))
         return program
 
     def objective(self, start_step: int, states: np.ndarray, controls: np.ndarray) -> float:
