@@ -101,6 +101,11 @@ class CostToGo:
         previous_control_gradient: (H + 1, U) or None: dV_t/du_{t-1}, non-zero
             where a rate limit against the previous control binds (T-PFC's
             cost-to-go of a constrained nominal sets it).
+        previous_control_cross: (H + 1, N, U) or None: d2V_t/dx du_{t-1}.
+        previous_control_hessian: (H + 1, U, U) or None: d2V_t/du_{t-1}^2.
+            With these V_t is the full quadratic in (dx, du_{t-1}).
+        controls: (H, U) or None: the trajectory's controls, the u_{t-1} that
+            du_{t-1} is measured from.
     """
 
     states: np.ndarray
@@ -108,17 +113,43 @@ class CostToGo:
     gradient: np.ndarray
     hessian: np.ndarray
     previous_control_gradient: np.ndarray | None = None
+    previous_control_cross: np.ndarray | None = None
+    previous_control_hessian: np.ndarray | None = None
+    controls: np.ndarray | None = None
 
-    def __call__(self, t: int, x: np.ndarray) -> float:
-        """The predicted cost from step t on, from joint state x (N,) or (M, n)."""
+    def __call__(self, t: int, x: np.ndarray,
+                 previous_control_deviation: np.ndarray | None = None) -> float:
+        """The predicted cost from step t on, from joint state x (N,) or (M, n), and
+        u_{t-1} off its plan by ``previous_control_deviation`` (None: on it)."""
         dx = np.ravel(x) - self.states[t]
-        return float(self.value[t] + self.gradient[t] @ dx
-                     + 0.5 * dx @ self.hessian[t] @ dx)
+        cost = self.value[t] + self.gradient[t] @ dx + 0.5 * dx @ self.hessian[t] @ dx
+        if previous_control_deviation is not None:
+            du = np.ravel(previous_control_deviation)
+            cost += (self.previous_control_gradient[t] @ du
+                     + dx @ self.previous_control_cross[t] @ du
+                     + 0.5 * du @ self.previous_control_hessian[t] @ du)
+        return float(cost)
 
     def quadratic(self, t: int) -> tuple[np.ndarray, np.ndarray, float]:
         """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c in the joint state z: (Q, b, c)."""
         xbar, G, P = self.states[t], self.gradient[t], self.hessian[t]
         return P, G - P @ xbar, float(self.value[t] - G @ xbar + 0.5 * xbar @ P @ xbar)
+
+
+    def joint_quadratic(self, t: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c over z = (x_t, u_{t-1}): the
+        short plan's terminal, whose previous-control terms couple its last state
+        with its last control (t >= 1)."""
+        xbar, ubar = self.states[t], self.controls[t - 1]
+        U = len(ubar)
+        if self.previous_control_gradient is None:
+            a, C, D = np.zeros(U), np.zeros((len(xbar), U)), np.zeros((U, U))
+        else:
+            a, C = self.previous_control_gradient[t], self.previous_control_cross[t]
+            D = self.previous_control_hessian[t]
+        W = np.block([[self.hessian[t], C], [C.T, D]])
+        w, zbar = np.concatenate([self.gradient[t], a]), np.concatenate([xbar, ubar])
+        return W, w - W @ zbar, float(self.value[t] - w @ zbar + 0.5 * zbar @ W @ zbar)
 
 
 def evaluate_gains(local: LocalModel, gains: np.ndarray,
@@ -128,9 +159,9 @@ def evaluate_gains(local: LocalModel, gains: np.ndarray,
     With K (T-PFC's rate-tied controls follow the previous one) the previous
     control is part of the state: the recursion of the module docstring runs
     over y_t = (dx_t, du_{t-1}), with Z_t = [[I, 0], [-L_t, -K_t]] and the
-    step (dx, du_t) -> (dx_{t+1}, du_t). The result is V_t with the previous
-    control on its plan (du_{t-1} = 0): its x blocks, and dV_t/du_{t-1} as
-    ``previous_control_gradient``. Without K it is the plain recursion.
+    step (dx, du_t) -> (dx_{t+1}, du_t). The result is V_t in both: its x
+    blocks, and its first and second derivatives in du_{t-1} as the
+    ``previous_control_*`` fields. Without K it is the plain recursion.
 
     Args:
         gains: (H, U, N) L_t; previous_gains: (H, U, U) K_t (None: zero).
@@ -155,7 +186,8 @@ def evaluate_gains(local: LocalModel, gains: np.ndarray,
         P[t] = 0.5 * (P[t] + P[t].T)
     value = np.cumsum(local.c[::-1])[::-1]
     return CostToGo(local.states, value, G[:, :N], P[:, :N, :N],
-                    previous_control_gradient=G[:, N:])
+                    previous_control_gradient=G[:, N:], previous_control_cross=P[:, :N, N:],
+                    previous_control_hessian=P[:, N:, N:], controls=local.controls)
 
 
 def expand_functions(step: Callable, stage_cost: Callable, terminal_cost: Callable,
