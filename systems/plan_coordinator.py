@@ -39,7 +39,7 @@ class CoordinatorState:
     plans: tuple[Plan, ...] = ()
 
     def __deepcopy__(self, memo) -> "CoordinatorState":
-        # Immutable (a plan and a tuple of frozen events). Drake copies the
+        # Immutable (a plan, tuples of frozen events and of plans). Drake copies the
         # abstract state at every step; copying the growing event history was
         # a quarter of an MPC-SH run.
         return self
