@@ -36,7 +36,8 @@ class ConventionsSpec:
 
     #: ``paper``: the LQR at (xbar_t, ubar_t); ``reference_code``: at (xbar_{t+1}, ubar_t).
     gain_linearization: str = "paper"
-    #: ``paper``: J = sum c(x_t, u_t) + c_T(x_T); ``reference_code``: (u_t, x_{t+1}) pairs, x_0 out.
+    #: ``paper``: J = sum c(x_t, u_t) + c_T(x_T); ``reference_code``: over (u_t, x_{t+1})
+    #: pairs, x_0 left out.
     cost_pairing: str = "paper"
     #: ``paper``: every run from the nominal; ``reference_code``: T-LQR2 runs chained, each
     #: from the plan the previous run left (core/nominal_reuse.py; sequential runs only).
