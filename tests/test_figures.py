@@ -210,3 +210,12 @@ def test_paths_figure_draws_the_scenarios_obstacles():
     figure = paths_figure({"tlqr": {0.1: path}}, nominal=path, scenario=obstacles)
     assert len(figure.axes[0].patches) == len(obstacles.obstacles) == 2
     assert len(paths_figure({"tlqr": {0.1: path}}, nominal=path).axes[0].patches) == 0
+
+
+def test_interval_bars_of_a_point_beside_its_interval_are_clipped_at_zero():
+    from tlqr_drake.plotting.error_bars import interval_bars
+    # The second point lies below its interval; the third's upper end is a rounding short.
+    below, above = interval_bars([1.0, 2.0, 3.0], [0.5, 2.25, 2.75],
+                                 [1.5, 2.5, np.nextafter(3.0, 0.0)])
+    np.testing.assert_array_equal(below, [0.5, 0.0, 0.25])
+    np.testing.assert_array_equal(above, [0.5, 0.5, 0.0])

@@ -29,6 +29,7 @@ from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
 from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
 from tlqr_drake.diagrams.closed_loop import nominal_plan
+from tlqr_drake.plotting.error_bars import interval_bars
 from tlqr_drake.plotting.frontier import frontier_figure
 from tlqr_drake.plotting.paths import draw_obstacles, plane_labels
 from tlqr_drake.plotting.time_series import QUANTILES, stored_time_series, time_series_figure
@@ -131,12 +132,13 @@ def scaling_figure(fits: Sequence[PowerLaw]) -> Figure:
     for ax, panel, title in zip(axes[0], panels, titles):
         for k, fit in enumerate(panel):
             color = f"C{k}"
-            shown = fit.ci_low > 0
-            lower = fit.means - np.where(shown, fit.ci_low, fit.means)
-            upper = np.where(shown, fit.ci_high, fit.means) - fit.means
+            shown = fit.ci_low > 0  # an interval reaching 0 has no place on a log axis
+            low = np.where(shown, fit.ci_low, fit.means)
+            high = np.where(shown, fit.ci_high, fit.means)
             positive = fit.means > 0
             ax.errorbar(fit.epsilons[positive], fit.means[positive],
-                        yerr=[lower[positive], upper[positive]], fmt="none", color=color,
+                        yerr=interval_bars(fit.means[positive], low[positive], high[positive]),
+                        fmt="none", color=color,
                         alpha=0.6)
             ax.plot(fit.epsilons[fit.used], fit.means[fit.used], "o", color=color,
                     label=None if np.isfinite(fit.slope) else f"{fit.label}: no fit")
@@ -181,7 +183,7 @@ def prediction_figure(summaries: Sequence[CellSummary],
         by_eps = {p.epsilon: p for p in predicted}
         mean_hat = np.array([by_eps[e].expected_cost_ratio for e in eps])
         std_hat = np.array([by_eps[e].cost_ratio_std for e in eps])
-        axes[0, 0].errorbar(eps, means - 1, yerr=[means - low, high - means], fmt="o",
+        axes[0, 0].errorbar(eps, means - 1, yerr=interval_bars(means, low, high), fmt="o",
                             color=color, label=f"{label}: Monte Carlo")
         axes[0, 0].plot(eps, mean_hat - 1, "--", color=color, label=f"{label}: predicted")
         axes[0, 1].plot(eps, stds, "o", color=color, label=f"{label}: Monte Carlo")

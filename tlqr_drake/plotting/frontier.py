@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from tlqr_drake.analysis.frontier import MARGIN, Frontier
 from tlqr_drake.analysis.sweep_data import algorithm_label
 from tlqr_drake.core.algorithms import REFERENCE_ALGORITHM
+from tlqr_drake.plotting.error_bars import interval_bars
 
 #: Single points (settings without a trigger): the reference as a star, others in turn.
 _MARKERS = ("s", "P", "D", "X", "v")
@@ -42,8 +43,8 @@ def frontier_figure(result: Frontier, num_agents: int = 1, margin: float = MARGI
             label = (trigger if scope == "team" else f"{trigger} ({scope})") + (
                 f", {other}" if other else "")
             ax.errorbar(line[cost], line["cost_ratio"],
-                        yerr=[line["cost_ratio"] - line["cost_low"],
-                              line["cost_high"] - line["cost_ratio"]],
+                        yerr=interval_bars(line["cost_ratio"], line["cost_low"],
+                                           line["cost_high"]),
                         marker="o", markersize=3.5, capsize=2, linewidth=1.2,
                         color=colors[(trigger, scope, other)], label=label)
         singles = sorted(points.loc[~points["uses_trigger"], "algorithm"].unique())
@@ -54,8 +55,8 @@ def frontier_figure(result: Frontier, num_agents: int = 1, margin: float = MARGI
                   for k, o in enumerate(sorted(points["other"].unique()))}
         for _, p in at[~at["uses_trigger"]].iterrows():
             ax.errorbar([p[cost]], [p["cost_ratio"]],
-                        yerr=[[p["cost_ratio"] - p["cost_low"]],
-                              [p["cost_high"] - p["cost_ratio"]]],
+                        yerr=interval_bars([p["cost_ratio"]], [p["cost_low"]],
+                                           [p["cost_high"]]),
                         marker=markers[p["algorithm"]], markersize=9, color=shades[p["other"]],
                         capsize=2, linestyle="none",
                         label=algorithm_label(p["algorithm"], num_agents) + (
