@@ -90,7 +90,8 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
         x, multipliers, count = _solve_rows(qp, start, kept, max_iter)
         iterations += count
         Cx = qp.C @ x
-        violated = np.flatnonzero((Cx > above) | (Cx < below))
+        # Rows DAQP held meet its own tolerance; only a new row can end the loop's work.
+        violated = np.setdiff1d(np.flatnonzero((Cx > above) | (Cx < below)), kept)
         if not len(violated):
             break
         kept = np.union1d(kept, violated)
