@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import tlqr_drake as td
+from tlqr_drake.analysis.aggregate import mean_interval
 from tlqr_drake.core.nominal_reuse import carries_plan
 from tlqr_drake.montecarlo.sequential import run_sequence
 
@@ -88,11 +89,12 @@ def _cell(rows, scenario, setting, algorithm, epsilon, key="cost_ratio") -> np.n
 
 
 def _interval(values: np.ndarray) -> tuple[float, float, float]:
-    """Mean and its 95% t interval."""
-    from scipy import stats
-    half = (stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
-            if len(values) > 1 else np.inf)
-    return values.mean(), values.mean() - half, values.mean() + half
+    """Mean and its 95% interval: the results pages' studentized bootstrap
+    (analysis/aggregate.py; Student's t below its minimum run count)."""
+    if len(values) < 2:
+        return float(values.mean()), -np.inf, np.inf
+    low, high = mean_interval(np.asarray(values, dtype=float))
+    return float(values.mean()), low, high
 
 
 def _mean_ci(values: np.ndarray) -> str:
@@ -291,13 +293,13 @@ def page(data: dict, command: str) -> str:
         f"{failures}.", ""]
     for scenario in runs:
         lines += [f"## {scenario}", "",
-                  "J/J̄ mean [95% t interval] per setting; (Δ ...) the paired mean change "
+                  "J/J̄ mean [95% interval: studentized bootstrap] per setting; (Δ ...) the paired mean change "
                   "against the paper's conventions (same noise, run by run).", "",
                   decomposition_table(data, scenario), "",
                   "The nominal reuse alone, T-LQR2 (the only algorithm it reaches):", "",
                   *reuse_lines(data, scenario), "",
                   "The paper's statements about what its cost figures show: the paired J/J̄ "
-                  "gap [95% t interval] under each setting. \"On a par\" is not ruled out "
+                  "gap [95% interval: studentized bootstrap] under each setting. \"On a par\" is not ruled out "
                   "while the interval holds 0, which with a handful of runs is weak "
                   "evidence; \"better\" is shown when the interval lies below 0.", "",
                   *statement_lines(data, scenario), "",
