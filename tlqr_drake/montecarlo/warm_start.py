@@ -61,10 +61,31 @@ def run_plan(path: Path) -> int:
     return len(specs)
 
 
+#: Errors of a worker forked for a pool that no longer exists: the sweep was
+#: interrupted while the pool was starting, and the pool's semaphores and pipes
+#: are gone before the worker reads its process object.
+ORPHAN_ERRORS = (FileNotFoundError, EOFError, ConnectionError)
+
+
+def _quiet_orphan_workers(kind, value, traceback) -> None:
+    """The fork server's excepthook: a worker that finds its pool gone while it
+    starts exits without a traceback (the interrupted sweep says so in one line);
+    any other error is printed as usual."""
+    frames, entry = [], traceback
+    while entry is not None:
+        frames.append(entry.tb_frame.f_code)
+        entry = entry.tb_next
+    starting = any(code.co_name == "_main" and code.co_filename.endswith("spawn.py")
+                   for code in frames)
+    if not (issubclass(kind, ORPHAN_ERRORS) and starting):
+        sys.__excepthook__(kind, value, traceback)
+
+
 def _warm_up_from_environment() -> None:
     path = os.environ.get(ENVIRONMENT)
     if not path:
         return
+    sys.excepthook = _quiet_orphan_workers  # this process is the fork server
     try:
         run_plan(Path(path))
     except Exception as error:  # noqa: BLE001 - workers then build for themselves
