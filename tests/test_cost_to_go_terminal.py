@@ -60,9 +60,9 @@ def test_terminal_is_the_nominals_remaining_cost_at_the_nominal(car):
     planner = shared_planner(car, "cost-to-go")
     ctg = planner.terminal
     for t in (3, 20):
-        Q, b, c = ctg.quadratic(t)
-        x = ctg.states[t]
-        assert 0.5 * x @ Q @ x + b @ x + c == pytest.approx(ctg.value[t], rel=1e-12)
+        Q, b, c = ctg.joint_quadratic(t)
+        z = np.concatenate([ctg.states[t], ctg.controls[t - 1]])
+        assert 0.5 * z @ Q @ z + b @ z + c == pytest.approx(ctg.value[t], rel=1e-12)
     # Plans reaching T end in the scenario's terminal cost; shorter ones in V.
     assert planner.terminal_step(30, 5) is None
     assert planner.terminal_step(10, 7) == 17

@@ -130,12 +130,6 @@ class CostToGo:
                      + 0.5 * du @ self.previous_control_hessian[t] @ du)
         return float(cost)
 
-    def quadratic(self, t: int) -> tuple[np.ndarray, np.ndarray, float]:
-        """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c in the joint state z: (Q, b, c)."""
-        xbar, G, P = self.states[t], self.gradient[t], self.hessian[t]
-        return P, G - P @ xbar, float(self.value[t] - G @ xbar + 0.5 * xbar @ P @ xbar)
-
-
     def joint_quadratic(self, t: int) -> tuple[np.ndarray, np.ndarray, float]:
         """V_t as Drake's QuadraticCost 0.5 z'Qz + b'z + c over z = (x_t, u_{t-1}): the
         short plan's terminal, whose previous-control terms couple its last state
