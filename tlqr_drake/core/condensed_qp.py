@@ -285,8 +285,6 @@ class CondensedQp:
         jacobian = np.concatenate([A.reshape(-1, n, n), B.reshape(-1, n, m)], axis=2)
         curvature = weighted_step_hessians(self.scenario, *points, costate[1:].reshape(-1, n),
                                            self._curved, jacobian).reshape(H, M, n + m, n + m)
-        if M == 1:  # one agent's blocks are ordered (x_t, u_t) already
-            return curvature[:, 0]
         blocks = np.zeros((H, Mn + M * m, Mn + M * m))
         for j in range(M):
             at = np.concatenate([j * n + np.arange(n), Mn + j * m + np.arange(m)])
