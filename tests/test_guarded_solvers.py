@@ -131,7 +131,7 @@ def test_a_sweep_of_the_fragile_pendulum_stores_every_run_and_exits_with_status_
     diverged = [r for r in rows if r["status"] == "diverged"]
     # the overflow is met and survived: replans rejected, runs stored, none crashed
     assert 0 < len(diverged) < len(rows)
-    assert all(r["rejected_replans"] > 0 for r in rows)
+    assert all(r["rejected_replans"] > 0 for r in diverged)
     assert status == 5
     assert (f"warning: {len(diverged)} run(s) diverged ({len(diverged)}x cost not finite"
             in err) and err.rstrip().endswith("exit status 5")

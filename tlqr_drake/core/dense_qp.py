@@ -84,17 +84,18 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
     start = guess if guess is not None else tight_at_zero(qp, 1e-9)
     above = qp.c_upper + PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_upper))  # inf stays inf
     below = qp.c_lower - PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_lower))
-    kept = np.flatnonzero(start.rows != 0)
+    is_kept = start.rows != 0
     iterations = 0
     while True:
+        kept = np.flatnonzero(is_kept)
         x, multipliers, count = _solve_rows(qp, start, kept, max_iter)
         iterations += count
         Cx = qp.C @ x
         # Rows DAQP held meet its own tolerance; only a new row can end the loop's work.
-        violated = np.setdiff1d(np.flatnonzero((Cx > above) | (Cx < below)), kept)
-        if not len(violated):
+        violated = ((Cx > above) | (Cx < below)) & ~is_kept
+        if not violated.any():
             break
-        kept = np.union1d(kept, violated)
+        is_kept |= violated
     rows = np.zeros(len(qp.C), int)
     rows[kept] = multipliers[n:]
     return QpSolution(x, ActiveSet(multipliers[:n], rows), iterations)

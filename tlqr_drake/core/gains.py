@@ -40,18 +40,20 @@ def riccati_gains(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     P_t = A_t' P_{t+1} A_t - A_t' P_{t+1} B_t L_t + Q,  P_H = Qf.
 
     Args:
-        A: (H, n, n), B: (H, n, m) linearizations along the plan.
+        A: (H, ..., n, n), B: (H, ..., n, m) linearizations along the plan (the
+            axes between, e.g. agents, are independent recursions).
     Returns:
-        (H, m, n) gains.
+        (H, ..., m, n) gains.
     """
-    horizon = len(A)
     P = Qf
-    gains = np.empty((horizon, B.shape[2], A.shape[1]))
-    for t in reversed(range(horizon)):
-        BtP = B[t].T @ P
-        gains[t] = np.linalg.solve(R + BtP @ B[t], BtP @ A[t])
-        P = A[t].T @ P @ A[t] - A[t].T @ P @ B[t] @ gains[t] + Q
-        P = 0.5 * (P + P.T)
+    gains = np.empty(B.shape[:-2] + (B.shape[-1], A.shape[-1]))
+    for t in reversed(range(len(A))):
+        At, Bt = A[t], B[t]
+        BtP = Bt.swapaxes(-1, -2) @ P
+        gains[t] = np.linalg.solve(R + BtP @ Bt, BtP @ At)
+        AtP = At.swapaxes(-1, -2) @ P
+        P = AtP @ At - AtP @ Bt @ gains[t] + Q
+        P = 0.5 * (P + P.swapaxes(-1, -2))
     return gains
 
 

@@ -487,7 +487,7 @@ class _QpSolver:
         qp = planner.qp_program(horizon, program.terminal is not None)
         start = time.perf_counter()
         try:
-            controls, _ = self.sqp.solve(qp, x0, u_prev, guess_controls)
+            controls, _ = self.sqp.solve(qp, x0, u_prev, guess_states, guess_controls)
         except SqpFailure as failure:
             error = PlanningError(f"{self.name} failed on a {horizon}-step plan: {failure}",
                                   failure.status, [])

@@ -34,8 +34,8 @@ from tlqr_drake.core.condensed_qp import (DYNAMICS_PREFIX, PENALTY_PREFIX, Conde
                                           step_of)
 from tlqr_drake.core.jacobians import (batched_step, convexified, penalty_derivatives,
                                        penalty_values, step_jacobians)
-from tlqr_drake.core.limits import constrain_sequence
 from tlqr_drake.core.scenario import Scenario
+from tlqr_drake.core.tracked_guess import tracked_rollout
 
 #: The dense solver of the condensed QP, by option value ``qp_solver``.
 CONDENSED = "condensed"
@@ -336,11 +336,13 @@ class SqpSolver:
             self.options.SetOption(self.solver.solver_id(), key, value)
 
     def solve(self, qp: QpProgram, x0: np.ndarray, u_prev: np.ndarray,
-              guess_controls: np.ndarray) -> tuple[np.ndarray, int]:
+              guess_states: np.ndarray, guess_controls: np.ndarray
+              ) -> tuple[np.ndarray, int]:
         """Controls (H, M, m) and the number of QPs solved.
 
-        The NLP's bounds (x_0, the first rate limit) must already be set for
-        this solve: the QP shares them.
+        The first iterate is the guess rolled out from x0 under an LQR law
+        that tracks it (core/tracked_guess.py). The NLP's bounds (x_0, the
+        first rate limit) must already be set for this solve: the QP shares them.
 
         Raises:
             SqpFailure: a QP failed, or no step length lowered the cost.
@@ -353,9 +355,7 @@ class SqpSolver:
         else:
             problem = qp.drake()
             step_of = self._drake_step(problem)
-        controls = constrain_sequence(guess_controls, u_prev, s.control_lower,
-                                      s.control_upper, s.rate_limit)
-        states = rollout_batched(s, x0, controls)
+        states, controls = tracked_rollout(s, x0, u_prev, guess_states, guess_controls)
         cost = problem.objective(states, controls)
         for iteration in range(1, settings.max_iterations + 1):
             step, predicted, newton = step_of(states, controls, iteration, cost)

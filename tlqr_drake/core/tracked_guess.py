@@ -1,0 +1,78 @@
+"""The SQP's first iterate: its guess rolled out under an LQR law that tracks the guess.
+
+A replan's guess is the plan in force shifted to now (its states where the
+robot was expected, its controls what it would have applied). The SQP's
+iterates are rollouts, so the guess must be rolled out from the measured
+state. Open loop, the controls of an unstable robot (the quadrotor) carry it
+further from the shifted plan with every step, and the first QPs spend
+Gauss-Newton steps pulling the rollout back. Rolled out under a time-varying
+LQR law about the guess (u_t = ubar_t - L_t (x_t - xbar_t), Jacobians along
+the guess), the first iterate stays next to it: the quadrotor's converged warm
+MPC steps take half the QPs. The law's weights are the planning cost's own
+(stage, control and terminal weights), not T-LQR's: a plan depends on nothing
+its program does not. The first iterate is all this changes; the optimum is
+the SQP's to find.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tlqr_drake.core.gains import riccati_gains
+from tlqr_drake.core.jacobians import batched_step, step_jacobians
+from tlqr_drake.core.limits import constrain
+from tlqr_drake.core.scenario import Scenario
+
+
+def tracked_rollout(scenario: Scenario, x0: np.ndarray, u_prev: np.ndarray,
+                    guess_states: np.ndarray, guess_controls: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """States (H + 1, M, n) and controls (H, M, m) from x0 under the law tracking the guess.
+
+    Each control is constrained (bounds, rate limit from the last) before it
+    is applied, so the result is a feasible plan. Where the guess's Jacobians
+    or the tracked rollout are not finite (a runaway guess), or the recursion
+    is singular, the guess's controls are rolled out open loop instead,
+    constrained the same way.
+
+    Args:
+        x0: (M, n) the measured state; u_prev: (M, m) the last applied controls.
+        guess_states: (H + 1, M, n), guess_controls: (H, M, m).
+    """
+    s = scenario
+    H, M, m = guess_controls.shape
+    n = x0.shape[1]
+    with np.errstate(over="ignore", invalid="ignore"):
+        _, A, B = step_jacobians(s, guess_states[:-1].reshape(-1, n),
+                                 guess_controls.reshape(-1, m))
+        gains = np.zeros((H, M, m, n))
+        if np.isfinite(A).all() and np.isfinite(B).all():
+            try:
+                gains = riccati_gains(A.reshape(H, M, n, n), B.reshape(H, M, n, m),
+                                      s.state_weight, s.control_weight, s.terminal_weight)
+            except np.linalg.LinAlgError:  # no control cost where B' P B is singular
+                pass
+        states, controls = _rollout(s, x0, u_prev, guess_states, guess_controls, gains)
+        if not np.isfinite(states).all():
+            states, controls = _rollout(s, x0, u_prev, guess_states, guess_controls,
+                                        np.zeros_like(gains))
+    return states, controls
+
+
+def _rollout(s: Scenario, x0: np.ndarray, u_prev: np.ndarray, reference_states: np.ndarray,
+             reference_controls: np.ndarray, gains: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    H, M = reference_controls.shape[:2]
+    states = np.empty((H + 1,) + x0.shape)
+    controls = np.empty(reference_controls.shape)
+    states[0], previous = x0, u_prev
+    for t in range(H):
+        deviation = states[t] - reference_states[t]
+        u = reference_controls[t] - np.einsum("jmn,jn->jm", gains[t], deviation)
+        previous = controls[t] = constrain(u, previous, s.control_lower, s.control_upper,
+                                           s.rate_limit)
+        if M == 1:  # one agent: the plain call is cheaper than batching
+            states[t + 1, 0] = s.model.step(states[t, 0], previous[0], s.parameters, s.dt)
+        else:
+            states[t + 1] = batched_step(s, states[t], previous)
+    return states, controls
