@@ -227,12 +227,12 @@ class CondensedQp:
                                  controls.reshape(-1, m))
         A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
         G = np.zeros((H + 1, M, n, N))
-        agents = np.arange(M)
-        for t in range(H):
-            end = t * Mm
-            G[t + 1, :, :, :end] = A[t] @ G[t, :, :, :end]
-            for j in agents:
-                G[t + 1, j, :, end + j * m:end + (j + 1) * m] = B[t, j]
+        # dx_{t+1} = B_t du_t directly (every step and agent at once), then A_t carries
+        # the earlier controls' columns forward.
+        steps, agents = np.arange(H)[:, None], np.arange(M)[None, :]
+        G.reshape(H + 1, M, n, H, M, m)[steps + 1, agents, :, steps, agents, :] = B
+        for t in range(1, H):
+            G[t + 1, :, :, :t * Mm] = A[t] @ G[t, :, :, :t * Mm]
         G = G.reshape(H + 1, Mn, N)
         z = np.concatenate([states.ravel(), controls.ravel()])
         gradient = self._gradient(z)
@@ -331,7 +331,7 @@ def _held_convex(qp: DenseQp, hessian: np.ndarray) -> np.ndarray | None:
     held = dense_qp.tight_at_zero(qp, HELD)
     weight = 10.0 * (1.0 + np.abs(np.diag(hessian)).max())
     model = hessian.copy()
-    model[np.diag_indices_from(model)] += weight * (held.bounds != 0)
+    model.flat[::len(model) + 1] += weight * (held.bounds != 0)
     rows = qp.C[held.rows != 0]
     if len(rows):
         model += weight * (rows.T @ rows) / np.maximum(1e-300, (rows * rows).sum(axis=1).max())

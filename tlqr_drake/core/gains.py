@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+import scipy.linalg.lapack as lapack
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
 from tlqr_drake.core.conventions import linearization_index
@@ -50,11 +51,23 @@ def riccati_gains(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     for t in reversed(range(len(A))):
         At, Bt = A[t], B[t]
         BtP = Bt.swapaxes(-1, -2) @ P
-        gains[t] = np.linalg.solve(R + BtP @ Bt, BtP @ At)
+        gains[t] = _solve(R + BtP @ Bt, BtP @ At)
         AtP = At.swapaxes(-1, -2) @ P
         P = AtP @ At - AtP @ Bt @ gains[t] + Q
         P = 0.5 * (P + P.swapaxes(-1, -2))
     return gains
+
+
+def _solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """S^-1 b for one system or a stack of them, by LAPACK's LU directly (numpy's
+    solve costs several times LAPACK's work on these 2x2-to-12x12 systems)."""
+    systems, sides = S.reshape((-1,) + S.shape[-2:]), b.reshape((-1,) + b.shape[-2:])
+    out = np.empty(sides.shape)
+    for k in range(len(sides)):
+        _, _, out[k], info = lapack.dgesv(systems[k], sides[k])
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular R + B'PB (LAPACK dgesv info {info})")
+    return out.reshape(b.shape)
 
 
 def plan_gains(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> np.ndarray:

@@ -67,8 +67,8 @@ def _rollout(s: Scenario, x0: np.ndarray, u_prev: np.ndarray, reference_states: 
     controls = np.empty(reference_controls.shape)
     states[0], previous = x0, u_prev
     for t in range(H):
-        deviation = states[t] - reference_states[t]
-        u = reference_controls[t] - np.einsum("jmn,jn->jm", gains[t], deviation)
+        deviation = (states[t] - reference_states[t])[:, :, None]
+        u = reference_controls[t] - (gains[t] @ deviation)[:, :, 0]
         previous = controls[t] = constrain(u, previous, s.control_lower, s.control_upper,
                                            s.rate_limit)
         if M == 1:  # one agent: the plain call is cheaper than batching
