@@ -81,6 +81,7 @@ class CondensedQp:
                                  "the QP solvers cannot model it")
         self._blocks_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._rows_of: dict[int, np.ndarray] = {}
+        self._kept: np.ndarray | None = None  # rows kept in the QP, set by _row_matrices
         self._curved: np.ndarray | None = None  # curvature_coordinates, found on first use
 
     def _stage_groups(self, where: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray]]:
@@ -164,7 +165,7 @@ class CondensedQp:
             np.maximum.at(lower, where[on_u] - self.num_x, lo[on_u])
             np.minimum.at(upper, where[on_u] - self.num_x, up[on_u])
             row_lower.append(lo[~on_u]), row_upper.append(up[~on_u])
-        changed = not self._rows_of
+        changed = self._kept is None  # first solve: build them
         for k, (evaluator, where) in enumerate(self.rows):
             dense = evaluator.GetDenseA()
             if k not in self._rows_of or not np.array_equal(self._rows_of[k], dense):
