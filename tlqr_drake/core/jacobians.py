@@ -170,32 +170,45 @@ def penalty_values(scenario: Scenario, team_states: np.ndarray) -> np.ndarray:
     return np.broadcast_to(np.asarray(value), (len(team_states),))
 
 
-def _penalty_gradients(scenario: Scenario, flat: np.ndarray, shape: tuple) -> np.ndarray:
-    N, k = flat.shape
-    probes = (flat[:, None, :] + 1j * COMPLEX_STEP * np.eye(k)[None]).reshape((N * k,) + shape)
-    return penalty_values(scenario, probes).imag.reshape(N, k) / COMPLEX_STEP
-
-
 def penalty_derivatives(scenario: Scenario, team_states: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Value, gradient and Hessian of the penalties at N team configurations.
+
+    The penalties are functions of the agents' positions alone
+    (``costs.penalties``), so only those coordinates are differentiated; the
+    other rows and columns are exactly zero (the three cars: 6 of 12
+    coordinates, a quarter of the Hessian's evaluations).
 
     Args:
         team_states: (N, M, n).
     Returns:
         value (N,), gradient (N, M n), Hessian (N, M n, M n) (symmetrized).
     """
-    N, shape = len(team_states), team_states.shape[1:]
-    k = int(np.prod(shape))
+    N, (M, n) = len(team_states), team_states.shape[1:]
+    k = M * n
     flat = team_states.reshape(N, k)
+    at = (n * np.arange(M)[:, None] + np.array(scenario.model.position_indices)).ravel()
+    q = len(at)
     value = penalty_values(scenario, team_states)
-    gradient = _penalty_gradients(scenario, flat, shape)
-    h = HESSIAN_STEP * np.maximum(1.0, np.abs(flat))  # (N, k)
-    shifts = np.eye(k)[None] * h[:, :, None]  # (N, k, k): row j moves coordinate j
-    plus = _penalty_gradients(scenario, (flat[:, None, :] + shifts).reshape(N * k, k), shape)
-    minus = _penalty_gradients(scenario, (flat[:, None, :] - shifts).reshape(N * k, k), shape)
-    hessian = (plus - minus).reshape(N, k, k) / (2 * h[:, :, None])
-    return value, gradient, 0.5 * (hessian + hessian.transpose(0, 2, 1))
+
+    def gradients(points: np.ndarray) -> np.ndarray:
+        """(len(points), q): the penalties' gradient over the positions at full points."""
+        probes = (points[:, None, :] + 0j).repeat(q, axis=1)
+        probes[:, np.arange(q), at] += 1j * COMPLEX_STEP
+        values = penalty_values(scenario, probes.reshape((-1, M, n)))
+        return values.imag.reshape(len(points), q) / COMPLEX_STEP
+
+    gradient = np.zeros((N, k))
+    gradient[:, at] = gradients(flat)
+    h = HESSIAN_STEP * np.maximum(1.0, np.abs(flat[:, at]))  # (N, q)
+    shifts = np.zeros((N, q, k))
+    shifts[:, np.arange(q), at] = h  # row j moves position coordinate j
+    plus = gradients((flat[:, None, :] + shifts).reshape(N * q, k))
+    minus = gradients((flat[:, None, :] - shifts).reshape(N * q, k))
+    block = (plus - minus).reshape(N, q, q) / (2 * h[:, :, None])
+    hessian = np.zeros((N, k, k))
+    hessian[:, at[:, None], at[None, :]] = 0.5 * (block + block.transpose(0, 2, 1))
+    return value, gradient, hessian
 
 
 def convexified(hessians: np.ndarray) -> np.ndarray:
