@@ -329,7 +329,7 @@ def _held_convex(qp: DenseQp, hessian: np.ndarray) -> np.ndarray | None:
     local minimum's Hessian is positive definite on what the active
     constraints leave free, so near one this keeps Newton's step exactly.
     """
-    held = dense_qp.tight_at_zero(qp, HELD)
+    held = dense_qp.tight_at(qp, np.zeros(len(qp.g)), HELD)
     weight = 10.0 * (1.0 + np.abs(np.diag(hessian)).max())
     model = hessian.copy()
     model.flat[::len(model) + 1] += weight * (held.bounds != 0)

@@ -71,6 +71,7 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
           max_iter: int = DEFAULT_MAX_ITER) -> QpSolution:
     """The QP's minimizer, warm started from ``guess`` (else from the constraints
     that hold at x = 0, which for an SQP step are those holding at the iterate).
+    Each round of rows starts from the active set the last round ended with.
 
     The rows enter DAQP only as they are needed: first those of the warm
     start, then each row the solution violates, until none is (most rate
@@ -81,7 +82,7 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
         QpNotSolved: DAQP's exit flag was not optimal; the message names it.
     """
     n = len(qp.g)
-    start = guess if guess is not None else tight_at_zero(qp, 1e-9)
+    start = guess if guess is not None else tight_at(qp, np.zeros(n), HOLDS)
     above = qp.c_upper + PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_upper))  # inf stays inf
     below = qp.c_lower - PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_lower))
     is_kept = start.rows != 0
@@ -90,15 +91,16 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
         kept = np.flatnonzero(is_kept)
         x, multipliers, count = _solve_rows(qp, start, kept, max_iter)
         iterations += count
+        rows = np.zeros(len(qp.C), int)
+        rows[kept] = multipliers[n:]
+        start = ActiveSet(multipliers[:n], rows)  # a next round starts where this one ended
         Cx = qp.C @ x
         # Rows DAQP held meet its own tolerance; only a new row can end the loop's work.
         violated = ((Cx > above) | (Cx < below)) & ~is_kept
         if not violated.any():
             break
         is_kept |= violated
-    rows = np.zeros(len(qp.C), int)
-    rows[kept] = multipliers[n:]
-    return QpSolution(x, ActiveSet(multipliers[:n], rows), iterations)
+    return QpSolution(x, start, iterations)
 
 
 def _solve_rows(qp: DenseQp, start: ActiveSet, kept: np.ndarray, max_iter: int
@@ -136,11 +138,15 @@ EXIT_FLAGS = {2: "soft optimum", -1: "infeasible", -2: "cycling", -3: "unbounded
               -4: "iteration limit", -5: "not convex", -6: "initial active set overdetermined"}
 
 
-def tight_at_zero(qp: DenseQp, tolerance: float) -> ActiveSet:
-    """The constraints that hold with equality at x = 0."""
-    def side(lower, upper):
+#: Relative tolerance at which a bound or row counts as holding.
+HOLDS = 1e-9
+
+
+def tight_at(qp: DenseQp, x: np.ndarray, tolerance: float) -> ActiveSet:
+    """The constraints that hold with equality at x (relative ``tolerance``)."""
+    def side(value, lower, upper):
         out = np.zeros(len(lower), int)
-        out[np.isfinite(upper) & (np.abs(upper) <= tolerance * (1.0 + np.abs(upper)))] = 1
-        out[np.isfinite(lower) & (np.abs(lower) <= tolerance * (1.0 + np.abs(lower)))] = -1
+        out[np.isfinite(upper) & (np.abs(upper - value) <= tolerance * (1.0 + np.abs(upper)))] = 1
+        out[np.isfinite(lower) & (np.abs(lower - value) <= tolerance * (1.0 + np.abs(lower)))] = -1
         return out
-    return ActiveSet(side(qp.lower, qp.upper), side(qp.c_lower, qp.c_upper))
+    return ActiveSet(side(x, qp.lower, qp.upper), side(qp.C @ x, qp.c_lower, qp.c_upper))

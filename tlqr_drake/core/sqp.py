@@ -351,7 +351,7 @@ class SqpSolver:
         if settings.qp_solver == CONDENSED:
             problem = qp.condensed()
             problem.begin()
-            step_of = self._condensed_step(problem)
+            step_of = self._condensed_step(problem, guess_controls)
         else:
             problem = qp.drake()
             step_of = self._drake_step(problem)
@@ -387,9 +387,15 @@ class SqpSolver:
                 break  # converging quadratically: the next decrease is below the tolerance
         return controls, iteration
 
-    def _condensed_step(self, problem: CondensedQp):
+    def _condensed_step(self, problem: CondensedQp, guess_controls: np.ndarray):
         """(step, predicted decrease, whether Newton's) of the condensed QP; its
         active set carries over.
+
+        The first QP's active set is the constraints that hold at the guess's
+        own controls: a replan's guess is the last plan shifted, projected onto
+        the bounds, so this is the last optimum's active set moved to now (on
+        the three cars about 115 active bounds that DAQP otherwise found one
+        change at a time, 50-120 changes a solve).
 
         The first QP starts from a shifted or rolled-out guess, where the exact
         Hessian is seldom convex: Gauss-Newton's step gets closer. Once the
@@ -406,6 +412,9 @@ class SqpSolver:
             qp = problem.subproblem(states, controls, exact)
             rejected = rejected or (exact and not qp.exact_hessian)
             _require_finite(qp.H, qp.g, qp.C)   # bounds may be infinite (absent sides)
+            if active is None:
+                active = dense_qp.tight_at(qp, (guess_controls - controls).ravel(),
+                                           dense_qp.HOLDS)
             try:
                 solution = dense_qp.solve(qp, active, max_iter=self.max_iter)
             except dense_qp.QpNotSolved as failure:
