@@ -59,12 +59,18 @@ def kkt_of_active_set(qp: DenseQp, active: ActiveSet) -> np.ndarray:
 
 
 @pytest.mark.parametrize("seed", range(4))
-@pytest.mark.parametrize("start", ["cold", "exact_guess", "wrong_guess"])
-def test_the_dense_qp_solution_is_the_kkt_point_clarabel_finds(seed, start):
+@pytest.mark.parametrize("start", ["cold", "exact_guess", "wrong_guess", "two_held_wrongly"])
+@pytest.mark.parametrize("fix_at", [dense_qp.FIX_AT, 1])  # 1: the held bounds fixed first
+def test_the_dense_qp_solution_is_the_kkt_point_clarabel_finds(seed, start, fix_at,
+                                                                monkeypatch):
+    monkeypatch.setattr(dense_qp, "FIX_AT", fix_at)
     qp = random_qp(seed)
     reference = clarabel(qp)
     cold = dense_qp.solve(qp)
-    guess = {"cold": None, "exact_guess": cold.active,
+    free = np.flatnonzero((cold.active.bounds == 0) & np.isfinite(qp.lower))[:2]
+    wrongly = ActiveSet(cold.active.bounds.copy(), cold.active.rows)
+    wrongly.bounds[free] = -1  # two controls free at the optimum, held at their lower bound
+    guess = {"cold": None, "exact_guess": cold.active, "two_held_wrongly": wrongly,
              "wrong_guess": ActiveSet(-np.ones(len(qp.g), int), np.zeros(len(qp.C), int))}[start]
     solution = dense_qp.solve(qp, guess=guess)
     x, active = solution.x, solution.active

@@ -22,6 +22,16 @@ DEFAULT_MAX_ITER = 1000
 #: Constraint violation DAQP accepts (its default, 1e-6, is coarser than the
 #: SQP's tolerance on the cost).
 PRIMAL_TOLERANCE = 1e-10
+#: A fixed bound's multiplier this far (relative to the gradient) on the wrong
+#: side releases it.
+DUAL_TOLERANCE = 1e-9
+#: Held bounds from which they are fixed first: below, DAQP's warm start costs
+#: less than the reduction's own Python (captured QPs of converged MPC steps:
+#: the car, 30 held of 68, 1.7x slower fixed; the three cars, 100 of 204, 2.4x faster).
+FIX_AT = 64
+#: Solves of the QP with the warm start's bounds fixed, each releasing those
+#: whose multipliers have the wrong sign, before DAQP solves the whole QP.
+FIXING_ROUNDS = 3
 #: DAQP's infinity: a bound beyond it is absent.
 INFINITY = 1e30
 #: DAQP's constraint flags (its ``sense``): active, and at the lower side.
@@ -71,18 +81,75 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
           max_iter: int = DEFAULT_MAX_ITER) -> QpSolution:
     """The QP's minimizer, warm started from ``guess`` (else from the constraints
     that hold at x = 0, which for an SQP step are those holding at the iterate).
-    Each round of rows starts from the active set the last round ended with.
 
-    The rows enter DAQP only as they are needed: first those of the warm
-    start, then each row the solution violates, until none is (most rate
-    limits never bind, and every row DAQP holds costs it a dense product per
-    solve). A solution of the kept rows that meets the others is the QP's.
+    When the warm start holds at least FIX_AT bounds, they are first kept
+    fixed: DAQP pays a factorization update for every constraint it starts
+    with, and with half the controls on a bound (the three cars: about 100 of
+    204) the QP in the free controls alone is several times cheaper. Its solution is the QP's when the
+    fixed bounds' multipliers have the signs of their sides; otherwise those
+    are released and the smaller QP solved again, up to FIXING_ROUNDS times,
+    before DAQP solves the whole QP from the last active set.
 
     Raises:
         QpNotSolved: DAQP's exit flag was not optimal; the message names it.
     """
     n = len(qp.g)
     start = guess if guess is not None else tight_at(qp, np.zeros(n), HOLDS)
+    held = np.where((start.bounds < 0) & np.isfinite(qp.lower), -1,
+                    np.where((start.bounds > 0) & np.isfinite(qp.upper), 1, 0))
+    iterations, active = 0, start
+    for _ in range(FIXING_ROUNDS if (held != 0).sum() >= FIX_AT else 0):
+        fixed = held != 0
+        if fixed.all():
+            break
+        try:
+            x, active, count, wrong = _solve_fixing(qp, held, active, max_iter)
+        except QpNotSolved:  # the fixed bounds leave the rows no room: solve it whole
+            break
+        iterations += count
+        if not wrong.any():
+            return QpSolution(x, active, iterations)
+        held[wrong] = 0
+    solution = _solve_with_rows(qp, active, max_iter)[0]
+    return QpSolution(solution.x, solution.active, iterations + solution.iterations)
+
+
+def _solve_fixing(qp: DenseQp, held: np.ndarray, start: ActiveSet, max_iter: int
+                  ) -> tuple[np.ndarray, ActiveSet, int, np.ndarray]:
+    """The QP with the ``held`` bounds fixed (-1 lower, +1 upper): x, its active set,
+    DAQP's iterations, and which held bounds have a multiplier on the wrong side."""
+    n = len(qp.g)
+    fixed, free = held != 0, held == 0
+    x = np.zeros(n)
+    x[fixed] = np.where(held[fixed] < 0, qp.lower[fixed], qp.upper[fixed])
+    moved = qp.C[:, fixed] @ x[fixed]
+    reduced = DenseQp(qp.H[np.ix_(free, free)], qp.g[free] + qp.H[np.ix_(free, fixed)] @ x[fixed],
+                      qp.lower[free], qp.upper[free], qp.C[:, free],
+                      qp.c_lower - moved, qp.c_upper - moved)
+    part, row_multipliers = _solve_with_rows(
+        reduced, ActiveSet(start.bounds[free] * (held[free] == 0), start.rows), max_iter)
+    x[free] = part.x
+    # Stationarity, H x + g + C'y + lambda = 0, gives the fixed bounds' multipliers.
+    multipliers = -(qp.H[fixed] @ x + qp.g[fixed] + qp.C[:, fixed].T @ row_multipliers)
+    wrong = np.zeros(n, bool)
+    wrong[fixed] = held[fixed] * multipliers < -DUAL_TOLERANCE * (1.0 + np.abs(qp.g).max())
+    bounds = held.copy()
+    bounds[free] = part.active.bounds
+    bounds[wrong] = 0
+    return x, ActiveSet(bounds, part.active.rows), part.iterations, wrong
+
+
+def _solve_with_rows(qp: DenseQp, start: ActiveSet, max_iter: int
+                     ) -> tuple[QpSolution, np.ndarray]:
+    """DAQP with rows entering only as they are needed, and the rows' multipliers.
+
+    First the rows of the warm start, then each row the solution violates,
+    until none is (most rate limits never bind, and every row DAQP holds
+    costs it a dense product per solve); each round starts from the active
+    set the last one ended with. A solution of the kept rows that meets the
+    others is the QP's.
+    """
+    n = len(qp.g)
     above = qp.c_upper + PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_upper))  # inf stays inf
     below = qp.c_lower - PRIMAL_TOLERANCE * (1.0 + np.abs(qp.c_lower))
     is_kept = start.rows != 0
@@ -91,21 +158,21 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
         kept = np.flatnonzero(is_kept)
         x, multipliers, count = _solve_rows(qp, start, kept, max_iter)
         iterations += count
-        rows = np.zeros(len(qp.C), int)
-        rows[kept] = multipliers[n:]
-        start = ActiveSet(multipliers[:n], rows)  # a next round starts where this one ended
+        row_multipliers = np.zeros(len(qp.C))
+        row_multipliers[kept] = multipliers[n:]
+        signs = np.sign(multipliers).astype(int)
+        start = ActiveSet(signs[:n], np.sign(row_multipliers).astype(int))
         Cx = qp.C @ x
         # Rows DAQP held meet its own tolerance; only a new row can end the loop's work.
         violated = ((Cx > above) | (Cx < below)) & ~is_kept
         if not violated.any():
-            break
+            return QpSolution(x, start, iterations), row_multipliers
         is_kept |= violated
-    return QpSolution(x, start, iterations)
 
 
 def _solve_rows(qp: DenseQp, start: ActiveSet, kept: np.ndarray, max_iter: int
                 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """DAQP on the bounds and the ``kept`` rows: x, the multipliers' signs, iterations."""
+    """DAQP on the bounds and the ``kept`` rows: x, the multipliers, iterations."""
     upper = np.minimum(np.concatenate([qp.upper, qp.c_upper[kept]]), INFINITY)
     lower = np.maximum(np.concatenate([qp.lower, qp.c_lower[kept]]), -INFINITY)
     side = np.concatenate([start.bounds, start.rows[kept]])
@@ -121,8 +188,7 @@ def _solve_rows(qp: DenseQp, start: ActiveSet, kept: np.ndarray, max_iter: int
     if exitflag != OPTIMAL:
         raise QpNotSolved(f"DAQP exit flag {exitflag} after {info['iterations']} iterations"
                           f" ({EXIT_FLAGS.get(exitflag, 'unknown')})")
-    return (np.asarray(x), np.sign(np.asarray(info["lam"])).astype(int),
-            int(info["iterations"]))
+    return np.asarray(x), np.asarray(info["lam"], dtype=float), int(info["iterations"])
 
 
 def _daqp(qp: DenseQp, C: np.ndarray, upper: np.ndarray, lower: np.ndarray,
