@@ -57,6 +57,9 @@ solvers:
   initial:
     solver: ipopt
     options: {spral_scaling: none, spral_nemin: 8, acceptable_tol: 1.0e-4, acceptable_iter: 5}
+  # Replans by SNOPT: single shooting of this unstable robot leaves SQP on other
+  # local minima at high noise (MPC against tight SNOPT, 3 seeds: within 4e-7 at
+  # eps 0.1, but 0.7% and 4.4x off on two of three runs at 0.7, one failed replan).
   replan:
     solver: snopt
     options: {}

@@ -44,12 +44,10 @@ trigger:
   dwell: 0                  # no minimum number of steps between replans
   scope: team
 control_horizon: 7            # H_c for MPC-SH (figure captions)
-solvers:
-  # Replans by SNOPT, converged: SQP iterated to its tolerance crawls along the
-  # flat valleys of this penalized problem (17-70 Gauss-Newton iterations a
-  # replan) and stops where a 1e-15 change of its input moves the plan by up to
-  # 1e-3, so its MPC is not reproducible run by run. The initial plan keeps the
-  # package's Ipopt settings.
-  replan:
-    solver: snopt
-    options: {"Major optimality tolerance": 1.0e-8, "Major feasibility tolerance": 1.0e-9}
+# No solvers: block: replans take the package default, SQP to convergence (Newton steps on the
+# condensed QP, its first iterate the shifted plan tracked by LQR). Against
+# SNOPT at tight tolerances, MPC's J per run agreed within 1.3e-6 on 28 of 29
+# runs (eps 0.1-1.0, seeds 0-7; bench/bench_mpc_agreement.py); at eps 1.0 one
+# run took another local minimum, 0.85% higher. A 1e-15 relative change of
+# the measured state moves a replan's controls by 2e-11. Per MPC run it is 6x
+# faster than tight SNOPT (1.4 s against 8.6 s, load 2).
