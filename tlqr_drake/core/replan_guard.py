@@ -23,14 +23,17 @@ same way; failing that, the plan in force is kept. The run counts both
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from tlqr_drake.core.limits import constrain
+from tlqr_drake.core.limits import constrain, constrain_sequence
 from tlqr_drake.core.jacobians import batched_step
-from tlqr_drake.core.planner import NominalPlanner, Plan, PlanningError, shifted_guess
+from tlqr_drake.core.planner import (NominalPlanner, Plan, PlanningError, rollout,
+                                     shifted_guess)
+from tlqr_drake.core.scenario import Scenario
 
 #: Relative tolerance of the checks (bounds, dynamics, and "not above" on costs).
 TOLERANCE = 1e-6
@@ -102,24 +105,51 @@ def continuation(planner: NominalPlanner, plan: Plan, step: int, x: np.ndarray,
     """States (H + 1, M, n) and controls (H, M, m) of the plan in force continued from
     x at ``step`` under its tracking law (the TrackingController's, previous-control
     feedback included), noise-free; its last step held where it ends, as the
-    controller holds it."""
+    controller holds it.
+
+    An open-loop plan's law (MPC's: zero gains) does not read the state, so its
+    controls are its own, constrained in one ``constrain_sequence``, then
+    rolled out: the numbers of the step-by-step law where the rollout stays
+    finite (where it runs away the states are not finite either way).
+    """
     s = planner.scenario
-    M = s.num_agents
+    k = np.minimum(np.arange(step - plan.start_step, step - plan.start_step + horizon),
+                   plan.horizon - 1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if not _has_feedback(plan):
+            controls = constrain_sequence(plan.controls[k], u_prev, s.control_lower,
+                                          s.control_upper, s.rate_limit)
+            return rollout(s, x, controls), controls
+        return _tracked(s, plan, k, x, u_prev)
+
+
+def _has_feedback(plan: Plan) -> bool:
+    """Whether the plan's tracking law reads the state or the previous control."""
+    return bool(plan.gains.any() or (plan.previous_gains is not None
+                                     and plan.previous_gains.any()))
+
+
+def _tracked(s: Scenario, plan: Plan, k: np.ndarray, x: np.ndarray,
+             u_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The continuation step by step at the plan's steps ``k``, as the controllers apply it."""
+    horizon, M = len(k), s.num_agents
     states = np.empty((horizon + 1,) + x.shape)
     controls = np.empty((horizon, M, s.model.num_inputs))
     states[0], previous = x, u_prev
-    with np.errstate(over="ignore", invalid="ignore"):
-        for t in range(horizon):
-            k = min(step - plan.start_step + t, plan.horizon - 1)
-            for j in range(M):
-                u = plan.controls[k, j] - plan.gains[k, j] @ (states[t, j] - plan.states[k, j])
-                if plan.previous_gains is not None and k > 0:
-                    u = u - plan.previous_gains[k, j] @ (previous[j] - plan.controls[k - 1, j])
-                controls[t, j] = constrain(u, previous[j], s.control_lower, s.control_upper,
-                                           s.rate_limit)
-                states[t + 1, j] = s.model.step(states[t, j], controls[t, j], s.parameters,
-                                                s.dt)
-            previous = controls[t]
+    step, p, dt = s.model.step, s.parameters, s.dt
+    lower, upper, rate_limit = s.control_lower, s.control_upper, s.rate_limit
+    nominal_states, nominal_controls, gains = plan.states[k], plan.controls[k], plan.gains[k]
+    on_previous = plan.previous_gains is not None
+    if on_previous:
+        previous_gains, nominal_before = plan.previous_gains[k], plan.controls[k - 1]
+    for t in range(horizon):
+        for j in range(M):
+            u = nominal_controls[t, j] - gains[t, j] @ (states[t, j] - nominal_states[t, j])
+            if on_previous and k[t] > 0:
+                u = u - previous_gains[t, j] @ (previous[j] - nominal_before[t, j])
+            controls[t, j] = constrain(u, previous[j], lower, upper, rate_limit)
+            states[t + 1, j] = step(states[t, j], controls[t, j], p, dt)
+        previous = controls[t]
     return states, controls
 
 
@@ -140,17 +170,16 @@ def plan_problem(planner: NominalPlanner, plan: Plan, x: np.ndarray, u_prev: np.
         stepped = batched_step(s, plan.states[:-1].reshape(-1, n), plan.controls.reshape(-1, m))
     if not _close(stepped.reshape(plan.states[1:].shape), plan.states[1:]):
         return "its states do not follow its controls through the dynamics"
-    lower, upper = s.control_lower, s.control_upper
-    if np.any(plan.controls < lower - _slack(lower)) or np.any(plan.controls > upper
-                                                               + _slack(upper)):
+    limits = _widened_limits(s)
+    if (plan.controls < limits.control_lower).any() or (
+            plan.controls > limits.control_upper).any():
         return "its controls leave the control bounds"
-    if s.rate_limit is not None:
-        steps = np.diff(np.concatenate([u_prev[None], plan.controls]), axis=0)
-        if np.any(np.abs(steps) > s.rate_limit * (1 + TOLERANCE)):
+    if limits.rate_limit is not None:
+        controls = np.concatenate([u_prev[None], plan.controls])
+        if (np.abs(controls[1:] - controls[:-1]) > limits.rate_limit).any():
             return "its controls break the rate limit"
     planned = plan.states[1:]
-    if np.any(planned < s.state_lower - _slack(s.state_lower)) or np.any(
-            planned > s.state_upper + _slack(s.state_upper)):
+    if (planned < limits.state_lower).any() or (planned > limits.state_upper).any():
         return "its states leave the state bounds"
     cost = _cost(planner, plan.start_step, plan.states, plan.controls)
     if not cost <= bar + TOLERANCE * max(1.0, abs(bar)):
@@ -170,6 +199,26 @@ def _cost(planner: NominalPlanner, step: int, states: np.ndarray,
 
 def _close(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.all(np.abs(a - b) <= TOLERANCE * np.maximum(1.0, np.abs(b))))
+
+
+@dataclass(frozen=True)
+class _WidenedLimits:
+    """A scenario's bounds and rate limit, each widened by the checks' tolerance."""
+
+    control_lower: np.ndarray
+    control_upper: np.ndarray
+    rate_limit: np.ndarray | None
+    state_lower: np.ndarray
+    state_upper: np.ndarray
+
+
+@functools.lru_cache(maxsize=16)
+def _widened_limits(s: Scenario) -> _WidenedLimits:
+    """Made once per scenario (a check a replan, every step of an MPC run)."""
+    return _WidenedLimits(
+        s.control_lower - _slack(s.control_lower), s.control_upper + _slack(s.control_upper),
+        None if s.rate_limit is None else s.rate_limit * (1 + TOLERANCE),
+        s.state_lower - _slack(s.state_lower), s.state_upper + _slack(s.state_upper))
 
 
 def _slack(bound: np.ndarray) -> np.ndarray:
