@@ -29,6 +29,7 @@ def constrain_sequence(controls: np.ndarray, previous: np.ndarray, lower: np.nda
     a control, and the ones after them until the sequence meets its clipped
     values again, are constrained one at a time.
     """
+    controls = np.asarray(controls, dtype=np.float64)
     clipped = constrain(controls, previous, lower, upper, None)
     if rate_limit is None or len(controls) == 0:
         return clipped
@@ -48,8 +49,8 @@ def constrain_sequence(controls: np.ndarray, previous: np.ndarray, lower: np.nda
 
 
 def _differs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Where a and b are not the same float (a NaN differs from everything)."""
-    return (a != b) | (np.signbit(a) != np.signbit(b))
+    """Where the floats a and b differ in any bit (a -0.0 differs from a 0.0)."""
+    return a.view(np.int64) != b.view(np.int64)
 
 
 def _next(moved: np.ndarray, start: int) -> int | None:

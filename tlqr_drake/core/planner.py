@@ -109,10 +109,10 @@ def rollout(scenario: Scenario, x0: np.ndarray, controls: np.ndarray) -> np.ndar
     """Noise-free team states (H + 1, M, n) from x0 (M, n) under controls (H, M, m)."""
     states = np.empty((len(controls) + 1,) + x0.shape)
     states[0] = x0
+    step, parameters, dt = scenario.model.step, scenario.parameters, scenario.dt
     for t, u in enumerate(controls):
         for j in range(len(x0)):
-            states[t + 1, j] = scenario.model.step(
-                states[t, j], u[j], scenario.parameters, scenario.dt)
+            states[t + 1, j] = step(states[t, j], u[j], parameters, dt)
     return states
 
 

@@ -198,7 +198,7 @@ def _cost(planner: NominalPlanner, step: int, states: np.ndarray,
 
 
 def _close(a: np.ndarray, b: np.ndarray) -> bool:
-    return bool(np.all(np.abs(a - b) <= TOLERANCE * np.maximum(1.0, np.abs(b))))
+    return bool((np.abs(a - b) <= TOLERANCE * np.maximum(1.0, np.abs(b))).all())
 
 
 @dataclass(frozen=True)
