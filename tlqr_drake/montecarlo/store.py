@@ -417,7 +417,7 @@ class ResultsStore:
             self._db.execute(
                 f"INSERT INTO series (run_id, {', '.join(SERIES_COLUMNS)}) "
                 f"VALUES (?, {', '.join('?' * len(SERIES_COLUMNS))})",
-                (run_id, *(_dumps(_jsonable(record.series.get(c))) for c in SERIES_COLUMNS)))
+                (run_id, *(_series_json(record.series.get(c)) for c in SERIES_COLUMNS)))
         return True
 
     def delete_failed(self, scenario_hash: str) -> int:
@@ -651,6 +651,18 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     return value
+
+
+def _series_json(value: Any) -> str:
+    """``_dumps(_jsonable(value))`` of a per-step series (nested lists of numbers), without
+    the walk over every element where JSON takes the list as it is (plain finite floats,
+    the usual case): a few thousand values a run, stored by the sweep's one parent."""
+    if isinstance(value, list):
+        try:
+            return _dumps(value)
+        except (TypeError, ValueError):  # numpy values, or a float that is not finite
+            pass
+    return _dumps(_jsonable(value))
 
 
 def _dumps(value: Any) -> str:
