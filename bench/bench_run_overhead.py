@@ -9,7 +9,7 @@ Medians over seeds, with the load average beside them.
 
 ``--against REV`` also times git revision REV of this repository (extracted to
 a temporary folder) in child processes, alternating with the working tree
-round by round so that a change of load hits both alike; it prints both and
+round by round (and which goes first) so that a change of load hits both alike; it prints both and
 their ratio (the package cannot be imported twice into one process).
 
 Run:
@@ -17,9 +17,12 @@ Run:
         [--algorithms tlqr,tlqr2,mpc,mpc-sh] [--epsilons 0.1,0.4,0.7] [--seeds 5]
         [--against main --rounds 3] [--json]
 
-Prints one line per (algorithm, eps): median ms per run, median ms of it in
-the solve, the share outside the solve; with ``--json`` one object with keys
-``load``, ``cells`` (a list of those figures) and, with --against, ``baseline``.
+Prints one line per (algorithm, eps): the medians of a run's wall time, of its
+time in the solve and outside it [ms], of the share outside, and of the CPU
+time outside (process time: less moved by other processes' load than wall
+time); with --against, the baseline's and the ratios of the time outside. With
+``--json`` one object with keys ``load``, ``cells`` (a list of those figures)
+and, with --against, ``baseline``.
 """
 
 from __future__ import annotations
@@ -39,20 +42,21 @@ REPO = Path(__file__).resolve().parent.parent
 
 def measure(scenario_name: str, algorithms: list[str], epsilons: list[float],
             seeds: int) -> list[dict]:
-    """Every run's wall time and solve time [s], per (algorithm, eps), in this process."""
+    """Every run's wall and CPU time, in all and in the solve [s], per (algorithm, eps)."""
     import tlqr_drake as td
     from tlqr_drake.core.planner import NominalPlanner
     from tlqr_drake.diagrams.closed_loop import shared_planner
 
-    in_solve = [0.0]
+    in_solve = {"wall_s": 0.0, "cpu_s": 0.0}
     solve = NominalPlanner.solve
 
     def timed_solve(*args, **kwargs):
-        start = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.process_time()
         try:
             return solve(*args, **kwargs)
         finally:
-            in_solve[0] += time.perf_counter() - start
+            in_solve["wall_s"] += time.perf_counter() - wall
+            in_solve["cpu_s"] += time.process_time() - cpu
 
     NominalPlanner.solve = timed_solve
     scenario = td.load_scenario(scenario_name)
@@ -63,39 +67,49 @@ def measure(scenario_name: str, algorithms: list[str], epsilons: list[float],
     for algorithm in algorithms:
         for epsilon in epsilons:
             td.simulate(scenario, algorithm, epsilon, 0)
-            walls, solves = [], []
+            cell = {"algorithm": algorithm, "epsilon": epsilon, **{k: [] for k in SERIES}}
             for seed in range(1, seeds + 1):
-                in_solve[0] = 0.0
-                start = time.perf_counter()
+                in_solve.update(wall_s=0.0, cpu_s=0.0)
+                wall, cpu = time.perf_counter(), time.process_time()
                 td.simulate(scenario, algorithm, epsilon, seed)
-                walls.append(time.perf_counter() - start)
-                solves.append(in_solve[0])
-            cells.append({"algorithm": algorithm, "epsilon": epsilon, "wall_s": walls,
-                          "solve_s": solves})
+                cell["wall_s"].append(time.perf_counter() - wall)
+                cell["cpu_s"].append(time.process_time() - cpu)
+                cell["solve_wall_s"].append(in_solve["wall_s"])
+                cell["solve_cpu_s"].append(in_solve["cpu_s"])
+            cells.append(cell)
     return cells
+
+
+#: What ``measure`` records of each run.
+SERIES = ("wall_s", "cpu_s", "solve_wall_s", "solve_cpu_s")
 
 
 def summary(cells: list[dict]) -> list[dict]:
     """Medians [ms] and the median share outside the solve, per (algorithm, eps)."""
     out = []
     for cell in cells:
-        walls, solves = cell["wall_s"], cell["solve_s"]
+        walls, solves = cell["wall_s"], cell["solve_wall_s"]
+        cpus, solve_cpus = cell["cpu_s"], cell["solve_cpu_s"]
         out.append({"algorithm": cell["algorithm"], "epsilon": cell["epsilon"],
                     "runs": len(walls),
                     "run_ms": 1e3 * statistics.median(walls),
                     "solve_ms": 1e3 * statistics.median(solves),
+                    "outside_ms": 1e3 * statistics.median(w - s for w, s in zip(walls, solves)),
                     "outside_share": statistics.median(
-                        (w - s) / w for w, s in zip(walls, solves))})
+                        (w - s) / w for w, s in zip(walls, solves)),
+                    "run_cpu_ms": 1e3 * statistics.median(cpus),
+                    "outside_cpu_ms": 1e3 * statistics.median(
+                        c - s for c, s in zip(cpus, solve_cpus))})
     return out
 
 
 def merged(rounds: list[list[dict]]) -> list[dict]:
     """One list of cells with the runs of every round."""
-    cells = [dict(cell, wall_s=[], solve_s=[]) for cell in rounds[0]]
+    cells = [dict(cell, **{k: [] for k in SERIES}) for cell in rounds[0]]
     for cells_of_round in rounds:
         for cell, more in zip(cells, cells_of_round):
-            cell["wall_s"] += more["wall_s"]
-            cell["solve_s"] += more["solve_s"]
+            for key in SERIES:
+                cell[key] += more[key]
     return cells
 
 
@@ -125,14 +139,16 @@ def print_table(title: str, rows: list[dict], baseline: list[dict] | None,
                 label: str) -> None:
     print(title)
     for i, row in enumerate(rows):
-        line = (f"  {row['algorithm']:8s} eps {row['epsilon']:.2f}: {row['run_ms']:7.1f} ms a "
-                f"run, {row['solve_ms']:7.1f} ms in the solve, "
-                f"{100 * row['outside_share']:4.1f}% outside")
+        line = (f"  {row['algorithm']:7s} eps {row['epsilon']:.2f}: run {row['run_ms']:6.1f} ms, "
+                f"solve {row['solve_ms']:6.1f}, outside {row['outside_ms']:5.1f} "
+                f"({100 * row['outside_share']:4.1f}%; CPU {row['outside_cpu_ms']:5.1f})")
         if baseline is not None:
             before = baseline[i]
-            line += (f"   | {label}: {before['run_ms']:7.1f} ms, "
-                     f"{100 * before['outside_share']:4.1f}% outside; "
-                     f"ratio {row['run_ms'] / before['run_ms']:.3f}")
+            line += (f" | {label}: run {before['run_ms']:6.1f}, outside "
+                     f"{before['outside_ms']:5.1f} ({100 * before['outside_share']:4.1f}%; "
+                     f"CPU {before['outside_cpu_ms']:5.1f}); ratio outside "
+                     f"{row['outside_ms'] / before['outside_ms']:.2f}, CPU "
+                     f"{row['outside_cpu_ms'] / before['outside_cpu_ms']:.2f}")
         print(line)
 
 
@@ -162,9 +178,9 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as folder:
             tree = extract(args.against, Path(folder))
             ours, theirs = [], []
-            for _ in range(args.rounds):
-                ours.append(child(None, args))
-                theirs.append(child(tree, args))
+            for round_ in range(args.rounds):   # who goes first alternates too
+                for which in ((None, tree) if round_ % 2 == 0 else (tree, None)):
+                    (ours if which is None else theirs).append(child(which, args))
         current, baseline = summary(merged(ours)), summary(merged(theirs))
     load = {"before": load_before, "after": os.getloadavg()}
     if args.json:
