@@ -16,13 +16,14 @@ Run:
     .venv/bin/python bench/bench_run_overhead.py [--scenario car]
         [--algorithms tlqr,tlqr2,mpc,mpc-sh] [--epsilons 0.1,0.4,0.7] [--seeds 5]
         [--against main --rounds 3] [--json]
+    .venv/bin/python bench/bench_run_overhead.py --from-json docs/bench/run-overhead-car.json
 
-Prints one line per (algorithm, eps): the medians of a run's wall time, of its
-time in the solve and outside it [ms], of the share outside, and of the CPU
-time outside (process time: less moved by other processes' load than wall
-time); with --against, the baseline's and the ratios of the time outside. With
-``--json`` one object with keys ``load``, ``cells`` (a list of those figures)
-and, with --against, ``baseline``.
+Prints a markdown table, one row per (algorithm, eps): the medians of a run's
+wall time, of its time in the solve and outside it [ms], of the share outside,
+and of the CPU time outside (process time); with --against, the baseline's and
+the ratio of the time outside. With ``--json`` one object with keys
+``scenario``, ``load``, ``cells`` (a list of those figures) and, with --against,
+``baseline`` and ``against`` (the revision's short hash).
 """
 
 from __future__ import annotations
@@ -135,22 +136,28 @@ def child(tree: Path | None, args: argparse.Namespace) -> list[dict]:
     return json.loads(output.stdout)
 
 
-def print_table(title: str, rows: list[dict], baseline: list[dict] | None,
-                label: str) -> None:
-    print(title)
-    for i, row in enumerate(rows):
-        line = (f"  {row['algorithm']:7s} eps {row['epsilon']:.2f}: run {row['run_ms']:6.1f} ms, "
-                f"solve {row['solve_ms']:6.1f}, outside {row['outside_ms']:5.1f} "
-                f"({100 * row['outside_share']:4.1f}%; CPU {row['outside_cpu_ms']:5.1f})")
-        if baseline is not None:
+def markdown(result: dict) -> str:
+    """The result as a markdown table (with the baseline's columns where there is one)."""
+    baseline = result.get("baseline")
+    load = result["load"]
+    lines = [f"{result['scenario']}: medians over {result['cells'][0]['runs']} runs a cell, "
+             f"load average {load['before'][0]:.2f} before, {load['after'][0]:.2f} after"
+             + (f"; baseline {result['against']}" if baseline else ""), "",
+             "| algorithm | eps | run [ms] | solve [ms] | outside [ms] (share) | outside, CPU [ms] |"
+             + (" baseline run [ms] | baseline outside [ms] (share) | outside / baseline |"
+                if baseline else ""),
+             "|---|---|---|---|---|---|" + ("---|---|---|" if baseline else "")]
+    for i, row in enumerate(result["cells"]):
+        line = (f"| {row['algorithm']} | {row['epsilon']:g} | {row['run_ms']:.1f} | "
+                f"{row['solve_ms']:.1f} | {row['outside_ms']:.1f} "
+                f"({100 * row['outside_share']:.0f}%) | {row['outside_cpu_ms']:.1f} |")
+        if baseline:
             before = baseline[i]
-            line += (f" | {label}: run {before['run_ms']:6.1f}, outside "
-                     f"{before['outside_ms']:5.1f} ({100 * before['outside_share']:4.1f}%; "
-                     f"CPU {before['outside_cpu_ms']:5.1f}); ratio outside "
-                     f"{row['outside_ms'] / before['outside_ms']:.2f}, CPU "
-                     f"{row['outside_cpu_ms'] / before['outside_cpu_ms']:.2f}")
-        print(line)
-
+            line += (f" {before['run_ms']:.1f} | {before['outside_ms']:.1f} "
+                     f"({100 * before['outside_share']:.0f}%) | "
+                     f"{row['outside_ms'] / before['outside_ms']:.2f} |")
+        lines.append(line)
+    return "\n".join(lines)
 
 
 def main() -> int:
@@ -163,12 +170,17 @@ def main() -> int:
     parser.add_argument("--against", default=None, help="a git revision to compare with")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--from-json", type=Path, default=None,
+                        help="print the table of a stored --json run")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     algorithms = args.algorithms.split(",")
     epsilons = [float(e) for e in args.epsilons.split(",")]
     if args.child:
         print(json.dumps(measure(args.scenario, algorithms, epsilons, args.seeds)))
+        return 0
+    if args.from_json is not None:
+        print(markdown(json.loads(args.from_json.read_text())))
         return 0
     load_before = os.getloadavg()
     baseline = None
@@ -182,17 +194,14 @@ def main() -> int:
                 for which in ((None, tree) if round_ % 2 == 0 else (tree, None)):
                     (ours if which is None else theirs).append(child(which, args))
         current, baseline = summary(merged(ours)), summary(merged(theirs))
-    load = {"before": load_before, "after": os.getloadavg()}
-    if args.json:
-        print(json.dumps({"scenario": args.scenario, "load": load, "cells": current,
-                          **({"baseline": baseline, "against": args.against}
-                             if baseline else {})}, indent=1))
-        return 0
-    print_table(f"{args.scenario}: per run, median over seeds (load average "
-                f"{load['before'][0]:.2f} before, {load['after'][0]:.2f} after)",
-                current, baseline, args.against)
+    result = {"scenario": args.scenario,
+              "load": {"before": load_before, "after": os.getloadavg()}, "cells": current}
+    if baseline:
+        revision = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short",
+                                   args.against], check=True, capture_output=True, text=True)
+        result.update(baseline=baseline, against=revision.stdout.strip())
+    print(json.dumps(result, indent=1) if args.json else markdown(result))
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
