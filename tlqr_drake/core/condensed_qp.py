@@ -81,6 +81,7 @@ class CondensedQp:
                                  "the QP solvers cannot model it")
         self._blocks_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._rows_of: dict[int, np.ndarray] = {}
+        self._kept: np.ndarray | None = None  # rows kept in the QP, set by _row_matrices
         self._curved: np.ndarray | None = None  # curvature_coordinates, found on first use
 
     def _stage_groups(self, where: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray]]:
@@ -164,7 +165,7 @@ class CondensedQp:
             np.maximum.at(lower, where[on_u] - self.num_x, lo[on_u])
             np.minimum.at(upper, where[on_u] - self.num_x, up[on_u])
             row_lower.append(lo[~on_u]), row_upper.append(up[~on_u])
-        changed = not self._rows_of
+        changed = self._kept is None  # first solve: build them
         for k, (evaluator, where) in enumerate(self.rows):
             dense = evaluator.GetDenseA()
             if k not in self._rows_of or not np.array_equal(self._rows_of[k], dense):
@@ -227,12 +228,12 @@ class CondensedQp:
                                  controls.reshape(-1, m))
         A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
         G = np.zeros((H + 1, M, n, N))
-        agents = np.arange(M)
-        for t in range(H):
-            end = t * Mm
-            G[t + 1, :, :, :end] = A[t] @ G[t, :, :, :end]
-            for j in agents:
-                G[t + 1, j, :, end + j * m:end + (j + 1) * m] = B[t, j]
+        # dx_{t+1} = B_t du_t directly (every step and agent at once), then A_t carries
+        # the earlier controls' columns forward.
+        steps, agents = np.arange(H)[:, None], np.arange(M)[None, :]
+        G.reshape(H + 1, M, n, H, M, m)[steps + 1, agents, :, steps, agents, :] = B
+        for t in range(1, H):
+            G[t + 1, :, :, :t * Mm] = A[t] @ G[t, :, :, :t * Mm]
         G = G.reshape(H + 1, Mn, N)
         z = np.concatenate([states.ravel(), controls.ravel()])
         gradient = self._gradient(z)
@@ -331,7 +332,7 @@ def _held_convex(qp: DenseQp, hessian: np.ndarray) -> np.ndarray | None:
     held = dense_qp.tight_at_zero(qp, HELD)
     weight = 10.0 * (1.0 + np.abs(np.diag(hessian)).max())
     model = hessian.copy()
-    model[np.diag_indices_from(model)] += weight * (held.bounds != 0)
+    model.flat[::len(model) + 1] += weight * (held.bounds != 0)
     rows = qp.C[held.rows != 0]
     if len(rows):
         model += weight * (rows.T @ rows) / np.maximum(1e-300, (rows * rows).sum(axis=1).max())
