@@ -9,8 +9,9 @@ Medians over seeds, with the load average beside them.
 
 ``--against REV`` also times git revision REV of this repository (extracted to
 a temporary folder) in child processes, alternating with the working tree
-round by round (and which goes first) so that a change of load hits both alike; it prints both and
-their ratio (the package cannot be imported twice into one process).
+round by round (and which goes first) so that a change of load hits both
+alike; it prints both and their ratio (the package cannot be imported twice
+into one process).
 
 Run:
     .venv/bin/python bench/bench_run_overhead.py [--scenario car]
