@@ -17,6 +17,7 @@ from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
 from tlqr_drake.core.conventions import linearization_index
 from tlqr_drake.core.cost_to_go import CostToGo, LocalModel, expand
+from tlqr_drake.core.jacobians import step_jacobians
 from tlqr_drake.core.scenario import Scenario
 
 #: A control component within this of a bound or rate limit counts as active
@@ -78,16 +79,14 @@ def plan_gains(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> 
     Returns:
         (H, M, m, n).
     """
-    horizon, agents = controls.shape[:2]
-    gains = np.empty((horizon, agents, controls.shape[2], states.shape[2]))
-    for j in range(agents):
-        # At (xbar_t, ubar_t), or (xbar_{t+1}, ubar_t) under the reference code's convention.
-        pairs = [linearize(scenario, states[linearization_index(scenario.conventions, t), j],
-                           controls[t, j]) for t in range(horizon)]
-        A = np.array([p[0] for p in pairs])
-        B = np.array([p[1] for p in pairs])
-        gains[:, j] = riccati_gains(A, B, scenario.lqr_Q, scenario.lqr_R, scenario.lqr_Qf)
-    return gains
+    horizon, agents, m = controls.shape
+    n = states.shape[2]
+    # At (xbar_t, ubar_t), or (xbar_{t+1}, ubar_t) under the reference code's convention;
+    # every step and agent in one batched call (complex step; AutoDiffXd for a plant).
+    at = [linearization_index(scenario.conventions, t) for t in range(horizon)]
+    _, A, B = step_jacobians(scenario, states[at].reshape(-1, n), controls.reshape(-1, m))
+    return riccati_gains(A.reshape(horizon, agents, n, n), B.reshape(horizon, agents, n, m),
+                         scenario.lqr_Q, scenario.lqr_R, scenario.lqr_Qf)
 
 
 @dataclass(frozen=True)
