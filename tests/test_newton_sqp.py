@@ -6,8 +6,8 @@ import pytest
 
 from tlqr_drake import load_scenario
 from tlqr_drake.core import condensed_qp, dense_qp
-from tlqr_drake.core.jacobians import (batched_step, curvature_coordinates,
-                                       weighted_step_hessians, step_jacobians)
+from tlqr_drake.core.jacobians import (batched_step, curvature_coordinates, step_derivatives,
+                                       step_jacobians, weighted_step_hessians)
 from tlqr_drake.core.planner import NominalPlanner
 from tlqr_drake.core.scenario import SolverSpec
 from tlqr_drake.core.sqp import rollout_batched
@@ -70,9 +70,10 @@ def test_weighted_step_hessians_match_second_differences_of_the_step():
     coordinates = curvature_coordinates(scenario, states, controls)
     # roll, pitch, yaw, wy, wz and the thrust: the rest enter the step linearly
     assert coordinates.tolist() == [3, 4, 5, 10, 11, 12]
-    _, A, B = step_jacobians(scenario, states, controls)
-    got = weighted_step_hessians(scenario, states, controls, weights, coordinates,
-                                 np.concatenate([A, B], axis=2))
+    _, A, B, moved, h = step_derivatives(scenario, states, controls, coordinates)
+    np.testing.assert_array_equal(np.concatenate([A, B], axis=2), np.concatenate(
+        step_jacobians(scenario, states, controls)[1:], axis=2))  # the same probes' Jacobians
+    got = weighted_step_hessians(A, B, moved, h, weights, coordinates)
     k, h = n + m, 1e-4
     for s in range(N):
         z = np.concatenate([states[s], controls[s]])

@@ -22,8 +22,8 @@ from pydrake.solvers import LinearCost, QuadraticCost
 
 from tlqr_drake.core import dense_qp
 from tlqr_drake.core.dense_qp import DenseQp
-from tlqr_drake.core.jacobians import (convexified, penalty_derivatives, penalty_values,
-                                       curvature_coordinates, step_jacobians,
+from tlqr_drake.core.jacobians import (convexified, curvature_coordinates, penalty_derivatives,
+                                       penalty_values, step_derivatives, step_jacobians,
                                        weighted_step_hessians)
 from tlqr_drake.core.scenario import Scenario
 
@@ -224,8 +224,13 @@ class CondensedQp:
         """
         H, M, n, m = self.H, self.M, self.n, self.m
         Mn, Mm, N = M * n, M * m, self.num_u
-        _, A, B = step_jacobians(self.scenario, states[:-1].reshape(-1, n),
-                                 controls.reshape(-1, m))
+        points = states[:-1].reshape(-1, n), controls.reshape(-1, m)
+        if exact_hessian:
+            if self._curved is None:
+                self._curved = curvature_coordinates(self.scenario, *points)
+            _, A, B, *moved = step_derivatives(self.scenario, *points, self._curved)
+        else:
+            _, A, B = step_jacobians(self.scenario, *points)
         A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
         G = np.zeros((H + 1, M, n, N))
         # dx_{t+1} = B_t du_t directly (every step and agent at once), then A_t carries
@@ -256,7 +261,7 @@ class CondensedQp:
             blocks = self.blocks.copy()
             if penalty_hessians is not None:
                 blocks[self.penalty_steps, :Mn, :Mn] += penalty_hessians
-            blocks[:H] += self._dynamics_curvature(states, controls, A, B, grad_x)
+            blocks[:H] += self._dynamics_curvature(A, B, moved, grad_x)
             qp.H = _held_convex(qp, self._condensed_hessian(G, blocks, exact=True))
             qp.exact_hessian = qp.H is not None
         if qp.H is None:
@@ -266,12 +271,13 @@ class CondensedQp:
             qp.H = self._condensed_hessian(G, blocks, exact=False)
         return qp
 
-    def _dynamics_curvature(self, states: np.ndarray, controls: np.ndarray, A: np.ndarray,
-                            B: np.ndarray, grad_x: np.ndarray) -> np.ndarray:
+    def _dynamics_curvature(self, A: np.ndarray, B: np.ndarray, moved: list[np.ndarray],
+                            grad_x: np.ndarray) -> np.ndarray:
         """Stage blocks (H, W, W) of sum_i lambda_{t+1,i} d2 f_i(x_t, u_t), lambda the costates.
 
         The costate lambda_t = dJ/dx_t runs backward from the terminal state:
-        lambda_t = grad_x_t + A_t' lambda_{t+1}.
+        lambda_t = grad_x_t + A_t' lambda_{t+1}. ``moved``: step_derivatives'
+        moved Jacobians and steps at the horizon's points.
         """
         H, M, n, m = self.H, self.M, self.n, self.m
         Mn = M * n
@@ -280,12 +286,9 @@ class CondensedQp:
         transposed, grad = A.transpose(0, 1, 3, 2), grad_x.reshape(H + 1, M, n, 1)
         for t in range(H - 1, 0, -1):
             costate[t] = grad[t] + transposed[t] @ costate[t + 1]
-        points = states[:-1].reshape(-1, n), controls.reshape(-1, m)
-        if self._curved is None:
-            self._curved = curvature_coordinates(self.scenario, *points)
-        jacobian = np.concatenate([A.reshape(-1, n, n), B.reshape(-1, n, m)], axis=2)
-        curvature = weighted_step_hessians(self.scenario, *points, costate[1:].reshape(-1, n),
-                                           self._curved, jacobian).reshape(H, M, n + m, n + m)
+        curvature = weighted_step_hessians(
+            A.reshape(-1, n, n), B.reshape(-1, n, m), *moved, costate[1:].reshape(-1, n),
+            self._curved).reshape(H, M, n + m, n + m)
         blocks = np.zeros((H, Mn + M * m, Mn + M * m))
         for j in range(M):
             at = np.concatenate([j * n + np.arange(n), Mn + j * m + np.arange(m)])

@@ -108,44 +108,64 @@ def curvature_coordinates(scenario: Scenario, states: np.ndarray,
     return np.flatnonzero(change > 1e-10 * (1.0 + np.abs(jacobian).max()))
 
 
-def weighted_step_hessians(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
-                           weights: np.ndarray, coordinates: np.ndarray,
-                           jacobian: np.ndarray) -> np.ndarray:
-    """sum_i w_i d2 f_i / dz2 over z = (x, u) at N points: the dynamics' curvature
-    weighted by the costates, the term Gauss-Newton leaves out of an SQP Hessian.
-
-    Forward differences of complex-step Jacobians, over ``coordinates`` only
-    (curvature_coordinates: elsewhere the second derivatives are zero), every
-    shifted point of every sample in one batched call.
+def step_derivatives(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
+                     coordinates: np.ndarray) -> tuple[np.ndarray, ...]:
+    """step_jacobians' f, A, B and, for the curvature, the Jacobian at every point moved
+    along each of ``coordinates``: every probe in one batched call of the step.
 
     Args:
-        states: (N, n), controls: (N, m), weights: (N, n).
-        coordinates: (q,) indices into z.
-        jacobian: (N, n, k) df/dz at the points (k = n + m).
+        states: (N, n), controls: (N, m); coordinates: (q,) indices into z = (x, u)
+            (curvature_coordinates).
     Returns:
-        (N, k, k), symmetric, zero outside the coordinates' rows and columns.
+        f (N, n), A (N, n, n), B (N, n, m), moved (N, q, n, q): moved[s, b, i, a] =
+        d f_i / d z_a at z_s + h_sb e_b, and the steps h (N, q).
     """
     N, n = states.shape
     k, q = n + controls.shape[1], len(coordinates)
-    out = np.zeros((N, k, k))
-    if q == 0:
-        return out
     z = np.concatenate([states, controls], axis=1)
     h = CURVATURE_STEP * np.maximum(1.0, np.abs(z[:, coordinates]))        # (N, q)
     shifted = np.repeat(z[:, None, :], q, axis=1)                          # (N, q, k)
     shifted[:, np.arange(q), coordinates] += h
     shifted = shifted.reshape(N * q, k)
-    if scenario.model.symbolic:
-        directions = np.zeros((q, k))
-        directions[np.arange(q), coordinates] = COMPLEX_STEP
-        probes = (shifted[:, None, :] + 1j * directions[None]).reshape(N * q * q, k)
-        values = batched_step(scenario, probes[:, :n], probes[:, n:])
-        moved = values.imag.reshape(N, q, q, n).transpose(0, 1, 3, 2) / COMPLEX_STEP
-    else:
-        _, A, B = step_jacobians(scenario, shifted[:, :n], shifted[:, n:])
-        moved = np.concatenate([A, B], axis=2)[:, :, coordinates].reshape(N, q, n, q)
-    # moved[s, b, i, a] = d f_i / d z_a at z + h_b e_b, a and b over the coordinates
-    change = (moved - jacobian[:, None][:, :, :, coordinates]) / h[:, :, None, None]
+    if not scenario.model.symbolic:
+        f, A, B = step_jacobians(scenario, np.concatenate([states, shifted[:, :n]]),
+                                 np.concatenate([controls, shifted[:, n:]]))
+        moved = np.concatenate([A[N:], B[N:]], axis=2)[:, :, coordinates]
+        return f[:N], A[:N], B[:N], moved.reshape(N, q, n, q), h
+    directions = np.zeros((q, k))
+    directions[np.arange(q), coordinates] = COMPLEX_STEP
+    probes = np.concatenate([
+        (z[:, None, :] + 1j * COMPLEX_STEP * np.eye(k)[None]).reshape(N * k, k),
+        (shifted[:, None, :] + 1j * directions[None]).reshape(N * q * q, k)])
+    out = batched_step(scenario, probes[:, :n], probes[:, n:])
+    base = out[:N * k].reshape(N, k, n)
+    jacobian = base.imag.transpose(0, 2, 1) / COMPLEX_STEP
+    moved = out[N * k:].imag.reshape(N, q, q, n).transpose(0, 1, 3, 2) / COMPLEX_STEP
+    return base.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:], moved, h
+
+
+def weighted_step_hessians(A: np.ndarray, B: np.ndarray, moved: np.ndarray, h: np.ndarray,
+                           weights: np.ndarray, coordinates: np.ndarray) -> np.ndarray:
+    """sum_i w_i d2 f_i / dz2 over z = (x, u) at N points: the dynamics' curvature
+    weighted by the costates, the term Gauss-Newton leaves out of an SQP Hessian.
+
+    Forward differences of complex-step Jacobians (step_derivatives), over
+    ``coordinates`` only (curvature_coordinates: elsewhere the second
+    derivatives are zero).
+
+    Args:
+        A (N, n, n), B (N, n, m), moved (N, q, n, q), h (N, q): step_derivatives'.
+        weights: (N, n).
+    Returns:
+        (N, k, k), symmetric, zero outside the coordinates' rows and columns.
+    """
+    N, n = weights.shape
+    k = n + B.shape[2]
+    out = np.zeros((N, k, k))
+    if len(coordinates) == 0:
+        return out
+    jacobian = np.concatenate([A, B], axis=2)[:, None][:, :, :, coordinates]
+    change = (moved - jacobian) / h[:, :, None, None]
     block = np.einsum("sbia,si->sab", change, weights)
     out[:, coordinates[:, None], coordinates[None, :]] = 0.5 * (block + block.transpose(0, 2, 1))
     return out
