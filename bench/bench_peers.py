@@ -9,7 +9,9 @@ need: one variable vector per step, every constraint a function of one step's
 augmented state, p_{k+1} = u_k. Each CasADi solver is called as a compiled
 ``Opti.to_function`` (no Opti bookkeeping in the timing).
 
-Timed, medians over repeats: the cold nominal (guess: standing still, zero
+Timed, medians over repeats, then over ``--rounds`` in which every solver is
+measured once in a rotated order (so a change of the machine's load falls on all
+alike): the cold nominal (guess: standing still, zero
 controls) and warm MPC steps (re-solves from the states of one SNOPT MPC run at
 eps = 0.4, each warm-started from the previous solution shifted). Ours:
 ``ours_default`` is SQP iterated to convergence (condensed QP), ``ours_rti`` one
@@ -212,6 +214,8 @@ def main() -> int:
     parser.add_argument("--scenario", default="car")
     parser.add_argument("--repeats", type=int, default=5, help="cold nominal solves")
     parser.add_argument("--steps", type=int, default=10, help="warm MPC steps timed")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="every solver measured once a round; medians over rounds")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--from-json", type=Path, default=None,
                         help="print the Markdown table of a stored --json output")
@@ -224,16 +228,19 @@ def main() -> int:
     run = simulate(snopt, "mpc", EPSILON, seed=0)  # the states the warm steps start from
     states, controls = run.states, run.controls
     load = os.getloadavg()[0]
-    rows = {}
-    for name in PEERS:
-        try:
-            rows[name] = peer_figures(scenario, name, args.repeats, states, controls,
-                                      args.steps)
-        except RuntimeError as error:
-            print(f"{name} failed on {scenario.name}: {one_line(error)}", file=sys.stderr)
-            rows[name] = {"nominal_ms": None, "nominal_cost": None, "mpc_step_ms": None}
-    for name in OURS:
-        rows[name] = our_figures(scenario, name, args.repeats, states, controls, args.steps)
+    names = [*PEERS, *OURS]
+    rounds = []
+    for index in range(args.rounds):
+        # Every solver once a round, the order rotated: a change of the machine's
+        # load during the run falls on all of them alike.
+        shift = index % len(names)
+        rows = {}
+        for name in names[shift:] + names[:shift]:
+            rows[name] = measure(name, scenario, args, states, controls,
+                                 report=index == 0)
+        rounds.append(rows)
+    rows = {name: {key: _median([r[name][key] for r in rounds]) for key in rounds[0][name]}
+            for name in names}
     costs_found = [r["nominal_cost"] for r in rows.values() if r["nominal_cost"] is not None]
     best = min(costs_found)
     for name, row in rows.items():
@@ -246,9 +253,27 @@ def main() -> int:
               for key in ("nominal_ms", "nominal_cost", "mpc_step_ms")},
            "load_1min": [load, os.getloadavg()[0]], "cpus": os.cpu_count(),
            "casadi": ca.__version__, "repeats": args.repeats, "steps": args.steps,
-           "epsilon": EPSILON}
+           "rounds": args.rounds, "epsilon": EPSILON}
     print(json.dumps(out) if args.json else markdown_table(out))
     return 0
+
+
+def measure(name: str, scenario: Scenario, args, states, controls, report: bool) -> dict:
+    """One solver's figures; a peer that fails is one line (``report``: said once)."""
+    if name in OURS:
+        return our_figures(scenario, name, args.repeats, states, controls, args.steps)
+    try:
+        return peer_figures(scenario, name, args.repeats, states, controls, args.steps)
+    except RuntimeError as error:
+        if report:
+            print(f"{name} failed on {scenario.name}: {one_line(error)}", file=sys.stderr)
+        return {"nominal_ms": None, "nominal_cost": None, "mpc_step_ms": None}
+
+
+def _median(values: list) -> float | None:
+    """The median of the rounds that gave a figure (None if none did)."""
+    given = [v for v in values if v is not None]
+    return statistics.median(given) if given else None
 
 
 def one_line(error: Exception) -> str:
@@ -270,7 +295,7 @@ def markdown_table(out: dict) -> str:
     fatrop_nominal = out["nominal_ms"].get("casadi_fatrop")
     fatrop_step = out["mpc_step_ms"].get("casadi_fatrop")
     lines = [f"{out['scenario']}: medians ({out['repeats']} cold nominals, {out['steps']} warm "
-             f"MPC steps at eps {out['epsilon']}), load {out['load_1min'][0]:.2f} -> "
+             f"MPC steps at eps {out['epsilon']}; {out.get('rounds', 1)} rounds), load {out['load_1min'][0]:.2f} -> "
              f"{out['load_1min'][1]:.2f} on {out['cpus']} CPUs, CasADi {out['casadi']}",
              "",
              "| solver | nominal, cold | / fatrop | nominal cost | warm MPC step | / fatrop |",
