@@ -49,7 +49,8 @@ def table(stored: dict[str, dict]) -> str:
             for s in names) + " |")
     loads = ", ".join(f"{s} {stored[s]['load_1min'][0]:.1f}-{stored[s]['load_1min'][1]:.1f}"
                       for s in names)
-    lines += ["", f"Medians in one process per scenario; (x) is the ratio to CasADi + fatrop's "
+    lines += ["", "Medians over rounds in which every solver ran once (bench_peers.py "
+              "--rounds), one process per scenario; (x) is the ratio to CasADi + fatrop's "
               f"in the same run. Load average on {stored[names[0]]['cpus']} cores: {loads}."]
     return "\n".join(lines)
 
