@@ -295,7 +295,8 @@ def markdown_table(out: dict) -> str:
     fatrop_nominal = out["nominal_ms"].get("casadi_fatrop")
     fatrop_step = out["mpc_step_ms"].get("casadi_fatrop")
     lines = [f"{out['scenario']}: medians ({out['repeats']} cold nominals, {out['steps']} warm "
-             f"MPC steps at eps {out['epsilon']}; {out.get('rounds', 1)} rounds), load {out['load_1min'][0]:.2f} -> "
+             f"MPC steps at eps {out['epsilon']}; {out.get('rounds', 1)} rounds), "
+             f"load {out['load_1min'][0]:.2f} -> "
              f"{out['load_1min'][1]:.2f} on {out['cpus']} CPUs, CasADi {out['casadi']}",
              "",
              "| solver | nominal, cold | / fatrop | nominal cost | warm MPC step | / fatrop |",

@@ -5,8 +5,9 @@ control step du moves the states by dx = G du, with G built forward from the
 stage Jacobians (dx_{t+1} = A_t dx_t + B_t du_t, dx_0 = 0). Substituting it
 leaves a dense QP in the controls alone: its Hessian G' P G sums stage blocks
 over (x_t, u_t), the cost's own plus, for Newton steps, the dynamics' curvature
-weighted by the costates (Gauss-Newton leaves that out), its constraints are the control bounds and any row over states and controls (the
-rate limits; a state bound becomes a row through G). The horizon's costs and
+weighted by the costates (Gauss-Newton leaves that out); its constraints are the
+control bounds and any row over states and controls (the rate limits; a state
+bound becomes a row through G). The horizon's costs and
 constraints are read from the nonlinear program (NLP) once per solve, so
 bounds set for a solve and quadratic terms added to the NLP are seen; a
 quadratic cost that couples two steps is condensed whole, through the

@@ -85,10 +85,11 @@ def solve(qp: DenseQp, guess: ActiveSet | None = None,
     When the warm start holds at least FIX_AT bounds, they are first kept
     fixed: DAQP pays a factorization update for every constraint it starts
     with, and with half the controls on a bound (the three cars: about 100 of
-    204) the QP in the free controls alone is several times cheaper. Its solution is the QP's when the
-    fixed bounds' multipliers have the signs of their sides; otherwise those
-    are released and the smaller QP solved again, up to FIXING_ROUNDS times,
-    before DAQP solves the whole QP from the last active set.
+    204) the QP in the free controls alone is several times cheaper. Its
+    solution is the QP's when the fixed bounds' multipliers have the signs of
+    their sides; otherwise those are released and the smaller QP solved again,
+    up to FIXING_ROUNDS times, before DAQP solves the whole QP from the last
+    active set.
 
     Raises:
         QpNotSolved: DAQP's exit flag was not optimal; the message names it.
@@ -123,11 +124,12 @@ def _solve_fixing(qp: DenseQp, held: np.ndarray, start: ActiveSet, max_iter: int
     x = np.zeros(n)
     x[fixed] = np.where(held[fixed] < 0, qp.lower[fixed], qp.upper[fixed])
     moved = qp.C[:, fixed] @ x[fixed]
-    reduced = DenseQp(qp.H[np.ix_(free, free)], qp.g[free] + qp.H[np.ix_(free, fixed)] @ x[fixed],
+    reduced = DenseQp(qp.H[np.ix_(free, free)],
+                      qp.g[free] + qp.H[np.ix_(free, fixed)] @ x[fixed],
                       qp.lower[free], qp.upper[free], qp.C[:, free],
                       qp.c_lower - moved, qp.c_upper - moved)
     part, row_multipliers = _solve_with_rows(
-        reduced, ActiveSet(start.bounds[free] * (held[free] == 0), start.rows), max_iter)
+        reduced, ActiveSet(start.bounds[free], start.rows), max_iter)
     x[free] = part.x
     # Stationarity, H x + g + C'y + lambda = 0, gives the fixed bounds' multipliers.
     multipliers = -(qp.H[fixed] @ x + qp.g[fixed] + qp.C[:, fixed].T @ row_multipliers)

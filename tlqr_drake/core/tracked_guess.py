@@ -8,9 +8,9 @@ further from the shifted plan with every step, and the first QPs spend
 Gauss-Newton steps pulling the rollout back. Rolled out under a time-varying
 LQR law about the guess (u_t = ubar_t - L_t (x_t - xbar_t), Jacobians along
 the guess), the first iterate stays next to it: the quadrotor's converged warm
-MPC steps take half the QPs. The law's weights are the planning cost's own
-(stage, control and terminal weights), not T-LQR's: a plan depends on nothing
-its program does not. The first iterate is all this changes; the optimum is
+MPC steps take 7 QPs instead of 11.5. The law's weights are the planning
+cost's own (stage, control and terminal weights), not T-LQR's: a plan depends
+on nothing its program does not. The first iterate is all this changes; the optimum is
 the SQP's to find.
 """
 
