@@ -1,4 +1,5 @@
-"""Where the time of one converged MPC step goes: Jacobians, QP build, QP solve, line search, rest.
+"""Where the time of one converged MPC step goes: Jacobians, QP build, QP solve, line search,
+the tracked first iterate, rest.
 
 Warm MPC steps of ``sqp`` iterated to convergence (the default condensed QP)
 from the states of one SNOPT MPC run at eps = 0.4, as in bench_peers.py. Each
@@ -69,6 +70,8 @@ def main() -> int:
         return total
     steps()  # every horizon's condensed QP built and read once
     timed(condensed_qp, "step_jacobians", "jacobians")
+    timed(condensed_qp, "step_derivatives", "jacobians")  # a Newton QP's, curvature probes too
+    timed(sqp, "tracked_rollout", "first_iterate")
     timed(condensed_qp.CondensedQp, "subproblem", "qp_build_with_jacobians")
     timed(dense_qp, "solve", "qp_solve")
     timed(sqp, "rollout_batched", "line_search_rollouts")
@@ -84,6 +87,7 @@ def main() -> int:
         "qp_build": SPENT["qp_build_with_jacobians"] - SPENT["jacobians"],
         "qp_solve": SPENT["qp_solve"],
         "line_search": SPENT["line_search_rollouts"] + SPENT["line_search_costs"],
+        "first_iterate": SPENT["first_iterate"],
     }
     parts_ms = {k: 1e3 * v / n for k, v in parts.items()}
     parts_ms["python_rest"] = 1e3 * sum(totals) / n - sum(parts_ms.values())
