@@ -59,6 +59,15 @@ def batched_step(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -
     return _stack(out, len(states))
 
 
+def team_step(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    """Every agent's next state (M, n) from (M, n) and (M, m): for one agent the plain
+    step call (cheaper than batching), for a team one batched call."""
+    if len(states) == 1:
+        return np.asarray(scenario.model.step(states[0], controls[0], scenario.parameters,
+                                              scenario.dt))[None]
+    return batched_step(scenario, states, controls)
+
+
 def step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """f, A = df/dx and B = df/du at N points in one call of the step function.

@@ -32,8 +32,8 @@ from tlqr_drake.core import dense_qp
 from tlqr_drake.core.blas import use_one_blas_thread
 from tlqr_drake.core.condensed_qp import (DYNAMICS_PREFIX, PENALTY_PREFIX, CondensedQp,
                                           step_of)
-from tlqr_drake.core.jacobians import (batched_step, convexified, penalty_derivatives,
-                                       penalty_values, step_jacobians)
+from tlqr_drake.core.jacobians import (convexified, penalty_derivatives, penalty_values,
+                                       step_jacobians, team_step)
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.core.tracked_guess import tracked_rollout
 
@@ -300,12 +300,8 @@ def rollout_batched(scenario: Scenario, x0: np.ndarray, controls: np.ndarray) ->
     """Noise-free team states (H + 1, M, n), all agents in one step call per step."""
     states = np.empty((len(controls) + 1,) + x0.shape)
     states[0] = x0
-    model, p, dt = scenario.model, scenario.parameters, scenario.dt
     for t, u in enumerate(controls):
-        if len(x0) == 1:  # one agent: the plain call is cheaper than batching
-            states[t + 1, 0] = model.step(states[t, 0], u[0], p, dt)
-        else:
-            states[t + 1] = batched_step(scenario, states[t], u)
+        states[t + 1] = team_step(scenario, states[t], u)
     return states
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from tlqr_drake.core.gains import riccati_gains
-from tlqr_drake.core.jacobians import batched_step, step_jacobians
+from tlqr_drake.core.jacobians import step_jacobians, team_step
 from tlqr_drake.core.limits import constrain
 from tlqr_drake.core.scenario import Scenario
 
@@ -62,7 +62,7 @@ def tracked_rollout(scenario: Scenario, x0: np.ndarray, u_prev: np.ndarray,
 def _rollout(s: Scenario, x0: np.ndarray, u_prev: np.ndarray, reference_states: np.ndarray,
              reference_controls: np.ndarray, gains: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray]:
-    H, M = reference_controls.shape[:2]
+    H = len(reference_controls)
     states = np.empty((H + 1,) + x0.shape)
     controls = np.empty(reference_controls.shape)
     states[0], previous = x0, u_prev
@@ -71,8 +71,5 @@ def _rollout(s: Scenario, x0: np.ndarray, u_prev: np.ndarray, reference_states: 
         u = reference_controls[t] - (gains[t] @ deviation)[:, :, 0]
         previous = controls[t] = constrain(u, previous, s.control_lower, s.control_upper,
                                            s.rate_limit)
-        if M == 1:  # one agent: the plain call is cheaper than batching
-            states[t + 1, 0] = s.model.step(states[t, 0], previous[0], s.parameters, s.dt)
-        else:
-            states[t + 1] = batched_step(s, states[t], previous)
+        states[t + 1] = team_step(s, states[t], previous)
     return states, controls
