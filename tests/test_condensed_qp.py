@@ -5,8 +5,11 @@ import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
 from tlqr_drake import load_scenario
-from tlqr_drake.core import dense_qp
+from scipy.linalg import block_diag
+
+from tlqr_drake.core import condensed_qp, dense_qp
 from tlqr_drake.core.dense_qp import ActiveSet, DenseQp
+from tlqr_drake.core.jacobians import step_jacobians
 from tlqr_drake.core.limits import constrain_sequence
 from tlqr_drake.core.planner import NominalPlanner
 from tlqr_drake.core.scenario import SolverSpec
@@ -127,6 +130,45 @@ def test_the_condensed_step_is_the_full_space_qp_step(name):
     assert model(step) <= model(reference) + 1e-12 * abs(model(reference))
     assert condensed.objective(states, controls) == pytest.approx(
         full.objective(states, controls), rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["car_trailers", "three_cars", "quadrotor"])
+@pytest.mark.parametrize("recursion", [False, True])
+def test_the_condensed_hessian_is_the_full_space_hessian_through_the_sensitivities(
+        name, recursion, monkeypatch):
+    # Both ways of forming it (one product over all states; the backward recursion)
+    # against plain loops: G built step by step from block-diagonal A_t, B_t, then
+    # sum_t [G_t; E_t]' P_t [G_t; E_t] with random symmetric stage blocks P_t that
+    # couple states, controls and agents.
+    monkeypatch.setattr(condensed_qp, "RECURSION_FLOPS", 0.0 if recursion else np.inf)
+    scenario = load_scenario(name)
+    planner = NominalPlanner(scenario)
+    nominal = planner.nominal(feedback=False)
+    condensed = planner.qp_program(scenario.horizon).condensed()
+    condensed.begin()
+    H, M, n, m = condensed.H, condensed.M, condensed.n, condensed.m
+    _, A, B = step_jacobians(scenario, nominal.states[:-1].reshape(-1, n),
+                             nominal.controls.reshape(-1, m))
+    A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
+    N, Mn, Mm = H * M * m, M * n, M * m
+    G = np.zeros((H + 1, Mn, N))
+    for t in range(H):
+        E_t = np.zeros((Mm, N))
+        E_t[:, t * Mm:(t + 1) * Mm] = np.eye(Mm)
+        G[t + 1] = block_diag(*A[t]) @ G[t] + block_diag(*B[t]) @ E_t
+    rng = np.random.default_rng(1)
+    blocks = rng.normal(size=(H + 1, Mn + Mm, Mn + Mm))
+    blocks = blocks + blocks.transpose(0, 2, 1)
+    blocks[H, Mn:] = blocks[H, :, Mn:] = 0.0  # no control at the terminal state
+    oracle = np.zeros((N, N))
+    for t in range(H + 1):
+        S_t = np.zeros((Mn + Mm, N))
+        S_t[:Mn] = G[t]
+        if t < H:
+            S_t[Mn:, t * Mm:(t + 1) * Mm] = np.eye(Mm)
+        oracle += S_t.T @ blocks[t] @ S_t
+    hessian = condensed._condensed_hessian(A, B, G, blocks, exact=True)
+    np.testing.assert_allclose(hessian, oracle, rtol=0, atol=1e-12 * np.abs(oracle).max())
 
 
 def test_sqp_reaches_snopt_with_a_state_bound_added_to_the_nonlinear_program(car):

@@ -47,21 +47,34 @@ def riccati_gains(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     Returns:
         (H, ..., m, n) gains.
     """
+    H, n, m = len(A), A.shape[-1], B.shape[-1]
+    batch = B.shape[1:-2]
+    # One recursion is cheapest on plain matrices; several run stacked. B_t' P
+    # multiplies [B_t A_t] at once, and A_t' P B_t L_t is (B_t' P A_t)' L_t.
+    lone = int(np.prod(batch)) == 1
+    shape = (H, n) if lone else (H, -1, n)
+    BA = np.concatenate([B, A], axis=-1).reshape(shape + (m + n,))
+    A = A.reshape(shape + (n,))
     P = Qf
-    gains = np.empty(B.shape[:-2] + (B.shape[-1], A.shape[-1]))
-    for t in reversed(range(len(A))):
-        At, Bt = A[t], B[t]
-        BtP = Bt.swapaxes(-1, -2) @ P
-        gains[t] = _solve(R + BtP @ Bt, BtP @ At)
-        AtP = At.swapaxes(-1, -2) @ P
-        P = AtP @ At - AtP @ Bt @ gains[t] + Q
+    gains = np.empty(BA.shape[:-2] + (m, n))
+    for t in reversed(range(H)):
+        At = A[t]
+        products = BA[t].swapaxes(-1, -2)[..., :m, :] @ P @ BA[t]
+        coupling = products[..., m:]
+        gains[t] = _solve(R + products[..., :m], coupling)
+        P = At.swapaxes(-1, -2) @ P @ At - coupling.swapaxes(-1, -2) @ gains[t] + Q
         P = 0.5 * (P + P.swapaxes(-1, -2))
-    return gains
+    return gains.reshape((H,) + batch + (m, n))
 
 
 def _solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
     """S^-1 b for one system or a stack of them, by LAPACK's LU directly (numpy's
     solve costs several times LAPACK's work on these 2x2-to-12x12 systems)."""
+    if S.ndim == 2:
+        _, _, out, info = lapack.dgesv(S, b)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular R + B'PB (LAPACK dgesv info {info})")
+        return out
     systems, sides = S.reshape((-1,) + S.shape[-2:]), b.reshape((-1,) + b.shape[-2:])
     out = np.empty(sides.shape)
     for k in range(len(sides)):
