@@ -1,7 +1,8 @@
 """Where the time of one converged MPC step goes: Jacobians, QP build, QP solve, line search,
 the tracked first iterate, rest.
 
-Warm MPC steps of ``sqp`` iterated to convergence (the default condensed QP)
+Warm MPC steps of ``sqp`` iterated to convergence (the default condensed QP; or
+``rti``'s one QP a step with ``--solver rti``)
 from the states of one SNOPT MPC run at eps = 0.4, as in bench_peers.py. Each
 part is timed by wrapping the function that does it (the wrappers cost a few
 microseconds a call); "rest" is the step's wall time minus the parts: the
@@ -9,6 +10,7 @@ planner's Python around the solve (projection, rollout and stage costs of the
 plan) and the SQP loop itself.
 
 Run: .venv/bin/python bench/step_breakdown.py [--scenario car] [--steps 10] [--repeats 3]
+         [--solver rti]
 """
 
 from __future__ import annotations
@@ -49,13 +51,16 @@ def main() -> int:
     parser.add_argument("--scenario", default="car")
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--solver", default="sqp", choices=["sqp", "rti"],
+                        help="sqp iterated to convergence (default) or rti's one QP a step")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     run = simulate(scenario.replace(solvers={"replan": {"solver": "snopt", "options": {}}}),
                    "mpc", 0.4, seed=0)
     converged = {"solver": "sqp", "options": {}}
+    replans = {"solver": args.solver, "options": {}}
     planner = NominalPlanner(scenario.replace(solvers={"initial": converged,
-                                                       "replan": converged}))
+                                                       "replan": replans}))
     nominal = planner.nominal(feedback=False)
     H = scenario.horizon
     for k in range(1, args.steps + 1):
@@ -91,7 +96,7 @@ def main() -> int:
     }
     parts_ms = {k: 1e3 * v / n for k, v in parts.items()}
     parts_ms["python_rest"] = 1e3 * sum(totals) / n - sum(parts_ms.values())
-    out = {"scenario": scenario.name, "step_ms_median": step_ms,
+    out = {"scenario": scenario.name, "solver": args.solver, "step_ms_median": step_ms,
            "mean_ms_by_part": parts_ms, "qps_per_step": CALLS["qp_solve"] / n,
            "load_1min": [load, os.getloadavg()[0]]}
     print(json.dumps(out, indent=1))
