@@ -2,13 +2,16 @@
 
 Every function takes the team's stacked states ``X`` (M, n) and controls ``U``
 (M, m) and uses numpy operations only, so the planner can call the penalty
-terms on symbolic decision variables and the simulation on floats.
+terms on symbolic decision variables and the simulation on floats. A whole
+trajectory's stage costs take the penalties' vectorized float form
+(batched_penalties), equal to ``penalties`` to rounding.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from tlqr_drake.core.batched_penalties import penalty_values
 from tlqr_drake.core.conventions import excludes_initial_state
 from tlqr_drake.core.scenario import Scenario
 
@@ -91,7 +94,7 @@ def trajectory_stage_costs(states: np.ndarray, controls: np.ndarray,
         "tji,ik,tjk->t", D, scenario.control_weight, D)
     out[-1] = np.einsum("ji,ik,jk->", E[-1], scenario.terminal_weight, E[-1])
     if has_penalties(scenario):
-        out += [float(penalties(X, scenario)) for X in states]
+        out += penalty_values(scenario, states)
     return out
 
 

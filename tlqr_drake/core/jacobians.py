@@ -1,4 +1,5 @@
-"""Derivatives of a robot's step and of the cost penalties, batched over a horizon.
+"""Derivatives of a robot's step, batched over a horizon (the penalties' own, in closed
+form, are batched_penalties', named here too for the SQP's callers).
 
 A robot contributes only its step function, written with numpy operations that
 act element-wise. Handing it "batched scalars" (an object array whose entries
@@ -16,14 +17,11 @@ from __future__ import annotations
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from tlqr_drake.core import costs
+from tlqr_drake.core.batched_penalties import penalty_derivatives, penalty_values  # noqa: F401
 from tlqr_drake.core.scenario import Scenario
 
 #: The complex step h: tiny, since nothing is subtracted.
 COMPLEX_STEP = 1e-20
-#: Relative real step of the central difference over complex-step gradients
-#: that gives the penalties' Hessians (error ~ step^2).
-HESSIAN_STEP = 1e-5
 
 
 def batched_scalars(values: np.ndarray) -> np.ndarray:
@@ -191,53 +189,6 @@ def _autodiff_step_jacobians(scenario: Scenario, states: np.ndarray, controls: n
         out = np.asarray(scenario.model.step(ad[:n], ad[n:], scenario.parameters, scenario.dt))
         f[k], jacobian[k] = ExtractValue(out)[:, 0], ExtractGradient(out)
     return f, jacobian[:, :, :n], jacobian[:, :, n:]
-
-
-def penalty_values(scenario: Scenario, team_states: np.ndarray) -> np.ndarray:
-    """costs.penalties at N team configurations (N, M, n) -> (N,)."""
-    value = costs.penalties(batched_scalars(team_states), scenario)
-    return np.broadcast_to(np.asarray(value), (len(team_states),))
-
-
-def penalty_derivatives(scenario: Scenario, team_states: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Value, gradient and Hessian of the penalties at N team configurations.
-
-    The penalties are functions of the agents' positions alone
-    (``costs.penalties``), so only those coordinates are differentiated; the
-    other rows and columns are exactly zero (the three cars: 6 of 12
-    coordinates, a quarter of the Hessian's evaluations).
-
-    Args:
-        team_states: (N, M, n).
-    Returns:
-        value (N,), gradient (N, M n), Hessian (N, M n, M n) (symmetrized).
-    """
-    N, (M, n) = len(team_states), team_states.shape[1:]
-    k = M * n
-    flat = team_states.reshape(N, k)
-    at = (n * np.arange(M)[:, None] + np.array(scenario.model.position_indices)).ravel()
-    q = len(at)
-    value = penalty_values(scenario, team_states)
-
-    def gradients(points: np.ndarray) -> np.ndarray:
-        """(len(points), q): the penalties' gradient over the positions at full points."""
-        probes = (points[:, None, :] + 0j).repeat(q, axis=1)
-        probes[:, np.arange(q), at] += 1j * COMPLEX_STEP
-        values = penalty_values(scenario, probes.reshape((-1, M, n)))
-        return values.imag.reshape(len(points), q) / COMPLEX_STEP
-
-    gradient = np.zeros((N, k))
-    gradient[:, at] = gradients(flat)
-    h = HESSIAN_STEP * np.maximum(1.0, np.abs(flat[:, at]))  # (N, q)
-    shifts = np.zeros((N, q, k))
-    shifts[:, np.arange(q), at] = h  # row j moves position coordinate j
-    plus = gradients((flat[:, None, :] + shifts).reshape(N * q, k))
-    minus = gradients((flat[:, None, :] - shifts).reshape(N * q, k))
-    block = (plus - minus).reshape(N, q, q) / (2 * h[:, :, None])
-    hessian = np.zeros((N, k, k))
-    hessian[:, at[:, None], at[None, :]] = 0.5 * (block + block.transpose(0, 2, 1))
-    return value, gradient, hessian
 
 
 def convexified(hessians: np.ndarray) -> np.ndarray:
