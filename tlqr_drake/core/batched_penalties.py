@@ -51,6 +51,8 @@ def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=64)
 def _bumps(scenario: Scenario, M: int, n: int) -> _Bumps:
+    """The scenario's terms, built once per scenario and team shape (a converged MPC
+    step evaluates the penalties about ten times)."""
     positions = list(scenario.model.position_indices)
     D = len(positions)
     # Each term: weights w over the agents (L_t' p = sum_j w_j p_j), c_t, A_t, s_t, h_t.
