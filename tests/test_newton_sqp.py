@@ -1,6 +1,9 @@
 """Newton SQP: the condensed QP's exact Hessian against finite differences of the
 objective's gradient, its convexity rules, and the iterations it saves."""
 
+import dataclasses
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -70,10 +73,10 @@ def test_weighted_step_hessians_match_second_differences_of_the_step():
     coordinates = curvature_coordinates(scenario, states, controls)
     # roll, pitch, yaw, wy, wz and the thrust: the rest enter the step linearly
     assert coordinates.tolist() == [3, 4, 5, 10, 11, 12]
-    _, A, B, moved, h = step_derivatives(scenario, states, controls, coordinates)
+    _, A, B, second = step_derivatives(scenario, states, controls, coordinates)
     np.testing.assert_array_equal(np.concatenate([A, B], axis=2), np.concatenate(
         step_jacobians(scenario, states, controls)[1:], axis=2))  # the same probes' Jacobians
-    got = weighted_step_hessians(A, B, moved, h, weights, coordinates)
+    got = weighted_step_hessians(second, weights, coordinates, n + m)
     k, h = n + m, 1e-4
     for s in range(N):
         z = np.concatenate([states[s], controls[s]])
@@ -87,6 +90,14 @@ def test_weighted_step_hessians_match_second_differences_of_the_step():
                 oracle[a, b] = (phi(z + ea + eb) - phi(z + ea - eb) - phi(z - ea + eb)
                                 + phi(z - ea - eb)) / (4 * h * h)
         np.testing.assert_allclose(got[s], oracle, rtol=0, atol=2e-5 * np.abs(oracle).max())
+    # The same second derivatives by AutoDiffXd Jacobians (a step without complex
+    # numbers: every pair probed, then symmetrized).
+    plain = SimpleNamespace(model=dataclasses.replace(scenario.model, symbolic=False),
+                            parameters=scenario.parameters, dt=scenario.dt)
+    _, A_ad, B_ad, second_ad = step_derivatives(plain, states, controls, coordinates)
+    np.testing.assert_allclose(np.concatenate([A_ad, B_ad], axis=2),
+                               np.concatenate([A, B], axis=2), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(second_ad, second, rtol=0, atol=1e-5 * np.abs(second).max())
 
 
 @pytest.mark.parametrize("name", ["car", "car_trailers", "three_cars"])

@@ -233,7 +233,7 @@ class CondensedQp:
         if exact_hessian:
             if self._curved is None:
                 self._curved = curvature_coordinates(self.scenario, *points)
-            _, A, B, *moved = step_derivatives(self.scenario, *points, self._curved)
+            _, A, B, second = step_derivatives(self.scenario, *points, self._curved)
         else:
             _, A, B = step_jacobians(self.scenario, *points)
         A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
@@ -268,7 +268,7 @@ class CondensedQp:
             blocks = self.blocks.copy()
             if penalty_hessians is not None:
                 blocks[self.penalty_steps, :Mn, :Mn] += penalty_hessians
-            blocks[:H] += self._dynamics_curvature(A, B, moved, grad_x)
+            blocks[:H] += self._dynamics_curvature(A, second, grad_x)
             qp.H = _held_convex(qp, self._condensed_hessian(A, B, G, blocks, exact=True))
             qp.exact_hessian = qp.H is not None
             if qp.H is None:  # not convex here: keep each stage's positive curvature
@@ -280,13 +280,13 @@ class CondensedQp:
             qp.H = self._condensed_hessian(A, B, G, blocks, exact=False)
         return qp
 
-    def _dynamics_curvature(self, A: np.ndarray, B: np.ndarray, moved: list[np.ndarray],
+    def _dynamics_curvature(self, A: np.ndarray, second: np.ndarray,
                             grad_x: np.ndarray) -> np.ndarray:
         """Stage blocks (H, W, W) of sum_i lambda_{t+1,i} d2 f_i(x_t, u_t), lambda the costates.
 
         The costate lambda_t = dJ/dx_t runs backward from the terminal state:
-        lambda_t = grad_x_t + A_t' lambda_{t+1}. ``moved``: step_derivatives'
-        moved Jacobians and steps at the horizon's points.
+        lambda_t = grad_x_t + A_t' lambda_{t+1}. ``second``: step_derivatives'
+        second derivatives at the horizon's points.
         """
         H, M, n, m = self.H, self.M, self.n, self.m
         Mn = M * n
@@ -295,9 +295,8 @@ class CondensedQp:
         transposed, grad = A.transpose(0, 1, 3, 2), grad_x.reshape(H + 1, M, n, 1)
         for t in range(H - 1, 0, -1):
             costate[t] = grad[t] + transposed[t] @ costate[t + 1]
-        curvature = weighted_step_hessians(
-            A.reshape(-1, n, n), B.reshape(-1, n, m), *moved, costate[1:].reshape(-1, n),
-            self._curved).reshape(H, M, n + m, n + m)
+        curvature = weighted_step_hessians(second, costate[1:].reshape(-1, n), self._curved,
+                                           n + m).reshape(H, M, n + m, n + m)
         blocks = np.zeros((H, Mn + M * m, Mn + M * m))
         for j in range(M):  # agent j's (x, u) block: two ranges of the stage's (x_t, u_t)
             x_at, u_at = slice(j * n, (j + 1) * n), slice(Mn + j * m, Mn + (j + 1) * m)

@@ -117,64 +117,72 @@ def curvature_coordinates(scenario: Scenario, states: np.ndarray,
 
 def step_derivatives(scenario: Scenario, states: np.ndarray, controls: np.ndarray,
                      coordinates: np.ndarray) -> tuple[np.ndarray, ...]:
-    """step_jacobians' f, A, B and, for the curvature, the Jacobian at every point moved
-    along each of ``coordinates``: every probe in one batched call of the step.
+    """step_jacobians' f, A, B and the step's second derivatives over ``coordinates``:
+    every probe in one batched call of the step.
+
+    The second derivatives are forward differences of complex-step Jacobians:
+    the Jacobian's column a at the point moved by h along coordinate b. They
+    are symmetric in (a, b), so only the pairs a >= b are probed (the
+    quadrotor's six curved coordinates: 21 probes a point instead of 36).
 
     Args:
         states: (N, n), controls: (N, m); coordinates: (q,) indices into z = (x, u)
             (curvature_coordinates).
     Returns:
-        f (N, n), A (N, n, n), B (N, n, m), moved (N, q, n, q): moved[s, b, i, a] =
-        d f_i / d z_a at z_s + h_sb e_b, and the steps h (N, q).
+        f (N, n), A (N, n, n), B (N, n, m), and second (N, n, q, q):
+        second[s, i, a, b] = d2 f_i / dz_a dz_b at z_s, symmetric in (a, b).
     """
     N, n = states.shape
     k, q = n + controls.shape[1], len(coordinates)
     z = np.concatenate([states, controls], axis=1)
     h = CURVATURE_STEP * np.maximum(1.0, np.abs(z[:, coordinates]))        # (N, q)
-    shifted = np.repeat(z[:, None, :], q, axis=1)                          # (N, q, k)
-    shifted[:, np.arange(q), coordinates] += h
-    shifted = shifted.reshape(N * q, k)
     if not scenario.model.symbolic:
+        shifted = np.repeat(z[:, None, :], q, axis=1)                      # (N, q, k)
+        shifted[:, np.arange(q), coordinates] += h
+        shifted = shifted.reshape(N * q, k)
         f, A, B = step_jacobians(scenario, np.concatenate([states, shifted[:, :n]]),
                                  np.concatenate([controls, shifted[:, n:]]))
-        moved = np.concatenate([A[N:], B[N:]], axis=2)[:, :, coordinates]
-        return f[:N], A[:N], B[:N], moved.reshape(N, q, n, q), h
-    directions = np.zeros((q, k))
-    directions[np.arange(q), coordinates] = COMPLEX_STEP
+        jacobian = np.concatenate([A, B], axis=2)
+        moved = jacobian[N:].reshape(N, q, n, k)[..., coordinates]         # (N, b, i, a)
+        change = (moved - jacobian[:N, None][..., coordinates]) / h[:, :, None, None]
+        second = change.transpose(0, 2, 3, 1)                              # (N, i, a, b)
+        return f[:N], A[:N], B[:N], 0.5 * (second + second.transpose(0, 1, 3, 2))
+    moves, columns = np.triu_indices(q)  # pairs b <= a: move along b, differentiate along a
+    P = len(moves)
+    shifted = np.repeat(z[:, None, :], P, axis=1)                          # (N, P, k)
+    shifted[:, np.arange(P), coordinates[moves]] += h[:, moves]
+    directions = np.zeros((P, k), complex)
+    directions[np.arange(P), coordinates[columns]] = 1j * COMPLEX_STEP
     probes = np.concatenate([
         (z[:, None, :] + 1j * COMPLEX_STEP * np.eye(k)[None]).reshape(N * k, k),
-        (shifted[:, None, :] + 1j * directions[None]).reshape(N * q * q, k)])
+        (shifted + directions[None]).reshape(N * P, k)])
     out = batched_step(scenario, probes[:, :n], probes[:, n:])
     base = out[:N * k].reshape(N, k, n)
-    jacobian = base.imag.transpose(0, 2, 1) / COMPLEX_STEP
-    moved = out[N * k:].imag.reshape(N, q, q, n).transpose(0, 1, 3, 2) / COMPLEX_STEP
-    return base.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:], moved, h
+    jacobian = base.imag.transpose(0, 2, 1) / COMPLEX_STEP                 # (N, n, k)
+    moved = out[N * k:].imag.reshape(N, P, n) / COMPLEX_STEP               # (N, P, i)
+    pairs = (moved - jacobian[:, :, coordinates[columns]].transpose(0, 2, 1)) / h[:, moves, None]
+    second = np.empty((N, n, q, q))
+    second[:, :, columns, moves] = pairs.transpose(0, 2, 1)
+    second[:, :, moves, columns] = pairs.transpose(0, 2, 1)
+    return base.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:], second
 
 
-def weighted_step_hessians(A: np.ndarray, B: np.ndarray, moved: np.ndarray, h: np.ndarray,
-                           weights: np.ndarray, coordinates: np.ndarray) -> np.ndarray:
+def weighted_step_hessians(second: np.ndarray, weights: np.ndarray, coordinates: np.ndarray,
+                           size: int) -> np.ndarray:
     """sum_i w_i d2 f_i / dz2 over z = (x, u) at N points: the dynamics' curvature
     weighted by the costates, the term Gauss-Newton leaves out of an SQP Hessian.
 
-    Forward differences of complex-step Jacobians (step_derivatives), over
-    ``coordinates`` only (curvature_coordinates: elsewhere the second
-    derivatives are zero).
-
     Args:
-        A (N, n, n), B (N, n, m), moved (N, q, n, q), h (N, q): step_derivatives'.
-        weights: (N, n).
+        second (N, n, q, q): step_derivatives' second derivatives over
+            ``coordinates`` (curvature_coordinates: elsewhere they are zero).
+        weights: (N, n); size: k = n + m, the length of z.
     Returns:
         (N, k, k), symmetric, zero outside the coordinates' rows and columns.
     """
-    N, n = weights.shape
-    k = n + B.shape[2]
-    out = np.zeros((N, k, k))
-    if len(coordinates) == 0:
-        return out
-    jacobian = np.concatenate([A, B], axis=2)[:, None][:, :, :, coordinates]
-    change = (moved - jacobian) / h[:, :, None, None]
-    block = np.einsum("sbia,si->sab", change, weights)
-    out[:, coordinates[:, None], coordinates[None, :]] = 0.5 * (block + block.transpose(0, 2, 1))
+    out = np.zeros((len(weights), size, size))
+    if len(coordinates):
+        out[:, coordinates[:, None], coordinates[None, :]] = np.einsum(
+            "siab,si->sab", second, weights)
     return out
 
 
