@@ -1,11 +1,12 @@
 """Wall time of the penalties' batched values and derivatives at one horizon's configurations.
 
-Times ``jacobians.penalty_values`` and ``jacobians.penalty_derivatives`` (the
+Times ``batched_penalties.penalty_values`` and ``penalty_derivatives`` (the
 SQP's calls) on N team configurations of a scenario, near its obstacles or with
 agents close, and, as the baseline in the same process, ``costs.penalties``
 called once per configuration on floats. Medians over repeats; the load
-average beside them. The two functions keep their names across revisions, so
-running this file with an older checkout first on PYTHONPATH times that one.
+average beside them. (Until 4489863 the two functions lived in
+``core/jacobians.py``, as a complex-step gradient and a central-difference
+Hessian: the figures in docs/performance.md were taken with that import.)
 
 Run: .venv/bin/python bench/bench_penalties.py [--scenario three_cars] [--configurations 35]
          [--repeats 7]
@@ -23,7 +24,7 @@ import timeit
 import numpy as np
 
 from tlqr_drake.core import costs
-from tlqr_drake.core.jacobians import penalty_derivatives, penalty_values
+from tlqr_drake.core.batched_penalties import penalty_derivatives, penalty_values
 from tlqr_drake.core.scenario import load_scenario
 
 

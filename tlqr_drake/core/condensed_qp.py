@@ -23,9 +23,9 @@ from pydrake.solvers import LinearCost, QuadraticCost
 
 from tlqr_drake.core import dense_qp
 from tlqr_drake.core.dense_qp import DenseQp
-from tlqr_drake.core.jacobians import (convexified, curvature_coordinates, penalty_derivatives,
-                                       penalty_values, step_derivatives, step_jacobians,
-                                       weighted_step_hessians)
+from tlqr_drake.core.batched_penalties import penalty_derivatives, penalty_values
+from tlqr_drake.core.jacobians import (convexified, curvature_coordinates, step_derivatives,
+                                       step_jacobians, weighted_step_hessians)
 from tlqr_drake.core.scenario import Scenario
 
 #: Description prefixes of the NLP's penalty costs and dynamics constraints.

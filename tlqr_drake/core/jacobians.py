@@ -1,5 +1,5 @@
 """Derivatives of a robot's step, batched over a horizon (the penalties' own, in closed
-form, are batched_penalties', named here too for the SQP's callers).
+form, are in batched_penalties).
 
 A robot contributes only its step function, written with numpy operations that
 act element-wise. Handing it "batched scalars" (an object array whose entries
@@ -17,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from tlqr_drake.core.batched_penalties import penalty_derivatives, penalty_values  # noqa: F401
 from tlqr_drake.core.scenario import Scenario
 
 #: The complex step h: tiny, since nothing is subtracted.

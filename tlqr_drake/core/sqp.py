@@ -32,8 +32,8 @@ from tlqr_drake.core import dense_qp
 from tlqr_drake.core.blas import use_one_blas_thread
 from tlqr_drake.core.condensed_qp import (DYNAMICS_PREFIX, PENALTY_PREFIX, CondensedQp,
                                           step_of)
-from tlqr_drake.core.jacobians import (convexified, penalty_derivatives, penalty_values,
-                                       step_jacobians, team_step)
+from tlqr_drake.core.batched_penalties import penalty_derivatives, penalty_values
+from tlqr_drake.core.jacobians import convexified, step_jacobians, team_step
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.core.tracked_guess import tracked_rollout
 
