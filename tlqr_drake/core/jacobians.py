@@ -14,6 +14,8 @@ AutoDiffXd instead, one sample at a time.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
@@ -146,7 +148,7 @@ def step_derivatives(scenario: Scenario, states: np.ndarray, controls: np.ndarra
         change = (moved - jacobian[:N, None][..., coordinates]) / h[:, :, None, None]
         second = change.transpose(0, 2, 3, 1)                              # (N, i, a, b)
         return f[:N], A[:N], B[:N], 0.5 * (second + second.transpose(0, 1, 3, 2))
-    moves, columns = np.triu_indices(q)  # pairs b <= a: move along b, differentiate along a
+    moves, columns = _pairs(q)  # b <= a: move along b, differentiate along a
     P = len(moves)
     shifted = np.repeat(z[:, None, :], P, axis=1)                          # (N, P, k)
     shifted[:, np.arange(P), coordinates[moves]] += h[:, moves]
@@ -164,6 +166,12 @@ def step_derivatives(scenario: Scenario, states: np.ndarray, controls: np.ndarra
     second[:, :, columns, moves] = pairs.transpose(0, 2, 1)
     second[:, :, moves, columns] = pairs.transpose(0, 2, 1)
     return base.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:], second
+
+
+@functools.lru_cache(maxsize=16)
+def _pairs(q: int) -> tuple[np.ndarray, np.ndarray]:
+    """np.triu_indices(q), made once (it costs tens of microseconds a call)."""
+    return np.triu_indices(q)
 
 
 def weighted_step_hessians(second: np.ndarray, weights: np.ndarray, coordinates: np.ndarray,
