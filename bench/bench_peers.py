@@ -49,6 +49,8 @@ from tlqr_drake.core.scenario import Scenario, load_scenario  # noqa: E402
 from tlqr_drake.core.solver_options import stdout_silenced  # noqa: E402
 from tlqr_drake.diagrams.simulate import simulate  # noqa: E402
 
+from speed_table import _ratio, ratio_of  # noqa: E402
+
 ca.GlobalOptions.setNumpyMode(-1)  # the legacy numpy-on-casadi behaviour, silently
 
 PEERS = ("casadi_fatrop", "casadi_ipopt", "casadi_sqp_hpipm")
@@ -253,7 +255,16 @@ def main() -> int:
               for key in ("nominal_ms", "nominal_cost", "mpc_step_ms")},
            "load_1min": [load, os.getloadavg()[0]], "cpus": os.cpu_count(),
            "casadi": ca.__version__, "repeats": args.repeats, "steps": args.steps,
-           "rounds": args.rounds, "epsilon": EPSILON}
+           "rounds": args.rounds, "epsilon": EPSILON,
+           # Every round's figure, to show the spread the medians hide, and the
+           # median over rounds of each round's ratio to fatrop's (the two timed
+           # seconds apart, so a change of the machine's speed between rounds
+           # cancels).
+           "by_round": {key: {name: [r[name][key] for r in rounds] for name in names}
+                        for key in ("nominal_ms", "mpc_step_ms")},
+           "ratio_to_fatrop": {key: {name: _median([_ratio(r[name][key], r["casadi_fatrop"][key])
+                                                     for r in rounds]) for name in names}
+                               for key in ("nominal_ms", "mpc_step_ms")}}
     print(json.dumps(out) if args.json else markdown_table(out))
     return 0
 
@@ -289,11 +300,10 @@ def markdown_table(out: dict) -> str:
     def ms(value):
         return "-" if value is None else f"{value:.2f} ms"
 
-    def ratio(value, reference):
-        return "-" if value is None or not reference else f"{value / reference:.2f}x"
+    def ratio(key, name):
+        value = ratio_of(out, key, name)
+        return "-" if value is None else f"{value:.2f}x"
 
-    fatrop_nominal = out["nominal_ms"].get("casadi_fatrop")
-    fatrop_step = out["mpc_step_ms"].get("casadi_fatrop")
     lines = [f"{out['scenario']}: medians ({out['repeats']} cold nominals, {out['steps']} warm "
              f"MPC steps at eps {out['epsilon']}; {out.get('rounds', 1)} rounds), "
              f"load {out['load_1min'][0]:.2f} -> "
@@ -304,10 +314,11 @@ def markdown_table(out: dict) -> str:
     for name in out["nominal_ms"]:
         nominal, step = out["nominal_ms"][name], out["mpc_step_ms"][name]
         cost = out["nominal_cost"][name]
-        lines.append(f"| {name} | {ms(nominal)} | {ratio(nominal, fatrop_nominal)} | "
+        lines.append(f"| {name} | {ms(nominal)} | {ratio('nominal_ms', name)} | "
                      + ("-" if cost is None else f"{cost:.4f}")
-                     + f" | {ms(step)} | {ratio(step, fatrop_step)} |")
+                     + f" | {ms(step)} | {ratio('mpc_step_ms', name)} |")
     return "\n".join(lines)
+
 
 
 if __name__ == "__main__":

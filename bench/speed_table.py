@@ -25,12 +25,24 @@ SOLVERS = ("casadi_fatrop", "casadi_ipopt", "casadi_sqp_hpipm", "ours_default", 
            "ours_snopt")
 
 
+def _ratio(value: float | None, reference: float | None) -> float | None:
+    return None if value is None or not reference else value / reference
+
+
+def ratio_of(out: dict, key: str, name: str) -> float | None:
+    """A solver's ratio to fatrop's: the median of the rounds' own ratios where the
+    run stored them, else the ratio of the medians (runs before per-round figures)."""
+    if "ratio_to_fatrop" in out:
+        return out["ratio_to_fatrop"][key].get(name)
+    return _ratio(out[key].get(name), out[key].get("casadi_fatrop"))
+
+
 def cell(runs: dict, key: str, solver: str) -> str:
     value = runs[key].get(solver)
-    fatrop = runs[key].get("casadi_fatrop")
+    ratio = ratio_of(runs, key, solver)
     if value is None:
         return "failed" if solver.startswith("casadi") else "-"
-    text = f"{value:.1f} ms ({value / fatrop:.2f}x)" if fatrop else f"{value:.1f} ms"
+    text = f"{value:.1f} ms ({ratio:.2f}x)" if ratio is not None else f"{value:.1f} ms"
     costs = [c for c in runs["nominal_cost"].values() if c is not None]
     cost = runs["nominal_cost"].get(solver)
     if key == "nominal_ms" and cost is not None and cost > min(costs) * (1 + CONVERGED):
@@ -50,8 +62,9 @@ def table(stored: dict[str, dict]) -> str:
     loads = ", ".join(f"{s} {stored[s]['load_1min'][0]:.1f}-{stored[s]['load_1min'][1]:.1f}"
                       for s in names)
     lines += ["", "Medians over rounds in which every solver ran once (bench_peers.py "
-              "--rounds), one process per scenario; (x) is the ratio to CasADi + fatrop's "
-              f"in the same run. Load average on {stored[names[0]]['cpus']} cores: {loads}."]
+              "--rounds), one process per scenario; (x) is the median over the rounds of "
+              "each round's ratio to CasADi + fatrop's. Load average on "
+              f"{stored[names[0]]['cpus']} cores: {loads}."]
     return "\n".join(lines)
 
 
