@@ -10,7 +10,8 @@ planner's Python around the solve (projection, rollout and stage costs of the
 plan) and the SQP loop itself.
 
 Run: .venv/bin/python bench/step_breakdown.py [--scenario car] [--steps 10] [--repeats 3]
-         [--solver rti]
+         [--solver rti] > docs/bench/step-breakdown-car.json
+     .venv/bin/python bench/step_breakdown.py --table docs/bench/step-breakdown-*.json
 """
 
 from __future__ import annotations
@@ -53,7 +54,12 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--solver", default="sqp", choices=["sqp", "rti"],
                         help="sqp iterated to convergence (default) or rti's one QP a step")
+    parser.add_argument("--table", nargs="+", metavar="JSON",
+                        help="print the Markdown table of stored runs (this script's output)")
     args = parser.parse_args()
+    if args.table:
+        print(markdown_table([json.loads(open(path).read()) for path in args.table]))
+        return 0
     scenario = load_scenario(args.scenario)
     run = simulate(scenario.replace(solvers={"replan": {"solver": "snopt", "options": {}}}),
                    "mpc", 0.4, seed=0)
@@ -101,6 +107,34 @@ def main() -> int:
            "load_1min": [load, os.getloadavg()[0]]}
     print(json.dumps(out, indent=1))
     return 0
+
+
+#: The parts' names in the table, in its order.
+PARTS = {"jacobians": "Jacobians and curvature probes (batched complex step)",
+         "qp_build": "QP build (condensing, the dynamics' curvature, the convexity check)",
+         "qp_solve": "QP solve (DAQP, the fixed-bound reduction)",
+         "line_search": "line search (rollouts and their costs)",
+         "first_iterate": "the tracked first iterate (Jacobians along the guess, Riccati, "
+                          "rollout)",
+         "python_rest": "Python around it (projection, the plan's rollout and stage costs, "
+                        "the SQP loop)"}
+
+
+def markdown_table(runs: list[dict]) -> str:
+    """One column pair (ms, share) per stored run, one row per part."""
+    names = [f"{r['scenario']}{'' if r.get('solver', 'sqp') == 'sqp' else ' ' + r['solver']}"
+             for r in runs]
+    lines = ["| part | " + " | ".join(f"{n}: ms | share" for n in names) + " |",
+             "|---|" + "---|---|" * len(runs)]
+    for key, label in PARTS.items():
+        lines.append(f"| {label} | " + " | ".join(
+            f"{r['mean_ms_by_part'][key]:.2f} | {r['mean_ms_by_part'][key] / r['step_ms_median']:.0%}"
+            for r in runs) + " |")
+    lines.append("| the step (median) | " + " | ".join(
+        f"{r['step_ms_median']:.2f} | " for r in runs) + " |")
+    lines.append("| QPs a step | " + " | ".join(f"{r['qps_per_step']:.1f} | " for r in runs) + " |")
+    loads = ", ".join(f"{n} {r['load_1min'][0]:.1f}" for n, r in zip(names, runs))
+    return "\n".join(lines) + f"\n\nLoad average on 2 cores: {loads}."
 
 
 if __name__ == "__main__":
