@@ -1,5 +1,5 @@
 """Newton SQP: the condensed QP's exact Hessian against finite differences of the
-objective's gradient, its convexity rules, and the iterations it saves."""
+objective's gradient, its convexity rule, and the iterations it saves."""
 
 import dataclasses
 from types import SimpleNamespace
@@ -101,30 +101,15 @@ def test_weighted_step_hessians_match_second_differences_of_the_step():
 
 
 @pytest.mark.parametrize("name", ["car", "car_trailers", "three_cars"])
-def test_far_from_a_minimum_each_stage_keeps_its_positive_curvature(name, monkeypatch):
-    # The zero-control rollout: costates large, the exact Hessian indefinite. The QP
-    # then condenses each stage's block with its negative eigenvalues dropped:
-    # H = H_exact + S' diag(-negative part of P_t) S, so H - H_exact is positive
-    # semidefinite and not zero, H itself is positive semidefinite, and it is not
-    # Gauss-Newton's (which leaves the dynamics' curvature out).
+def test_far_from_a_minimum_the_qp_takes_gauss_newton(name):
+    # The zero-control rollout: costates large, the exact Hessian indefinite on the
+    # free controls, so the QP is Gauss-Newton's, bit for bit.
     scenario = load_scenario(name)
     controls = np.zeros((scenario.horizon, scenario.num_agents, scenario.model.num_inputs))
-    raw = []
-    held_convex = condensed_qp._held_convex
-
-    def keep_raw(qp, hessian):
-        raw.append(hessian)
-        return held_convex(qp, hessian)
-    monkeypatch.setattr(condensed_qp, "_held_convex", keep_raw)
-    _, qp = subproblem_at(scenario, controls, exact=True)
+    _, exact = subproblem_at(scenario, controls, exact=True)
     _, gauss_newton = subproblem_at(scenario, controls, exact=False)
-    assert not qp.exact_hessian and len(raw) == 1
-    scale = np.abs(raw[0]).max()
-    added = np.linalg.eigvalsh(qp.H - raw[0])
-    assert added.min() > -1e-9 * scale and added.max() > 1e-6 * scale
-    assert np.linalg.eigvalsh(qp.H).min() > -1e-9 * scale
-    assert np.linalg.eigvalsh(raw[0]).min() < -1e-6 * scale  # the exact one is indefinite
-    assert np.abs(qp.H - gauss_newton.H).max() > 1e-3 * np.abs(gauss_newton.H).max()
+    assert not exact.exact_hessian
+    np.testing.assert_array_equal(exact.H, gauss_newton.H)
 
 
 def test_held_constraints_get_curvature_that_leaves_the_step_unchanged():

@@ -219,13 +219,11 @@ class CondensedQp:
         With ``exact_hessian`` the QP's Hessian is the objective's own (Newton's
         step): each stage adds the dynamics' curvature weighted by its costate
         and the penalties' and costs' full Hessians. Where that Hessian is not
-        positive definite (far from a minimum; ``qp.exact_hessian`` False), each
-        stage's block is made positive semidefinite (its negative eigenvalues
-        dropped) and condensed again: the stages keep the curvature that pulls
-        the step in and lose the one that would let it run off (the quadrotor's
-        warm steps: 6.2 QPs instead of 7.0 with Gauss-Newton there). Without
-        ``exact_hessian`` it is the Gauss-Newton model: the costs' convex parts
-        through the linearized dynamics.
+        positive definite (far from a minimum), or without ``exact_hessian``,
+        it is the Gauss-Newton model: the costs' convex parts through the
+        linearized dynamics. (Each stage's exact block made positive semidefinite
+        instead was tried there: the quadrotor's warm steps took 6.2 QPs instead
+        of 7.0, but the three cars' MPC-SH replans 16.2 instead of 4.7.)
         """
         H, M, n, m = self.H, self.M, self.n, self.m
         Mn, Mm, N = M * n, M * m, self.num_u
@@ -271,8 +269,6 @@ class CondensedQp:
             blocks[:H] += self._dynamics_curvature(A, second, grad_x)
             qp.H = _held_convex(qp, self._condensed_hessian(A, B, G, blocks, exact=True))
             qp.exact_hessian = qp.H is not None
-            if qp.H is None:  # not convex here: keep each stage's positive curvature
-                qp.H = self._condensed_hessian(A, B, G, convexified(blocks), exact=False)
         if qp.H is None:
             blocks = self.convex_blocks.copy()
             if penalty_hessians is not None:
