@@ -49,7 +49,7 @@ from tlqr_drake.core.scenario import Scenario, load_scenario  # noqa: E402
 from tlqr_drake.core.solver_options import stdout_silenced  # noqa: E402
 from tlqr_drake.diagrams.simulate import simulate  # noqa: E402
 
-from speed_table import _ratio, ratio_of  # noqa: E402
+from speed_table import ratio_or_none, ratio_of  # noqa: E402
 
 ca.GlobalOptions.setNumpyMode(-1)  # the legacy numpy-on-casadi behaviour, silently
 
@@ -262,9 +262,10 @@ def main() -> int:
            # cancels).
            "by_round": {key: {name: [r[name][key] for r in rounds] for name in names}
                         for key in ("nominal_ms", "mpc_step_ms")},
-           "ratio_to_fatrop": {key: {name: _median([_ratio(r[name][key], r["casadi_fatrop"][key])
-                                                     for r in rounds]) for name in names}
-                               for key in ("nominal_ms", "mpc_step_ms")}}
+           "ratio_to_fatrop": {
+               key: {name: _median([ratio_or_none(r[name][key], r["casadi_fatrop"][key])
+                                    for r in rounds]) for name in names}
+               for key in ("nominal_ms", "mpc_step_ms")}}
     print(json.dumps(out) if args.json else markdown_table(out))
     return 0
 

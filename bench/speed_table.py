@@ -25,7 +25,7 @@ SOLVERS = ("casadi_fatrop", "casadi_ipopt", "casadi_sqp_hpipm", "ours_default", 
            "ours_snopt")
 
 
-def _ratio(value: float | None, reference: float | None) -> float | None:
+def ratio_or_none(value: float | None, reference: float | None) -> float | None:
     return None if value is None or not reference else value / reference
 
 
@@ -34,7 +34,7 @@ def ratio_of(out: dict, key: str, name: str) -> float | None:
     run stored them, else the ratio of the medians (runs before per-round figures)."""
     if "ratio_to_fatrop" in out:
         return out["ratio_to_fatrop"][key].get(name)
-    return _ratio(out[key].get(name), out[key].get("casadi_fatrop"))
+    return ratio_or_none(out[key].get(name), out[key].get("casadi_fatrop"))
 
 
 def cell(runs: dict, key: str, solver: str) -> str:

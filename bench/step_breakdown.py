@@ -127,9 +127,9 @@ def markdown_table(runs: list[dict]) -> str:
     lines = ["| part | " + " | ".join(f"{n}: ms | share" for n in names) + " |",
              "|---|" + "---|---|" * len(runs)]
     for key, label in PARTS.items():
+        parts = [r["mean_ms_by_part"][key] for r in runs]
         lines.append(f"| {label} | " + " | ".join(
-            f"{r['mean_ms_by_part'][key]:.2f} | {r['mean_ms_by_part'][key] / r['step_ms_median']:.0%}"
-            for r in runs) + " |")
+            f"{ms:.2f} | {ms / r['step_ms_median']:.0%}" for ms, r in zip(parts, runs)) + " |")
     lines.append("| the step (median) | " + " | ".join(
         f"{r['step_ms_median']:.2f} | " for r in runs) + " |")
     lines.append("| QPs a step | " + " | ".join(f"{r['qps_per_step']:.1f} | " for r in runs) + " |")
