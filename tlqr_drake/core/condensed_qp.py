@@ -196,8 +196,7 @@ class CondensedQp:
         self._kept = later_x | on_u
         self.row_touches_later_x = later_x[self._kept]
         self.row_x = rows[self._kept][:, :self.num_x].tocsr()
-        self.row_u = rows[self._kept][:, self.num_x:].tocsr()
-        self.row_u_dense = self.row_u.toarray()
+        self.row_u = rows[self._kept][:, self.num_x:].toarray()  # dense: the QP's own rows
 
     def objective(self, states: np.ndarray, controls: np.ndarray) -> float:
         """The NLP's objective at a trajectory (read by ``begin``)."""
@@ -254,10 +253,10 @@ class CondensedQp:
         flat = G.reshape(-1, N)
         g = flat.T @ grad_x.ravel() + gradient[self.num_x:]
         u = controls.ravel()
-        rows = self.row_u_dense
+        rows = self.row_u
         if self.row_touches_later_x.any():
             rows = rows + self.row_x @ flat
-        value = self.row_u_dense @ u
+        value = self.row_u @ u
         if self.row_x.nnz:
             value += self.row_x @ states.ravel()
         qp = DenseQp(None, g, self.lower - u, self.upper - u,

@@ -71,17 +71,19 @@ def _solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
     """S^-1 b for one system or a stack of them, by LAPACK's LU directly (numpy's
     solve costs several times LAPACK's work on these 2x2-to-12x12 systems)."""
     if S.ndim == 2:
-        _, _, out, info = lapack.dgesv(S, b)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"singular R + B'PB (LAPACK dgesv info {info})")
-        return out
+        return _dgesv(S, b)
     systems, sides = S.reshape((-1,) + S.shape[-2:]), b.reshape((-1,) + b.shape[-2:])
     out = np.empty(sides.shape)
     for k in range(len(sides)):
-        _, _, out[k], info = lapack.dgesv(systems[k], sides[k])
-        if info != 0:
-            raise np.linalg.LinAlgError(f"singular R + B'PB (LAPACK dgesv info {info})")
+        out[k] = _dgesv(systems[k], sides[k])
     return out.reshape(b.shape)
+
+
+def _dgesv(S: np.ndarray, b: np.ndarray) -> np.ndarray:
+    _, _, out, info = lapack.dgesv(S, b)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular R + B'PB (LAPACK dgesv info {info})")
+    return out
 
 
 def plan_gains(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> np.ndarray:
