@@ -21,7 +21,7 @@ import scipy.linalg.lapack as lapack
 import scipy.sparse as sparse
 from pydrake.solvers import LinearCost, QuadraticCost
 
-from tlqr_drake.core import dense_qp
+from tlqr_drake.core import dense_qp, recursions
 from tlqr_drake.core.dense_qp import DenseQp
 from tlqr_drake.core.batched_penalties import penalty_derivatives, penalty_values
 from tlqr_drake.core.jacobians import (convexified, curvature_coordinates, step_derivatives,
@@ -225,7 +225,7 @@ class CondensedQp:
         of 7.0, but the three cars' MPC-SH replans 16.2 instead of 4.7.)
         """
         H, M, n, m = self.H, self.M, self.n, self.m
-        Mn, Mm, N = M * n, M * m, self.num_u
+        Mn, N = M * n, self.num_u
         points = states[:-1].reshape(-1, n), controls.reshape(-1, m)
         if exact_hessian:
             if self._curved is None:
@@ -233,15 +233,10 @@ class CondensedQp:
             _, A, B, second = step_derivatives(self.scenario, *points, self._curved)
         else:
             _, A, B = step_jacobians(self.scenario, *points)
-        A, B = A.reshape(H, M, n, n), B.reshape(H, M, n, m)
-        G = np.zeros((H + 1, M, n, N))
-        # dx_{t+1} = B_t du_t directly (every step and agent at once), then A_t carries
-        # the earlier controls' columns forward.
-        steps, agents = np.arange(H)[:, None], np.arange(M)[None, :]
-        G.reshape(H + 1, M, n, H, M, m)[steps + 1, agents, :, steps, agents, :] = B
-        for t in range(1, H):
-            G[t + 1, :, :, :t * Mm] = A[t] @ G[t, :, :, :t * Mm]
-        G = G.reshape(H + 1, Mn, N)
+        # C order for the compiled recursions (the probes leave them strided).
+        A = np.ascontiguousarray(A).reshape(H, M, n, n)
+        B = np.ascontiguousarray(B).reshape(H, M, n, m)
+        G = recursions.sensitivities(A, B).reshape(H + 1, Mn, N)
         z = np.concatenate([states.ravel(), controls.ravel()])
         gradient = self._gradient(z)
         grad_x = gradient[:self.num_x].reshape(H + 1, Mn)
@@ -285,11 +280,7 @@ class CondensedQp:
         """
         H, M, n, m = self.H, self.M, self.n, self.m
         Mn = M * n
-        costate = np.empty((H + 1, M, n, 1))
-        costate[H, :, :, 0] = grad_x[H].reshape(M, n)
-        transposed, grad = A.transpose(0, 1, 3, 2), grad_x.reshape(H + 1, M, n, 1)
-        for t in range(H - 1, 0, -1):
-            costate[t] = grad[t] + transposed[t] @ costate[t + 1]
+        costate = recursions.costates(A, grad_x.reshape(H + 1, M, n))
         curvature = weighted_step_hessians(second, costate[1:].reshape(-1, n), self._curved,
                                            n + m).reshape(H, M, n + m, n + m)
         blocks = np.zeros((H, Mn + M * m, Mn + M * m))

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import scipy.linalg.lapack as lapack
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
+from tlqr_drake.core import recursions
 from tlqr_drake.core.conventions import linearization_index
 from tlqr_drake.core.cost_to_go import CostToGo, LocalModel, expand
 from tlqr_drake.core.jacobians import step_jacobians
@@ -49,41 +49,16 @@ def riccati_gains(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     """
     H, n, m = len(A), A.shape[-1], B.shape[-1]
     batch = B.shape[1:-2]
-    # One recursion is cheapest on plain matrices; several run stacked. B_t' P
-    # multiplies [B_t A_t] at once, and A_t' P B_t L_t is (B_t' P A_t)' L_t.
-    lone = int(np.prod(batch)) == 1
-    shape = (H, n) if lone else (H, -1, n)
-    BA = np.concatenate([B, A], axis=-1).reshape(shape + (m + n,))
-    A = A.reshape(shape + (n,))
-    P = Qf
-    gains = np.empty(BA.shape[:-2] + (m, n))
-    for t in reversed(range(H)):
-        At = A[t]
-        products = BA[t].swapaxes(-1, -2)[..., :m, :] @ P @ BA[t]
-        coupling = products[..., m:]
-        gains[t] = _solve(R + products[..., :m], coupling)
-        P = At.swapaxes(-1, -2) @ P @ At - coupling.swapaxes(-1, -2) @ gains[t] + Q
-        P = 0.5 * (P + P.swapaxes(-1, -2))
+
+    def stacked(array, rows, columns):
+        return np.ascontiguousarray(array, dtype=np.float64).reshape(H, -1, rows, columns)
+
+    def matrix(array):
+        return np.ascontiguousarray(array, dtype=np.float64)
+
+    gains = recursions.riccati(stacked(A, n, n), stacked(B, n, m), matrix(Q), matrix(R),
+                               matrix(Qf))
     return gains.reshape((H,) + batch + (m, n))
-
-
-def _solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """S^-1 b for one system or a stack of them, by LAPACK's LU directly (numpy's
-    solve costs several times LAPACK's work on these 2x2-to-12x12 systems)."""
-    if S.ndim == 2:
-        return _dgesv(S, b)
-    systems, sides = S.reshape((-1,) + S.shape[-2:]), b.reshape((-1,) + b.shape[-2:])
-    out = np.empty(sides.shape)
-    for k in range(len(sides)):
-        out[k] = _dgesv(systems[k], sides[k])
-    return out.reshape(b.shape)
-
-
-def _dgesv(S: np.ndarray, b: np.ndarray) -> np.ndarray:
-    _, _, out, info = lapack.dgesv(S, b)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"singular R + B'PB (LAPACK dgesv info {info})")
-    return out
 
 
 def plan_gains(scenario: Scenario, states: np.ndarray, controls: np.ndarray) -> np.ndarray:

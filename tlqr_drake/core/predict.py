@@ -36,7 +36,7 @@ from typing import Sequence
 import numpy as np
 from scipy import special
 
-from tlqr_drake.core.algorithms import ALGORITHMS, Algorithm, Replan, get_algorithm
+from tlqr_drake.core.algorithms import ALGORITHMS, Algorithm, Replan
 from tlqr_drake.core.cost_to_go import LocalModel, block_diagonal, expand
 from tlqr_drake.core.gains import ACTIVE_TOLERANCE, design_gains
 from tlqr_drake.core.planner import Plan

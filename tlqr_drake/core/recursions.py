@@ -1,0 +1,96 @@
+"""The recursions over a horizon, compiled (Numba): Riccati, state sensitivities, costates.
+
+Each is a loop over 10-100 steps of products of 2x2 to 12x12 matrices. In
+numpy every step costs a dozen calls of about a microsecond each whatever the
+sizes, so these loops were a fifth of a converged car MPC step; compiled, a
+step costs what its arithmetic does. The algorithms are the textbook ones and
+the tests hold each against a plain numpy loop of the same recursion.
+
+Compiled on first use and cached next to this file (``cache=True``), so a new
+process loads them in milliseconds; forked sweep workers inherit them loaded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def riccati(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
+            Qf: np.ndarray) -> np.ndarray:
+    """Finite-horizon discrete LQR gains L_t (delta u = -L_t delta x), K recursions at once.
+
+    L_t = (R + B_t' P_{t+1} B_t)^-1 B_t' P_{t+1} A_t,
+    P_t = A_t' P_{t+1} A_t - (B_t' P_{t+1} A_t)' L_t + Q,  P_H = Qf.
+
+    Args:
+        A: (H, K, n, n), B: (H, K, n, m), C-contiguous; Q (n, n), R (m, m), Qf (n, n).
+    Returns:
+        (H, K, m, n).
+
+    Raises:
+        numpy.linalg.LinAlgError: R + B' P B is singular (no control cost).
+    """
+    H, K, n, m = B.shape
+    gains = np.empty((H, K, m, n))
+    for k in range(K):
+        P = Qf.copy()
+        for t in range(H - 1, -1, -1):
+            At, Bt = A[t, k], B[t, k]
+            PA, PB = P @ At, P @ Bt
+            coupling = Bt.T @ PA
+            L = np.linalg.solve(R + Bt.T @ PB, coupling)
+            gains[t, k] = L
+            P = At.T @ PA - coupling.T @ L + Q
+            P = 0.5 * (P + P.T)
+    return gains
+
+
+@njit(cache=True)
+def sensitivities(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """G (H + 1, M, n, H M m): how each control moves each later state, to first order.
+
+    dx_0 = 0 and dx_{t+1} = A_t dx_t + B_t du_t for each agent on its own
+    (an agent's controls move only its own states): column (s, j, l) of G is
+    zero up to step s, B_s's column l at s + 1, then carried by A.
+
+    Args:
+        A: (H, M, n, n), B: (H, M, n, m), each agent's own step Jacobians.
+    """
+    H, M, n, m = B.shape
+    Mm = M * m
+    G = np.zeros((H + 1, M, n, H * Mm))
+    for j in range(M):
+        for t in range(H):
+            own = t * Mm + j * m
+            G[t + 1, j, :, own:own + m] = B[t, j]
+            for s in range(t):  # the earlier controls of agent j, carried by A_t
+                for l in range(s * Mm + j * m, s * Mm + (j + 1) * m):
+                    for i in range(n):
+                        total = 0.0
+                        for k in range(n):
+                            total += A[t, j, i, k] * G[t, j, k, l]
+                        G[t + 1, j, i, l] = total
+    return G
+
+
+@njit(cache=True)
+def costates(A: np.ndarray, grad_x: np.ndarray) -> np.ndarray:
+    """lambda_t = dJ/dx_t (H + 1, M, n) backward from the terminal state, for t >= 1:
+    lambda_H = grad_x_H, lambda_t = grad_x_t + A_t' lambda_{t+1} (lambda_0 is left 0).
+
+    Args:
+        A: (H, M, n, n) each agent's own step Jacobians; grad_x: (H + 1, M, n).
+    """
+    H, M, n, _ = A.shape
+    out = np.zeros((H + 1, M, n))
+    out[H] = grad_x[H]
+    for t in range(H - 1, 0, -1):
+        for j in range(M):
+            for i in range(n):
+                total = grad_x[t, j, i]
+                for k in range(n):
+                    total += A[t, j, k, i] * out[t + 1, j, k]
+                out[t, j, i] = total
+    return out
