@@ -9,7 +9,7 @@ from tlqr_drake.core.gains import linearize, riccati_gains
 from tlqr_drake.core.limits import constrain, constrain_sequence
 from tlqr_drake.core.planner import NominalPlanner, rollout, shifted_guess
 from tlqr_drake.core.scenario import load_scenario
-from tlqr_drake.core.tracked_guess import tracked_rollout
+from tlqr_drake.core.tracked_guess import tracked_control, tracked_rollout
 
 
 @functools.cache
@@ -75,3 +75,30 @@ def test_the_tracked_first_iterate_costs_less_than_the_open_loop_rollout(name):
                                            s.control_upper, s.rate_limit)
         open_loop = rollout(s, x, open_controls), open_controls
         assert planner.objective(3, *tracked) < 0.95 * planner.objective(3, *open_loop)
+
+
+def test_the_compiled_law_clips_bit_for_bit_as_constrain_does():
+    # NaN, signed zeros, infinite bounds and ties included: constrain's result bit for
+    # bit, with and without a rate limit; the feedback term against numpy's product.
+    rng = np.random.default_rng(4)
+    special = np.array([np.nan, 0.0, -0.0, np.inf, -np.inf, 1.0, -1.0])
+    M, m, n = 2, 3, 4
+    for trial in range(3000):
+        u, previous = rng.standard_normal((2, M, m))
+        u.flat[rng.integers(M * m)] = rng.choice(special)
+        previous.flat[rng.integers(M * m)] = rng.choice(special)
+        lower, upper = -np.abs(rng.standard_normal(m)), np.abs(rng.standard_normal(m))
+        lower[0], upper[1] = rng.choice([-np.inf, 0.0, -0.0]), rng.choice([np.inf, 0.0])
+        u[0, 2], lower[2] = rng.choice([0.0, -0.0]), rng.choice([0.0, -0.0])
+        rate = np.abs(rng.standard_normal(m)) if trial % 2 else None
+        out = np.empty((M, m))
+        tracked_control(np.zeros((M, m, n)), np.zeros((M, n)), np.zeros((M, n)), u, previous,
+                        lower, upper, np.zeros(0) if rate is None else rate, out)
+        expected = constrain(u, previous, lower, upper, rate)
+        assert out.tobytes() == expected.tobytes(), (u, previous, lower, upper, rate)
+    gain, x, x_ref = rng.standard_normal((M, m, n)), *rng.standard_normal((2, M, n))
+    u_ref = rng.standard_normal((M, m))
+    wide = np.full(m, 1e9)
+    tracked_control(gain, x, x_ref, u_ref, u_ref, -wide, wide, np.zeros(0), out)
+    np.testing.assert_allclose(out, u_ref - np.einsum("jik,jk->ji", gain, x - x_ref),
+                               rtol=1e-14, atol=1e-14)

@@ -17,10 +17,10 @@ the SQP's to find.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from tlqr_drake.core.gains import riccati_gains
 from tlqr_drake.core.jacobians import step_jacobians, team_step
-from tlqr_drake.core.limits import constrain
 from tlqr_drake.core.scenario import Scenario
 
 
@@ -65,11 +65,52 @@ def _rollout(s: Scenario, x0: np.ndarray, u_prev: np.ndarray, reference_states: 
     H = len(reference_controls)
     states = np.empty((H + 1,) + x0.shape)
     controls = np.empty(reference_controls.shape)
-    states[0], previous = x0, u_prev
+    states[0] = x0
+    # C-ordered float arrays for the compiled law (one specialization).
+    rate = np.zeros(0) if s.rate_limit is None else s.rate_limit
+    lower, upper, rate, reference_states, reference_controls, gains, previous = (
+        np.ascontiguousarray(a, dtype=np.float64) for a in (
+            s.control_lower, s.control_upper, rate, reference_states, reference_controls,
+            gains, u_prev))
     for t in range(H):
-        deviation = (states[t] - reference_states[t])[:, :, None]
-        u = reference_controls[t] - (gains[t] @ deviation)[:, :, 0]
-        previous = controls[t] = constrain(u, previous, s.control_lower, s.control_upper,
-                                           s.rate_limit)
+        tracked_control(gains[t], states[t], reference_states[t], reference_controls[t],
+                        previous, lower, upper, rate, controls[t])
+        previous = controls[t]
         states[t + 1] = team_step(s, states[t], previous)
     return states, controls
+
+
+@njit(cache=True)
+def tracked_control(gain: np.ndarray, x: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray,
+                    previous: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                    rate: np.ndarray, out: np.ndarray) -> None:
+    """out = constrain(u_ref - gain (x - x_ref), previous, ...) for every agent, compiled
+    (a dozen numpy calls a step in Python); bit for bit ``limits.constrain``'s clipping.
+
+    Args:
+        gain: (M, m, n); x, x_ref: (M, n); u_ref, previous, out: (M, m);
+            lower, upper: (m,); rate: (m,), or empty for no rate limit.
+    """
+    M, m, n = gain.shape
+    for j in range(M):
+        for i in range(m):
+            feedback = 0.0
+            for k in range(n):
+                feedback += gain[j, i, k] * (x[j, k] - x_ref[j, k])
+            lo, up = lower[i], upper[i]
+            if rate.size:
+                lo = _maximum(lo, previous[j, i] - rate[i])
+                up = _minimum(up, previous[j, i] + rate[i])
+            out[j, i] = _minimum(_maximum(u_ref[j, i] - feedback, lo), up)
+
+
+@njit(cache=True)
+def _maximum(a: float, b: float) -> float:
+    """np.maximum on two floats, bit for bit: NaN propagates, b where a == b (-0.0, 0.0)."""
+    return a if (a > b or a != a) else b
+
+
+@njit(cache=True)
+def _minimum(a: float, b: float) -> float:
+    """np.minimum on two floats, bit for bit: NaN propagates, b where a == b."""
+    return a if (a < b or a != a) else b
