@@ -15,7 +15,6 @@ from pathlib import Path
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
-from tlqr_drake.cli.sweep import check_run_memory
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.file_errors import naming
@@ -30,7 +29,6 @@ from tlqr_drake.plotting.animation_gif import save_animation_gif
 from tlqr_drake.plotting.stored_runs import SelectionError, load_stored_runs
 
 #: What the page and the GIF may be called.
-HTML_SUFFIXES = (".html", ".htm")
 GIF_SUFFIXES = (".gif",)
 
 
@@ -74,7 +72,7 @@ def animate_command(args: argparse.Namespace) -> int:
     if args.out is None and args.gif is None:
         raise CommandError("animate", "give --out FILE.html and/or --gif FILE.gif")
     algorithms = args.algorithms or [args.algorithm]
-    html_path = check_target("animate", "--out", args.out, HTML_SUFFIXES, force=args.force)
+    html_path = check_target("animate", "--out", args.out, options.HTML_SUFFIXES, force=args.force)
     gif_path = check_target("animate", "--gif", args.gif, GIF_SUFFIXES, force=args.force)
     if args.dir is not None:
         if (args.scenario is not None or args.seed is not None
@@ -101,7 +99,7 @@ def animate_command(args: argparse.Namespace) -> int:
         try:
             scenario = with_solvers(load_scenario(args.scenario or "car"),
                                     args.initial_solver, args.replan_solver)
-            check_run_memory("animate", scenario, algorithms,
+            options.check_run_memory("animate", scenario, algorithms,
                              [args.control_horizon or scenario.control_horizon], SizeLimits())
             runs = simulated_runs(scenario, algorithms, args.epsilon, args.seed or 0,
                                   args.threshold, args.control_horizon)

@@ -8,7 +8,6 @@ Scripts can tell "fix the command" (2) from "rerun it" (3, 4, 130).
 from __future__ import annotations
 
 import argparse
-import os
 import sqlite3
 import sys
 import tempfile

@@ -22,12 +22,14 @@ from tlqr_drake.cli.errors import EXIT_INPUT, CommandError
 from tlqr_drake.cli.output_paths import check_target, is_store_file
 from tlqr_drake.core.algorithms import get_algorithm
 from tlqr_drake.core.seeds import MAX_SEED, check_seed
-from tlqr_drake.core.size_limits import SizeLimits
+from tlqr_drake.core.size_limits import LimitExceeded, SizeLimits, check_memory
 from tlqr_drake.core.triggers import TRIGGER_SCOPES, TRIGGERS, get_trigger_rule
 from tlqr_drake.montecarlo.grid import parse_float_list
 
 #: What a figure file may end in (matplotlib writes these without extra packages).
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+#: What a Meshcat page may end in.
+HTML_SUFFIXES = (".html", ".htm")
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -276,3 +278,14 @@ def figure_path(command: str, plot: str | None, default_name: str,
                                         f"file ending in {', '.join(FIGURE_SUFFIXES)}")
     return check_target(command, "--plot", path, FIGURE_SUFFIXES, force=force,
                         folder_must_exist=plot is not None)
+
+
+def check_run_memory(command: str, scenario, algorithms, control_horizons,
+                     limits: SizeLimits, workers: int = 1) -> None:
+    """CommandError (status 2) when the runs' estimated memory is above ``limits``."""
+    model = scenario.model
+    try:
+        check_memory(limits, algorithms, scenario.horizon, control_horizons,
+                     model.num_states, model.num_inputs, scenario.num_agents, workers)
+    except LimitExceeded as error:
+        raise CommandError(command, f"--scenario {scenario.name}: {error}", EXIT_INPUT) from None

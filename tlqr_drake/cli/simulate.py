@@ -6,11 +6,9 @@ import argparse
 import json
 from pathlib import Path
 
-from tlqr_drake.cli import animate as animate_command
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import CommandError
 from tlqr_drake.cli.output_paths import check_target, record_written
-from tlqr_drake.cli.sweep import check_run_memory
 from tlqr_drake.core.algorithms import ALGORITHMS
 from tlqr_drake.core.fields import with_fields
 from tlqr_drake.core.planner import PlanningError
@@ -60,7 +58,7 @@ def time_series_path(figure: Path) -> Path:
 def simulate_command(args: argparse.Namespace) -> int:
     """Check everything, run the loop, print the metrics, write the figure(s)."""
     try:
-        check_target("simulate", "--animate", args.animate, animate_command.HTML_SUFFIXES,
+        check_target("simulate", "--animate", args.animate, options.HTML_SUFFIXES,
                      force=args.force)
         limits = options.limits_of(args)
         scenario = with_solvers(load_scenario(args.scenario, limits=limits),
@@ -71,8 +69,8 @@ def simulate_command(args: argparse.Namespace) -> int:
             DEFAULT_FIGURE_FOLDER, args.force)
         series_path = check_target("simulate", "--plot", time_series_path(figure),
                                    options.FIGURE_SUFFIXES, force=args.force)
-        check_run_memory("simulate", scenario, [args.algorithm],
-                         [args.control_horizon or scenario.control_horizon], limits)
+        options.check_run_memory("simulate", scenario, [args.algorithm],
+                                 [args.control_horizon or scenario.control_horizon], limits)
         if args.tube:
             tracking_algorithm(args.algorithm)
         scenario = with_fields(scenario, {
@@ -101,6 +99,8 @@ def simulate_command(args: argparse.Namespace) -> int:
     record_written([series_figure])
     metrics["time_series_figure"] = str(series_figure)
     if args.animate is not None:
+        # Imported here: the animation's writers load the store's and pandas' modules.
+        from tlqr_drake.cli import animate as animate_command
         metrics["animation"] = str(animate_command.animate_simulation(
             result, scenario, label, args.animate))
     if args.json:

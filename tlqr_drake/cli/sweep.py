@@ -32,7 +32,7 @@ from tlqr_drake.cli.output_paths import (
 from tlqr_drake.core.algorithms import PAPER_ALGORITHMS
 from tlqr_drake.core.scenario import load_scenario, with_solvers
 from tlqr_drake.core.size_limits import (
-    LimitExceeded, SizeLimits, check_memory, default_run_timeout_s)
+    LimitExceeded, SizeLimits, default_run_timeout_s)
 from tlqr_drake.core.triggers import TRIGGER_SCOPES
 from tlqr_drake.montecarlo.executors import (
     START_METHODS, SchedulerUnreachable, default_workers, make_executor)
@@ -185,17 +185,6 @@ def add_by_option(parser: argparse.ArgumentParser) -> None:
                              "scenario's own values)")
 
 
-def check_run_memory(command: str, scenario, algorithms, control_horizons,
-                     limits: SizeLimits, workers: int = 1) -> None:
-    """CommandError (status 2) when the runs' estimated memory is above ``limits``."""
-    model = scenario.model
-    try:
-        check_memory(limits, algorithms, scenario.horizon, control_horizons,
-                     model.num_states, model.num_inputs, scenario.num_agents, workers)
-    except LimitExceeded as error:
-        raise _fail(command, f"--scenario {scenario.name}: {error}") from None
-
-
 def _grid_options(args: argparse.Namespace, limits: SizeLimits) -> None:
     """Parse the list options with the limits known (argparse's one-line error)."""
     parsers = {
@@ -313,7 +302,8 @@ def sweep_command(args: argparse.Namespace) -> int:
     workers = 1 if args.scheduler or args.workers == 0 else args.workers or default_workers()
     control_horizons = next((axis.values for axis in request.axes
                              if axis.path == "control_horizon"), [scenario.control_horizon])
-    check_run_memory("sweep", scenario, request.algorithms, control_horizons, limits, workers)
+    options.check_run_memory("sweep", scenario, request.algorithms, control_horizons, limits,
+                             workers)
     try:
         check_store(store_path)
         if store_path.exists():
