@@ -65,13 +65,16 @@ def sensitivities(A: np.ndarray, B: np.ndarray) -> np.ndarray:
         for t in range(H):
             own = t * Mm + j * m
             G[t + 1, j, :, own:own + m] = B[t, j]
-            for s in range(t):  # the earlier controls of agent j, carried by A_t
-                for l in range(s * Mm + j * m, s * Mm + (j + 1) * m):
-                    for i in range(n):
-                        total = 0.0
-                        for k in range(n):
-                            total += A[t, j, i, k] * G[t, j, k, l]
-                        G[t + 1, j, i, l] = total
+            # The earlier controls of agent j, carried by A_t: row by row, columns
+            # innermost (one run of t m columns for one agent, so the loop vectorizes).
+            runs, width = (1, t * m) if M == 1 else (t, m)
+            for i in range(n):
+                for k in range(n):
+                    a = A[t, j, i, k]
+                    for s in range(runs):
+                        first = s * Mm + j * m
+                        for l in range(first, first + width):
+                            G[t + 1, j, i, l] += a * G[t, j, k, l]
     return G
 
 
