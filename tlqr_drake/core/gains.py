@@ -49,15 +49,9 @@ def riccati_gains(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     """
     H, n, m = len(A), A.shape[-1], B.shape[-1]
     batch = B.shape[1:-2]
-
-    def stacked(array, rows, columns):
-        return np.ascontiguousarray(array, dtype=np.float64).reshape(H, -1, rows, columns)
-
-    def matrix(array):
-        return np.ascontiguousarray(array, dtype=np.float64)
-
-    gains = recursions.riccati(stacked(A, n, n), stacked(B, n, m), matrix(Q), matrix(R),
-                               matrix(Qf))
+    A, B, Q, R, Qf = (np.ascontiguousarray(a, dtype=np.float64) for a in (A, B, Q, R, Qf))
+    # Compiled (core/recursions.py): the axes between are flattened into one stack.
+    gains = recursions.riccati(A.reshape(H, -1, n, n), B.reshape(H, -1, n, m), Q, R, Qf)
     return gains.reshape((H,) + batch + (m, n))
 
 
