@@ -136,3 +136,15 @@ def test_team_metrics_are_summarized_when_runs_have_them():
     single = [dict(r, min_interagent_distance=None, close_steps=None,
                    communication_rounds=None, messages=None) for r in rows]
     assert "min distance" not in markdown_table(summarize(single))
+
+
+@pytest.mark.parametrize("n, nonzero", [(100, [6, 2]), (100, [1, 1]), (50, [5, 4, 1]),
+                                        (200, [6, 2, 1]), (30, [3])])
+def test_a_count_that_is_almost_always_zero_gets_an_interval_inside_its_range(n, nonzero):
+    # Replans of a trigger that seldom fires: most resamples draw only zeros. Their
+    # standard error is exactly zero; rounding left in it once made the upper end 3e7.
+    sample = np.zeros(n)
+    sample[:len(nonzero)] = nonzero
+    low, high = mean_interval(sample)
+    assert low == 0.0
+    assert sample.mean() < high <= max(nonzero)

@@ -123,16 +123,20 @@ def mean_interval(sample: np.ndarray, confidence: float = 0.95,
     centred = sample - mean  # sums of centred values: no cancellation near J/Jbar = 1
     shift = centred[index].sum(axis=1) / n
     spread = (centred * centred)[index].sum(axis=1) - n * shift * shift
-    means = mean + shift
     errors = np.sqrt(np.maximum(spread, 0.0) / (n - 1)) / math.sqrt(n)
-    errors[errors < 1e-9 * se] = 0.0  # rounding left of a resample without spread
+    # A resample of one repeated value has no spread: exactly 0, not the rounding the
+    # sums above leave (a zero-inflated count, e.g. 98 runs without a replan, drew
+    # resamples of zeros whose 1e-10 "errors" made t huge and the interval 3e7 wide).
+    drawn = sample[index]
+    errors[(drawn == drawn[:, :1]).all(axis=1)] = 0.0
     tail = (1 - confidence) / 2
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(shift == 0.0, 0.0, shift / errors)
         t_low, t_high = np.quantile(t, [tail, 1 - tail])
     low, high = mean - t_high * se, mean - t_low * se
     if not (math.isfinite(low) and math.isfinite(high)):
-        low, high = np.quantile(means, [tail, 1 - tail])
+        # The resamples' own means (a resample of zeros has mean 0, not its rounding).
+        low, high = np.quantile(drawn.mean(axis=1), [tail, 1 - tail])
     return _floored(sample, float(low)), float(high)
 
 
