@@ -356,13 +356,7 @@ class DaskExecutor(concurrent.futures.Executor):
     def __init__(self, client) -> None:
         self._client = client
         self._executor = client.get_executor(pure=False)
-        #: Runs the sweep keeps in flight: two a worker thread, one running and one
-        #: waiting at the worker, so no thread idles through the scheduler's round
-        #: trip between runs (with one a thread, the paper's car grid kept the two
-        #: workers 77% busy, against the local pool's 92%). A lost worker loses
-        #: nothing by it: Dask reschedules its tasks.
-        self.threads = max(1, sum(client.nthreads().values()))
-        self.capacity = 2 * self.threads
+        self.capacity = max(1, sum(client.nthreads().values()))
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
         return self._executor.submit(fn, *args, **kwargs)
@@ -397,6 +391,6 @@ def _dask_executor(address: str, timeout_s: float):
             f"tcp://HOST:PORT ({' '.join(str(error).split())})") from None
     try:
         executor = DaskExecutor(client)
-        yield executor, f"Dask scheduler {address}, {executor.threads} worker thread(s)"
+        yield executor, f"Dask scheduler {address}, {executor.capacity} worker thread(s)"
     finally:
         client.close()
