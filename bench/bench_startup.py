@@ -1,4 +1,4 @@
-"""Start-up of the command line: quick commands, each a fresh process.
+"""Start-up of the command line: quick commands and one short run, each a fresh process.
 
 Per command: the median and range over repeats of the whole process's wall
 time (interpreter start, imports, the command), the median CPU time (user +
@@ -24,12 +24,18 @@ import resource
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Where the one run below writes its figures (outside both trees).
+FIGURE = Path(tempfile.gettempdir()) / "tlqr-drake-startup-bench.png"
 COMMANDS: tuple[tuple[str, ...], ...] = (
-    ("--help",), ("scenarios",), ("triggers",), ("simulate", "--help"))
+    ("--help",), ("scenarios",), ("triggers",), ("simulate", "--help"),
+    # One T-LQR run of the car: Drake, the compiled kernels, the nominal and the figures.
+    ("simulate", "--scenario", "car", "--algorithm", "tlqr", "--epsilon", "0.4", "--seed", "1",
+     "--plot", str(FIGURE), "--force"))
 #: Modules whose presence after a command says what it paid for.
 HEAVY = ("pydrake", "pydrake.systems", "scipy", "pandas", "matplotlib")
 RUNNER = """

@@ -16,9 +16,12 @@ from proc_tools import alive, children, kill, pool_workers, stored_runs, wait_fo
 
 pytestmark = pytest.mark.slow
 
+#: Runs a cell: enough that the kills below land mid-sweep (a T-LQR or T-LQR2 run of
+#: the car takes 5-30 ms; with 5 runs a cell the sweep could end before the last kill).
+RUNS = 25
 GRID = ["--scenario", "car", "--algorithms", "tlqr,tlqr2", "--epsilons", "0.3,0.6",
-        "--runs", "5", "--no-figures", "--no-progress"]
-TOTAL = 2 * 2 * 5
+        "--runs", str(RUNS), "--no-figures", "--no-progress"]
+TOTAL = 2 * 2 * RUNS
 SWEEP = [sys.executable, "-m", "tlqr_drake.cli", "sweep", *GRID]
 
 
@@ -83,7 +86,7 @@ def uninterrupted():
 
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "results.sqlite"
-        run_sweep(load_scenario("car"), SweepRequest(["tlqr", "tlqr2"], [0.3, 0.6], 5), path,
+        run_sweep(load_scenario("car"), SweepRequest(["tlqr", "tlqr2"], [0.3, 0.6], RUNS), path,
                   InlineExecutor(), progress=False)
         return {r[:3]: r[3:5] for r in stored_runs(path)}
 
@@ -108,8 +111,8 @@ def test_the_parent_sigkilled_at_random_points_then_resumed_keeps_every_run_once
             target = len(finished) + extra_runs
             wait_for(lambda: len(stored_runs(out / "results.sqlite")) >= target
                      or process.poll() is not None, 300)
-            # within a few runs' time of the target (a run takes about 0.1 s here)
-            wait_for(lambda: process.poll() is not None, rng.uniform(0, 0.3))
+            # within a few runs' time of the target (a run takes 5-30 ms here)
+            wait_for(lambda: process.poll() is not None, rng.uniform(0, 0.1))
         finally:
             kill(-process.pid, signal.SIGKILL)
             err = process.communicate()[1]
