@@ -100,7 +100,8 @@ def animate_command(args: argparse.Namespace) -> int:
             scenario = with_solvers(load_scenario(args.scenario or "car"),
                                     args.initial_solver, args.replan_solver)
             options.check_run_memory("animate", scenario, algorithms,
-                             [args.control_horizon or scenario.control_horizon], SizeLimits())
+                                     [args.control_horizon or scenario.control_horizon],
+                                     SizeLimits())
             runs = simulated_runs(scenario, algorithms, args.epsilon, args.seed or 0,
                                   args.threshold, args.control_horizon)
         except PlanningError as error:
