@@ -148,3 +148,19 @@ def test_a_count_that_is_almost_always_zero_gets_an_interval_inside_its_range(n,
     low, high = mean_interval(sample)
     assert low == 0.0
     assert sample.mean() < high <= max(nonzero)
+
+
+def test_the_summary_does_not_depend_on_the_order_the_runs_were_stored_in():
+    # A pool stores runs as they finish; the bootstrap resamples by position, so the
+    # cells' intervals must come from the runs in run order whatever the store's order.
+    rng = np.random.default_rng(7)
+    rows = (_rows("mpc", 0.4, list(rng.lognormal(0.0, 0.3, 40)))
+            + _rows("tlqr2", 0.4, list(rng.lognormal(0.1, 0.5, 40))))
+    shuffled = [rows[k] for k in rng.permutation(len(rows))]
+    assert shuffled != rows
+
+    def intervals(summary):
+        return {(c.algorithm, c.epsilon): (c.metrics["cost_ratio"].ci_low,
+                                           c.metrics["cost_ratio"].ci_high)
+                for c in summary}
+    assert intervals(summarize(shuffled)) == intervals(summarize(rows))

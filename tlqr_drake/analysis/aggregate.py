@@ -78,11 +78,15 @@ class Estimate:
 def estimate(values: Iterable[float], confidence: float = 0.95) -> Estimate:
     """Mean, sample std (ddof=1), quantiles and the bootstrap interval of the mean.
 
+    The sample is sorted first (as ``mean_interval`` does): a pool stores runs
+    as they finish, and the mean's last bit and the interval would otherwise
+    depend on how the workers were scheduled.
+
     Args:
         values: the sample (NaNs are not expected; filter them first).
         confidence: coverage of the interval, e.g. 0.95.
     """
-    sample = np.asarray(list(values), dtype=float)
+    sample = np.sort(np.asarray(list(values), dtype=float))
     n = sample.size
     if n == 0:
         return Estimate(0, math.nan, math.nan, math.nan, math.nan)
@@ -109,7 +113,9 @@ def mean_interval(sample: np.ndarray, confidence: float = 0.95,
     percentile interval of the resampled means is used. A sample with no
     negative value gets no interval below 0.
     """
-    sample = np.asarray(sample, dtype=float)
+    # Sorted: the resamples pick by position, so the interval is one of the sample's
+    # values, not of the order they came in (a pool stores runs as they finish).
+    sample = np.sort(np.asarray(sample, dtype=float))
     n = sample.size
     mean = float(sample.mean())
     se = float(sample.std(ddof=1)) / math.sqrt(n)
