@@ -29,8 +29,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Where the one run below writes its figures (outside both trees).
-FIGURE = Path(tempfile.gettempdir()) / "tlqr-drake-startup-bench.png"
+#: Where the one run below writes its figures: a folder of this invocation's own (outside
+#: both trees), so --force only overwrites what the repeats before wrote.
+FIGURE = Path(tempfile.mkdtemp(prefix="tlqr-drake-startup-")) / "run.png"
 COMMANDS: tuple[tuple[str, ...], ...] = (
     ("--help",), ("scenarios",), ("triggers",), ("simulate", "--help"),
     # One T-LQR run of the car: Drake, the compiled kernels, the nominal and the figures.
