@@ -62,3 +62,8 @@ def stop_always(source, spec):
 def die_on_every_run(source, spec):
     """Every worker is SIGKILLed by every run: a broken installation, not a bad run."""
     os.kill(os.getpid(), signal.SIGKILL)
+
+
+def kill_own_worker():
+    """SIGKILL the worker that runs this (an executor-level fault)."""
+    os.kill(os.getpid(), signal.SIGKILL)

@@ -214,7 +214,13 @@ class RestartingProcessPool(concurrent.futures.Executor):
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
         spawns = self._context.get_start_method() != "forkserver"  # its server ignores it
         with self._lock, (_children_ignore_interrupts() if spawns else contextlib.nullcontext()):
-            future = self._pool.submit(fn, *args, **kwargs)
+            try:
+                future = self._pool.submit(fn, *args, **kwargs)
+            except concurrent.futures.process.BrokenProcessPool:
+                # A worker died after the last result was read: the futures it broke
+                # are still to be settled, but the pool already refuses new work.
+                self._replace_pool()
+                future = self._pool.submit(fn, *args, **kwargs)
             self._generation_of[future] = self._generation
         return future
 
@@ -224,13 +230,17 @@ class RestartingProcessPool(concurrent.futures.Executor):
             return False
         with self._lock:
             if self._generation_of.get(future) == self._generation:
-                processes = dict(self._pool._processes or {})
-                self._pool.shutdown(wait=False, cancel_futures=True)
-                self._died[self._generation] = _died_first(processes)
-                self._pool = self._new_pool()
-                self._generation += 1
-                self.restarts += 1
+                self._replace_pool()
         return True
+
+    def _replace_pool(self) -> None:
+        """A fresh pool for a broken one, noting who died (the caller holds the lock)."""
+        processes = dict(self._pool._processes or {})
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._died[self._generation] = _died_first(processes)
+        self._pool = self._new_pool()
+        self._generation += 1
+        self.restarts += 1
 
     def died(self, future: concurrent.futures.Future) -> dict[int, int]:
         """{pid: exit status} of the workers whose death broke ``future``'s pool.
