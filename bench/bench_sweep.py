@@ -70,6 +70,8 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--full", type=Path, default=None,
                         help="also run the full 4 x 11 x 100 sweep into this folder")
+    parser.add_argument("--full-one-worker", action="store_true",
+                        help="with --full: also run it on one worker (key full_speedup_2_workers)")
     parser.add_argument("--replan-solver", default=None,
                         help="override the scenario's replan solver (snopt, sqp, rti, ...)")
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask cluster")
@@ -95,6 +97,12 @@ def main() -> int:
                             epsilons=[i / 10 for i in range(11)])
         out["full_sweep_s"] = time_sweep(scenario, full, args.full / RESULTS_FILE, workers=2,
                                          start_method=args.start_method)
+        if args.full_one_worker:
+            one = args.full / "one-worker" / RESULTS_FILE
+            one.parent.mkdir()
+            out["full_sweep_1_worker_s"] = time_sweep(scenario, full, one, workers=1,
+                                                      start_method=args.start_method)
+            out["full_speedup_2_workers"] = out["full_sweep_1_worker_s"] / out["full_sweep_s"]
     out["load_1min"] = [load, os.getloadavg()[0]]
     if args.json:
         print(json.dumps(out))
@@ -109,6 +117,9 @@ def main() -> int:
              if "Dask 2 workers" in rates else ""))
     if "full_sweep_s" in out:
         print(f"full sweep (4 x 11 x 100 = 4400 runs), 2 workers: {out['full_sweep_s']:.0f} s")
+    if "full_sweep_1_worker_s" in out:
+        print(f"  on 1 worker: {out['full_sweep_1_worker_s']:.0f} s, "
+              f"speed-up {out['full_speedup_2_workers']:.2f}x")
     print(f"load {out['load_1min'][0]:.2f} -> {out['load_1min'][1]:.2f}")
     return 0
 

@@ -7,6 +7,7 @@ workers inherit. A worker dies by SIGKILL, as under the OOM killer.
 
 import os
 import signal
+import time
 from pathlib import Path
 
 from tlqr_drake.montecarlo.worker import run_task
@@ -67,3 +68,15 @@ def die_on_every_run(source, spec):
 def kill_own_worker():
     """SIGKILL the worker that runs this (an executor-level fault)."""
     os.kill(os.getpid(), signal.SIGKILL)
+
+
+#: "algorithm:epsilon:run,..." of runs that first sleep SLOW_S seconds (a slow solve).
+SLOW = "TLQR_FAULT_SLOW"
+SLOW_S = 1.2
+
+
+def slow_runs(source, spec):
+    """The runs named in SLOW take SLOW_S seconds longer; every run is the real one."""
+    if f"{spec.algorithm}:{spec.epsilon:g}:{spec.run}" in os.environ.get(SLOW, "").split(","):
+        time.sleep(SLOW_S)
+    return run_task(source, spec)

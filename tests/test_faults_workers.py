@@ -5,6 +5,7 @@ Drake import); the same protocol under 'spawn', from outside the process and
 with Dask, is in test_faults_slow.py.
 """
 
+import json
 import os
 
 import pytest
@@ -13,7 +14,7 @@ import fault_tasks
 from tlqr_drake.montecarlo.executors import InlineExecutor, make_executor
 from tlqr_drake.montecarlo.store import ResultsStore
 from tlqr_drake.montecarlo.sweep import (
-    HELD_LOSSES, TIMEOUT_TRIES, ExecutorLost, SweepRequest, run_sweep)
+    HELD_LOSSES, TIMEOUT_TRIES, ExecutorLost, HeldRun, SweepRequest, run_sweep)
 
 GRID = SweepRequest(algorithms=["tlqr", "tlqr2"], epsilons=[0.4], runs=3, base_seed=11)
 NUMBERS = ("seed", "status", "J", "Jbar", "cost_ratio", "replans", "noise_sha256")
@@ -47,7 +48,8 @@ def test_a_worker_killed_once_loses_nothing_and_stores_nothing_failed(
                             task=fault_tasks.die_once)
         assert executor.restarts == 1
     assert (tmp_path / "died").exists()                # the fault did happen
-    assert outcome.statuses == {"ok": 6} and 1 <= outcome.retried <= 2
+    # retried: the victim, the run on the other worker, the runs queued behind both
+    assert outcome.statuses == {"ok": 6} and 1 <= outcome.retried <= 4
     rows = _rows(tmp_path / "r.sqlite")
     assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()} == clean
 
@@ -137,3 +139,32 @@ def test_a_pool_broken_before_its_failure_is_read_still_takes_new_work():
         assert executor.recover(broken) and executor.restarts == 1
         assert list(executor.died(broken).values()) == [-9]
         assert executor.died(after) == {}
+
+
+def test_a_run_queued_behind_a_slow_one_is_timed_from_its_own_start(
+        car, tmp_path, monkeypatch, clean):
+    """With one worker, the second run waits in the queue while the first takes
+    1.2 s, then takes 1.2 s itself: 2.4 s after it was sent, 1.2 s after it
+    started. A 2 s limit counted from the send would kill both workers' runs."""
+    monkeypatch.setenv(fault_tasks.SLOW, "tlqr:0.4:0,tlqr2:0.4:0")   # the first two sent
+    with make_executor(workers=1, start_method="fork") as (executor, _):
+        outcome = run_sweep(car, GRID, tmp_path / "r.sqlite", executor, progress=False,
+                            task=fault_tasks.slow_runs, run_timeout_s=2.0)
+        assert executor.restarts == 0
+    assert outcome.statuses == {"ok": 6} and outcome.retried == 0
+    rows = _rows(tmp_path / "r.sqlite")
+    assert {k: tuple(r[c] for c in NUMBERS) for k, r in rows.items()} == clean
+
+
+def test_a_killed_workers_note_is_forgotten_so_its_retry_is_timed_afresh(tmp_path):
+    """The note of a SIGKILLed worker stays behind; the retry of its run, on another
+    worker, must not inherit its start time."""
+    key = ["v", "tlqr", 0.4, 0]
+    (tmp_path / "101.json").write_text(json.dumps(key))
+    (tmp_path / "102.json").write_text(json.dumps(["v", "mpc", 0.4, 3]))
+    os.utime(tmp_path / "101.json", (1000.0, 1000.0))
+    assert HeldRun.started(tmp_path)[tuple(key)] == 1000.0
+    HeldRun.forget(tmp_path, tuple(key))
+    assert HeldRun.started(tmp_path).keys() == {("v", "mpc", 0.4, 3)}
+    (tmp_path / "103.json").write_text("[\"v\", \"tl")   # being written: not yet started
+    assert HeldRun.started(tmp_path).keys() == {("v", "mpc", 0.4, 3)}

@@ -7,11 +7,11 @@ and may hold solver threads), and the server has imported Drake and built the
 sweep's closed loops once before the first fork (``warm_start``), so no
 worker pays that start-up again. 'spawn' starts each worker from nothing.
 
-Executors made here also tell the sweep how to survive their faults
-(``capacity``, ``recover``, ``is_culprit``): a process pool whose worker died
-is replaced by a fresh one, a Dask client that lost its scheduler is
-reported as gone, and a task Dask gave up on after it killed several
-workers is named as the culprit.
+Executors made here also tell the sweep how many runs to keep in flight
+(``capacity``, ``prefetch``) and how to survive their faults (``recover``,
+``is_culprit``): a process pool whose worker died is replaced by a fresh
+one, a Dask client that lost its scheduler is reported as gone, and a task
+Dask gave up on after it killed several workers is named as the culprit.
 """
 
 from __future__ import annotations
@@ -164,6 +164,8 @@ class RestartingProcessPool(concurrent.futures.Executor):
 
     def __init__(self, workers: int, context: multiprocessing.context.BaseContext) -> None:
         self.capacity = workers
+        #: runs the sweep queues beyond the busy workers (one behind each)
+        self.prefetch = workers
         self.restarts = 0
         self._context = context
         self._lock = threading.Lock()
@@ -367,6 +369,7 @@ class DaskExecutor(concurrent.futures.Executor):
         self._client = client
         self._executor = client.get_executor(pure=False)
         self.capacity = max(1, sum(client.nthreads().values()))
+        self.prefetch = self.capacity  # one queued behind each thread hides the round trip
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
         return self._executor.submit(fn, *args, **kwargs)

@@ -46,6 +46,8 @@ RESULTS_FILE = "results.sqlite"
 HELD_LOSSES = 3
 #: Tries of a run that ran past ``--run-timeout``, before it is stored failed.
 TIMEOUT_TRIES = 2
+#: How often (s) the sweep looks for the start of a queued run while a time limit is set.
+START_POLL_S = 0.25
 
 
 class ExecutorLost(RuntimeError):
@@ -238,19 +240,26 @@ def run_sweep(
 
 
 class _Dispatcher:
-    """Keeps at most ``capacity`` runs in flight and sorts out lost ones.
+    """Keeps a bounded number of runs in flight and sorts out lost ones.
 
-    Bounding the runs in flight to the executor's capacity means a broken
-    pool only loses runs that were actually running, not the whole queue.
+    In flight are at most the executor's ``capacity`` (its workers) plus its
+    ``prefetch``: a run queued behind each busy worker starts the moment that
+    worker's last one ends, instead of after the result came back to this
+    process, was stored and the next run was sent (on the car, 1-2 ms of a
+    35 ms run, and each worker idle for it). The bound keeps what a broken
+    pool loses to the runs running and the few queued behind them.
 
     A lost worker is charged to the run it held (``HeldRun`` notes it by pid;
     the executor's ``died`` names the dead pids); runs whose workers lived
     are retried uncharged.
 
-    A run in flight longer than ``run_timeout_s`` (a hung solver, a worker
-    stopped with SIGSTOP) is stopped with the pool's workers
+    A run in flight longer than ``run_timeout_s`` since it started (a hung
+    solver, a worker stopped with SIGSTOP) is stopped with the pool's workers
     (``executor.stop_workers``). It is charged a timeout; the other runs
-    stopped with it are not charged anything and go back to the queue.
+    stopped with it are not charged anything and go back to the queue. A run
+    starts when its worker writes its ``HeldRun`` note; one still queued has
+    the limit twice from when it was sent (its worker frees within one limit),
+    which bounds the wait even for a worker that hangs between runs.
     """
 
     def __init__(self, executor: concurrent.futures.Executor, task: Callable,
@@ -266,6 +275,7 @@ class _Dispatcher:
         self._store = store_record
         self._outcome = outcome
         self._capacity = getattr(executor, "capacity", None) or max(1, len(pending))
+        self._limit = self._capacity + getattr(executor, "prefetch", 0)
         self._losses: collections.Counter = collections.Counter()
         #: losses charged to no run since the last finished one (dying start-ups)
         self._uncharged = 0
@@ -296,7 +306,7 @@ class _Dispatcher:
 
     def _fill(self) -> bool:
         """Submit what may run now; False when nothing is left at all."""
-        while self._queue and len(self._in_flight) < self._capacity:
+        while self._queue and len(self._in_flight) < self._limit:
             self._submit(self._queue.popleft())
         return bool(self._in_flight)
 
@@ -309,13 +319,32 @@ class _Dispatcher:
         """Seconds until the first run in flight reaches its time limit (None: no limit)."""
         if self._timeout is None or not self._in_flight:
             return None
-        first = min(self._submitted[f] for f in self._in_flight)
-        return max(0.0, first + self._timeout - time.monotonic())
+        deadlines = self._deadlines()
+        wait = max(0.0, min(deadlines.values()) - time.monotonic())
+        if len(deadlines) > len(self._started_at()):
+            wait = min(wait, START_POLL_S)  # a queued run may start meanwhile: read its note
+        return wait
+
+    def _deadlines(self) -> dict[concurrent.futures.Future, float]:
+        """When each run in flight reaches its limit (time.monotonic): its start plus the
+        limit, or, still queued, twice the limit from when it was sent."""
+        started = self._started_at()
+        offset = time.monotonic() - time.time()  # the notes' clock to the monotonic one
+        deadlines = {}
+        for future, spec in self._in_flight.items():
+            start = started.get(tuple(spec.key))
+            deadlines[future] = (start + offset + self._timeout if start is not None
+                                 else self._submitted[future] + 2 * self._timeout)
+        return deadlines
+
+    def _started_at(self) -> dict[tuple, float]:
+        """{run key: start (time.time())} of the runs the workers hold now (their notes)."""
+        return HeldRun.started(self._held) if self._held is not None else {}
 
     def _stop_overdue(self) -> None:
         """Stop the workers when a run is past its time limit; charge that run only."""
         now = time.monotonic()
-        overdue = {f for f in self._in_flight if now - self._submitted[f] >= self._timeout}
+        overdue = {f for f, deadline in self._deadlines().items() if now >= deadline}
         if not overdue:
             return
         self._overdue |= overdue
@@ -343,9 +372,10 @@ class _Dispatcher:
             raise ExecutorLost(f"the executor was lost ({cause})")
         self._outcome.retried += 1
         status = self._own_worker_died(future, spec)
+        self._forget(spec)
         if status is None:   # its worker lived: the pool broke around it
             self._uncharged += 1
-            if self._uncharged > 4 * self._capacity + 4:
+            if self._uncharged > 4 * self._limit + 4:
                 raise ExecutorLost(f"workers keep dying without finishing a run ({cause})")
             self._queue.appendleft(spec)
             return
@@ -368,9 +398,15 @@ class _Dispatcher:
                 return status
         return None
 
+    def _forget(self, spec: RunSpec) -> None:
+        """Drop the note a killed worker left for ``spec``: its retry starts afresh."""
+        if self._held is not None:
+            HeldRun.forget(self._held, tuple(spec.key))
+
     def _settle_stopped(self, future: concurrent.futures.Future, spec: RunSpec) -> None:
         """A run whose workers this sweep stopped: retried, or failed by its own timeout."""
         self._stopped_by_us.discard(future)
+        self._forget(spec)
         recover = getattr(self._executor, "recover", None)
         if recover is not None and not recover(future):
             raise ExecutorLost("the executor was lost after stopping a run past "
@@ -406,6 +442,27 @@ class HeldRun:
             return self.task(source, spec)
         finally:
             note.unlink(missing_ok=True)
+
+    @staticmethod
+    def started(folder: Path) -> dict[tuple, float]:
+        """{run key: when its note was written (time.time())} of the runs held now."""
+        found = {}
+        for note in Path(folder).glob("*.json"):
+            try:
+                found[tuple(json.loads(note.read_text()))] = note.stat().st_mtime
+            except (OSError, ValueError):  # removed or half-written meanwhile
+                continue
+        return found
+
+    @staticmethod
+    def forget(folder: Path, key: tuple) -> None:
+        """Remove the notes of dead workers that held the run ``key``."""
+        for note in Path(folder).glob("*.json"):
+            try:
+                if tuple(json.loads(note.read_text())) == key:
+                    note.unlink(missing_ok=True)
+            except (OSError, ValueError):
+                continue
 
     @staticmethod
     def holding(folder: Path, pid: int) -> tuple | None:
