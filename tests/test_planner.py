@@ -18,6 +18,26 @@ def ipopt_plan(car):
     return NominalPlanner(car).nominal()
 
 
+@pytest.mark.parametrize("solver", ["sqp", "rti"])
+def test_a_qp_family_replan_holds_the_states_of_its_controls_bit_for_bit(car, solver):
+    """A replan's states are the step function's rollout of its (projected)
+    controls from the measured state, call for call, as the tracking controller
+    and the cost comparisons assume."""
+    spec = {"solver": solver, "options": {}}
+    planner = NominalPlanner(car.replace(solvers={"initial": {"solver": "sqp", "options": {}},
+                                                  "replan": spec}))
+    plan = planner.nominal(feedback=False)
+    rng = np.random.default_rng(3)
+    for k in (1, 2, 3):
+        x = plan.states[1] + 0.05 * rng.standard_normal(plan.states[1].shape)
+        plan = planner.replan(plan, k, x, plan.controls[0], car.horizon - k, False, 0.0)
+        by_hand = [x[0]]
+        for u in plan.controls[:, 0]:
+            by_hand.append(car.model.step(by_hand[-1], u, car.parameters, car.dt))
+        np.testing.assert_array_equal(plan.states[:, 0], np.array(by_hand))
+        assert plan.solver == solver
+
+
 def test_ipopt_and_snopt_reach_the_same_nominal_cost(car, ipopt_plan):
     snopt = NominalPlanner(_with_initial_solver(car, SolverSpec("snopt", {}))).nominal()
     default_ipopt = NominalPlanner(_with_initial_solver(car, SolverSpec("ipopt", {}))).nominal()
