@@ -33,10 +33,17 @@ ROOT = Path(__file__).resolve().parents[1]
 #: both trees), so --force only overwrites what the repeats before wrote.
 FIGURE = Path(tempfile.mkdtemp(prefix="tlqr-drake-startup-")) / "run.png"
 COMMANDS: tuple[tuple[str, ...], ...] = (
-    ("--help",), ("scenarios",), ("triggers",), ("simulate", "--help"),
+    ("--help",), ("scenarios",), ("triggers",), ("simulate", "--help"), ("sweep", "--help"),
     # One T-LQR run of the car: Drake, the compiled kernels, the nominal and the figures.
     ("simulate", "--scenario", "car", "--algorithm", "tlqr", "--epsilon", "0.4", "--seed", "1",
-     "--plot", str(FIGURE), "--force"))
+     "--plot", str(FIGURE), "--force"),
+    # A four-run sweep on two workers with its table and figures, into a fresh folder
+    # each time (FRESH): start-up, the fork server, the writers. Its CPU time misses the
+    # workers' (the fork server's children), so read its wall time.
+    ("sweep", "--scenario", "car", "--algorithms", "tlqr,tlqr2", "--epsilons", "0.4",
+     "--runs", "2", "--workers", "2", "--no-progress", "--out", "FRESH"))
+#: Replaced by a new empty folder's path on every repeat.
+FRESH = "FRESH"
 #: Modules whose presence after a command says what it paid for.
 HEAVY = ("pydrake", "pydrake.systems", "scipy", "pandas", "matplotlib")
 RUNNER = """
@@ -60,11 +67,13 @@ def timings(argv: list[str], env: dict[str, str], repeats: int, cwd: Path = ROOT
     """(wall, CPU) seconds of each of ``repeats`` runs, and the heavy modules loaded."""
     wall, cpu, loaded = [], [], ""
     for _ in range(repeats):
-        start, start_cpu = time.perf_counter(), _children_cpu()
-        done = subprocess.run(argv, env=env, cwd=cwd, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True, check=True)
-        wall.append(time.perf_counter() - start)
-        cpu.append(_children_cpu() - start_cpu)
+        with tempfile.TemporaryDirectory(prefix="tlqr-drake-startup-") as folder:
+            words = [str(Path(folder) / "out") if word == FRESH else word for word in argv]
+            start, start_cpu = time.perf_counter(), _children_cpu()
+            done = subprocess.run(words, env=env, cwd=cwd, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True, check=True)
+            wall.append(time.perf_counter() - start)
+            cpu.append(_children_cpu() - start_cpu)
         loaded = done.stderr.strip().splitlines()[-1] if done.stderr.strip() else ""
     return wall, cpu, loaded
 

@@ -8,7 +8,6 @@ import importlib
 import pytest
 
 from tlqr_drake.cli import main
-from tlqr_drake.cli import sweep as sweep_cli
 from tlqr_drake.cli.output_paths import RECORD_NAME, written_here
 from tlqr_drake.montecarlo.executors import InlineExecutor
 from tlqr_drake.montecarlo.sweep import SweepRequest, run_sweep
@@ -41,7 +40,9 @@ def _no_work(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("work started before the output was checked")
 
-    monkeypatch.setattr(sweep_cli, "write_figures", refuse)
+    # The commands import their writers where they write (cli/sweep.py).
+    monkeypatch.setattr(importlib.import_module("tlqr_drake.plotting.figures"), "write_figures",
+                        refuse)
     animate = importlib.import_module("tlqr_drake.cli.animate")
     monkeypatch.setattr(animate, "load_stored_runs", refuse)
     monkeypatch.setattr(animate, "simulate", refuse)

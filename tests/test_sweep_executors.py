@@ -145,3 +145,39 @@ def test_resuming_with_changed_code_counts_the_runs_other_code_made(car, tmp_pat
     assert (outcome.skipped, outcome.completed, outcome.reused_from_other_code) == (3, 1, 3)
     with ResultsStore(store, readonly=True) as results:
         assert results.runs_by_code_digest(car.hash) == {real: 3, "edited": 1}
+
+
+class _Recording(InlineExecutor):
+    """In-process, noting when the sweep prepares workers and sends runs."""
+
+    def __init__(self, events):
+        self.events = events
+
+    def prepare(self, sources, specs):
+        self.events.append(("prepare", len(specs)))
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.events.append("submit")
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_the_callers_start_up_runs_once_after_the_workers_are_prepared_and_before_any_run(
+        car, tmp_path):
+    events = []
+    outcome = run_sweep(car, TINY, tmp_path / "r.sqlite", _Recording(events), progress=False,
+                        while_workers_start=lambda: events.append("hook"))
+    assert outcome.statuses == {"ok": 8}
+    assert events == [("prepare", 8), "hook"] + ["submit"] * 8
+
+
+def test_the_sweep_command_loads_no_figure_or_table_writer_until_it_writes():
+    """pandas, scipy.stats and matplotlib cost about 2 s: a mistyped sweep command
+    fails, and --help answers, without them."""
+    import subprocess
+    import sys
+    code = ("import sys; import tlqr_drake.cli.main, tlqr_drake.cli.sweep; "
+            "print(sorted(m for m in ('pandas', 'matplotlib', 'scipy.stats') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

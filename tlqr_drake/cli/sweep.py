@@ -10,19 +10,12 @@ with the exit statuses of ``tlqr_drake.cli.errors``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import shlex
 import sys
 from pathlib import Path
 
-from tlqr_drake.analysis import export
-from tlqr_drake.analysis.claims import ClaimsError, ReportSpec, find_report_spec
-from tlqr_drake.analysis.sweep_data import load_sweep_data
-from tlqr_drake.analysis.nominal_solvers import nominal_solver_line
-from tlqr_drake.analysis.report import (
-    FIGURE_NAMES, REPORT_MD, SUMMARY_CSV, SUMMARY_MD, page_figures_folder, solver_failure_warning,
-    write_report, write_results_page, write_summary)
-from tlqr_drake.analysis.went_wrong import went_wrong_summary
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import (
     EXIT_BUSY, EXIT_EXECUTOR_LOST, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_RUNS_WENT_WRONG,
@@ -43,13 +36,30 @@ from tlqr_drake.montecarlo.store import (
     store_lock)
 from tlqr_drake.montecarlo.sweep import (
     RESULTS_FILE, ExecutorLost, SweepRequest, check_resumable, run_sweep)
-from tlqr_drake.plotting.figures import write_figures
 
 DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
-#: What plot and report may write into a results folder (figures by name).
-FOLDER_OUTPUTS = (SUMMARY_CSV, SUMMARY_MD, *FIGURE_NAMES)
 #: What export may write, by format.
 EXPORT_SUFFIXES = {"csv": (".csv",), "parquet": (".parquet", ".pq")}
+
+
+#: The summary, report and figure writers: pandas, scipy.stats and matplotlib, about
+#: 2 s to import. The commands import them where they write, so a mistyped command
+#: fails without paying it.
+WRITER_MODULES = ("tlqr_drake.analysis.export", "tlqr_drake.analysis.report",
+                  "tlqr_drake.plotting.figures")
+
+
+def load_writers() -> None:
+    """Import WRITER_MODULES: ``sweep`` calls this while its workers start, so the
+    import overlaps theirs instead of following the sweep."""
+    for module in WRITER_MODULES:
+        importlib.import_module(module)
+
+
+def _folder_outputs() -> tuple[str, ...]:
+    """What plot and report may write into a results folder (figures by name)."""
+    from tlqr_drake.analysis.report import FIGURE_NAMES, SUMMARY_CSV, SUMMARY_MD
+    return (SUMMARY_CSV, SUMMARY_MD, *FIGURE_NAMES)
 
 
 def configure(command: str, parser: argparse.ArgumentParser) -> None:
@@ -256,6 +266,7 @@ def _store_path(directory: Path, command: str, quick: bool = True) -> Path:
 
 def check_store_command(args: argparse.Namespace) -> int:
     """SQLite's full integrity check, then every field the readers decode; one line."""
+    from tlqr_drake.analysis import export
     path = _store_path(args.dir, "check-store", quick=False)
     try:
         with ResultsStore(path, readonly=True) as store:
@@ -335,7 +346,8 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
                             executor_description=what, progress=not args.no_progress,
                             retry_failed=args.retry_failed, lock=False,
                             run_timeout_s=args.run_timeout or default_run_timeout_s(
-                                scenario.horizon, scenario.num_agents))
+                                scenario.horizon, scenario.num_agents),
+                            while_workers_start=load_writers)
     except ExecutorLost as error:
         with ResultsStore(store_path, readonly=True) as store:
             stored = len(store.finished_keys(scenario.hash))
@@ -346,6 +358,11 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         print(f"interrupted: finished runs are in {store_path}; rerun the same command "
               "to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    from tlqr_drake.analysis.nominal_solvers import nominal_solver_line
+    from tlqr_drake.analysis.report import SUMMARY_CSV, SUMMARY_MD, solver_failure_warning, \
+        write_summary
+    from tlqr_drake.analysis.went_wrong import went_wrong_summary
+    from tlqr_drake.plotting.figures import write_figures
     print(f"{outcome.completed} run(s) done, {outcome.skipped} already stored, "
           f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s", file=sys.stderr)
     if outcome.retried:
@@ -381,8 +398,10 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
 
 def plot_command(args: argparse.Namespace) -> int:
     """Write the summary table and every figure the store supports."""
+    from tlqr_drake.analysis.report import SUMMARY_CSV, SUMMARY_MD, write_summary
+    from tlqr_drake.plotting.figures import write_figures
     store_path = _store_path(args.dir, "plot")
-    check_folder_targets("plot", "DIR", args.dir, FOLDER_OUTPUTS, force=args.force)
+    check_folder_targets("plot", "DIR", args.dir, _folder_outputs(), force=args.force)
     spec = _report_spec(store_path, None, "plot")
     _check_by(store_path, args.by, "plot")
     write_summary(store_path, args.dir, args.by)
@@ -398,6 +417,7 @@ def _check_by(store_path: Path, by: str | None, command: str) -> None:
     """One error naming --by unless it is a field the stored sweeps varied."""
     if by is None:
         return
+    from tlqr_drake.analysis.sweep_data import load_sweep_data
     with ResultsStore(store_path, readonly=True) as store:
         try:
             load_sweep_data(store, by)
@@ -405,7 +425,9 @@ def _check_by(store_path: Path, by: str | None, command: str) -> None:
             raise _fail(command, str(error)) from None
 
 
-def _report_spec(store_path: Path, explicit: Path | None, command: str) -> ReportSpec | None:
+def _report_spec(store_path: Path, explicit: Path | None, command: str):
+    """The scenario's report settings and claims (a ReportSpec), or None."""
+    from tlqr_drake.analysis.claims import ClaimsError, find_report_spec
     with ResultsStore(store_path, readonly=True) as store:
         manifest = store.latest_manifest()
     try:
@@ -416,8 +438,12 @@ def _report_spec(store_path: Path, explicit: Path | None, command: str) -> Repor
 
 def report_command(args: argparse.Namespace) -> int:
     """Write DIR/report.md (table, claims, figures, manifest) and print its path."""
+    from tlqr_drake.analysis.report import (
+        FIGURE_NAMES, REPORT_MD, SUMMARY_CSV, SUMMARY_MD, page_figures_folder, write_report,
+        write_results_page)
+    from tlqr_drake.plotting.figures import write_figures
     store_path = _store_path(args.dir, "report")
-    check_folder_targets("report", "DIR", args.dir, (REPORT_MD, *FOLDER_OUTPUTS),
+    check_folder_targets("report", "DIR", args.dir, (REPORT_MD, *_folder_outputs()),
                          force=args.force)
     if args.markdown is not None:
         check_target("report", "--markdown", args.markdown, (".md",), force=args.force)
@@ -445,6 +471,7 @@ def report_command(args: argparse.Namespace) -> int:
 
 def export_command(args: argparse.Namespace) -> int:
     """Write one row a run to --csv and/or --parquet (never over the store)."""
+    from tlqr_drake.analysis import export
     if args.csv is None and args.parquet is None:
         raise _fail("export", "give --csv FILE and/or --parquet FILE")
     if args.parquet is not None and not export.parquet_available():

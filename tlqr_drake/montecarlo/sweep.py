@@ -173,6 +173,7 @@ def run_sweep(
     lock: bool = True,
     task: Callable[[ScenarioSource, RunSpec], RunRecord] = run_task,
     run_timeout_s: float | None = None,
+    while_workers_start: Callable[[], None] | None = None,
 ) -> SweepOutcome:
     """Run every run of ``request`` not yet in the store, storing each as it ends.
 
@@ -196,6 +197,10 @@ def run_sweep(
             killed with the workers (executors that can stop them: local
             pools), tried once more, then stored failed with the cause; None:
             no limit.
+        while_workers_start: called once the executor is preparing its workers
+            and before the first run is sent (a local pool's fork server then
+            imports Drake and warms up in its own process, about 1.5 s), for the
+            caller's own start-up: the CLI imports its figure writers there.
 
     Raises:
         ExecutorLost: the executor failed for good (finished runs are stored).
@@ -232,6 +237,8 @@ def run_sweep(
             prepare = getattr(executor, "prepare", None)  # a pool's warm fork server
             if prepare is not None and pending:
                 prepare(sources, pending)
+            if while_workers_start is not None:
+                while_workers_start()
             with tempfile.TemporaryDirectory(prefix="tlqr-held-") as held:
                 _Dispatcher(executor, task, sources, pending, store_record, outcome,
                             run_timeout_s, Path(held)).run()
