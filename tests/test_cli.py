@@ -1,5 +1,7 @@
 """The command line: simulate's JSON and its errors, the scenario list."""
 
+import argparse
+import importlib
 import json
 
 import pytest
@@ -104,3 +106,42 @@ def test_triggers_lists_every_rule_with_its_threshold_and_scopes(capsys):
         assert f"\n{name} " in "\n" + out
     assert "threshold: a chi-square level in (0, 1), e.g. 0.99; scope: team, agent" in out
     assert "threshold: a relative cost deviation >= 0, e.g. 0.02 (2%); scope: team\n" in out
+
+
+def _import_stopped_by_ctrl_c():
+    """What a pybind11 module raises when Ctrl-C lands while it initializes."""
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as stop:
+            raise ImportError("initialization failed") from stop
+    except ImportError as error:
+        return error
+
+
+@pytest.mark.parametrize("where", ["building the parser", "running the command"])
+def test_ctrl_c_inside_a_compiled_modules_import_is_one_interrupted_line(
+        monkeypatch, capsys, where):
+    from tlqr_drake.cli import errors
+    cli_main = importlib.import_module("tlqr_drake.cli.main")
+
+    def stopped(*args, **kwargs):
+        raise _import_stopped_by_ctrl_c()
+    if where == "building the parser":
+        monkeypatch.setattr(cli_main, "build_parser", stopped)
+        code = cli_main.main(["sweep", "--runs", "1"])
+    else:
+        code = errors.run_command(argparse.Namespace(command="plot", func=stopped))
+    command = "sweep" if where == "building the parser" else "plot"
+    assert code == errors.EXIT_INTERRUPTED == 130
+    assert capsys.readouterr().err == f"tlqr-drake {command}: interrupted\n"
+
+
+def test_an_import_error_of_its_own_is_not_taken_for_ctrl_c(monkeypatch):
+    cli_main = importlib.import_module("tlqr_drake.cli.main")
+
+    def missing(*args, **kwargs):
+        raise ImportError("No module named 'pydrake'")
+    monkeypatch.setattr(cli_main, "build_parser", missing)
+    with pytest.raises(ImportError, match="pydrake"):
+        cli_main.main(["sweep"])

@@ -65,6 +65,24 @@ def run_command(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"tlqr-drake {command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except ImportError as error:
+        if not interrupted_import(error):
+            raise
+        print(f"tlqr-drake {command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def interrupted_import(error: ImportError) -> bool:
+    """True if Ctrl-C stopped the import: a compiled module (pydrake's) that is
+    interrupted while it initializes raises ImportError("initialization
+    failed") from the KeyboardInterrupt instead of the KeyboardInterrupt."""
+    cause, seen = error.__cause__ or error.__context__, set()
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
 
 
 def _is_store_error(error: BaseException) -> bool:

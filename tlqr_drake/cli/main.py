@@ -13,7 +13,7 @@ import argparse
 import importlib
 import sys
 
-from tlqr_drake.cli.errors import EXIT_INTERRUPTED, run_command
+from tlqr_drake.cli.errors import EXIT_INTERRUPTED, interrupted_import, run_command
 from tlqr_drake.cli.options import Parser
 
 #: command -> (module that configures and runs it, one-line summary)
@@ -63,7 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     named = next((word for word in argv if not word.startswith("-")), "")
     try:
         parser = build_parser(named if named in COMMANDS else "")
-    except KeyboardInterrupt:   # Ctrl-C while the command's modules (Drake) import
+    except (KeyboardInterrupt, ImportError) as error:  # Ctrl-C while Drake imports
+        if isinstance(error, ImportError) and not interrupted_import(error):
+            raise
         print(f"tlqr-drake {named or 'tlqr-drake'}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     return run_command(parser.parse_args(argv))

@@ -281,8 +281,8 @@ class _Dispatcher:
         self._queue = collections.deque(pending)
         self._store = store_record
         self._outcome = outcome
-        self._capacity = getattr(executor, "capacity", None) or max(1, len(pending))
-        self._limit = self._capacity + getattr(executor, "prefetch", 0)
+        capacity = getattr(executor, "capacity", None) or max(1, len(pending))
+        self._limit = capacity + getattr(executor, "prefetch", 0)  # runs in flight at most
         self._losses: collections.Counter = collections.Counter()
         #: losses charged to no run since the last finished one (dying start-ups)
         self._uncharged = 0
