@@ -14,7 +14,7 @@ $(BIN)/tlqr-drake: pyproject.toml
 
 .PHONY: demo test test-all lint bench
 demo: $(BIN)/tlqr-drake
-	$(BIN)/tlqr-drake sweep --scenario car --epsilons 0,0.1,0.2,0.4,0.7,1.0 --runs 10 --out results/car-demo
+	$(BIN)/tlqr-drake sweep --scenario car --epsilons 0,0.1,0.2,0.4,0.7,1.0 --runs 10 --out results/car-demo --no-figures
 	$(BIN)/tlqr-drake report results/car-demo
 
 test: $(BIN)/tlqr-drake
