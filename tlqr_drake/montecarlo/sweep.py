@@ -326,32 +326,28 @@ class _Dispatcher:
         """Seconds until the first run in flight reaches its time limit (None: no limit)."""
         if self._timeout is None or not self._in_flight:
             return None
-        deadlines = self._deadlines()
+        deadlines, queued = self._deadlines()
         wait = max(0.0, min(deadlines.values()) - time.monotonic())
-        if len(deadlines) > len(self._started_at()):
-            wait = min(wait, START_POLL_S)  # a queued run may start meanwhile: read its note
-        return wait
+        return min(wait, START_POLL_S) if queued else wait  # a queued run may start meanwhile
 
-    def _deadlines(self) -> dict[concurrent.futures.Future, float]:
+    def _deadlines(self) -> tuple[dict[concurrent.futures.Future, float], bool]:
         """When each run in flight reaches its limit (time.monotonic): its start plus the
-        limit, or, still queued, twice the limit from when it was sent."""
-        started = self._started_at()
+        limit, or, still queued, twice the limit from when it was sent; and whether any
+        is still queued."""
+        started = HeldRun.started(self._held) if self._held is not None else {}
         offset = time.monotonic() - time.time()  # the notes' clock to the monotonic one
-        deadlines = {}
+        deadlines, queued = {}, False
         for future, spec in self._in_flight.items():
             start = started.get(tuple(spec.key))
+            queued = queued or start is None
             deadlines[future] = (start + offset + self._timeout if start is not None
                                  else self._submitted[future] + 2 * self._timeout)
-        return deadlines
-
-    def _started_at(self) -> dict[tuple, float]:
-        """{run key: start (time.time())} of the runs the workers hold now (their notes)."""
-        return HeldRun.started(self._held) if self._held is not None else {}
+        return deadlines, queued
 
     def _stop_overdue(self) -> None:
         """Stop the workers when a run is past its time limit; charge that run only."""
         now = time.monotonic()
-        overdue = {f for f, deadline in self._deadlines().items() if now >= deadline}
+        overdue = {f for f, deadline in self._deadlines()[0].items() if now >= deadline}
         if not overdue:
             return
         self._overdue |= overdue
