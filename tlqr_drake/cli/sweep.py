@@ -15,6 +15,7 @@ import math
 import shlex
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tlqr_drake.cli import options
 from tlqr_drake.cli.errors import (
@@ -36,6 +37,9 @@ from tlqr_drake.montecarlo.store import (
     store_lock)
 from tlqr_drake.montecarlo.sweep import (
     RESULTS_FILE, ExecutorLost, SweepRequest, check_resumable, run_sweep)
+
+if TYPE_CHECKING:  # only for annotations: the module loads pandas
+    from tlqr_drake.analysis.claims import ReportSpec
 
 DEFAULT_ALGORITHMS = PAPER_ALGORITHMS
 #: What export may write, by format.
@@ -425,8 +429,7 @@ def _check_by(store_path: Path, by: str | None, command: str) -> None:
             raise _fail(command, str(error)) from None
 
 
-def _report_spec(store_path: Path, explicit: Path | None, command: str):
-    """The scenario's report settings and claims (a ReportSpec), or None."""
+def _report_spec(store_path: Path, explicit: Path | None, command: str) -> ReportSpec | None:
     from tlqr_drake.analysis.claims import ClaimsError, find_report_spec
     with ResultsStore(store_path, readonly=True) as store:
         manifest = store.latest_manifest()
