@@ -7,7 +7,8 @@ step costs what its arithmetic does. The algorithms are the textbook ones and
 the tests hold each against a plain numpy loop of the same recursion.
 
 Compiled on first use and cached next to this file (``cache=True``), so a new
-process loads them in milliseconds; forked sweep workers inherit them loaded.
+process loads them instead (about 0.3 s, mostly LLVM's start-up, paid by the
+first call); workers forked from the warm fork server inherit them loaded.
 """
 
 from __future__ import annotations
