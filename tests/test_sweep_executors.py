@@ -4,6 +4,9 @@ Also: common random numbers (every algorithm sees run k's noise) and runs that
 raise or diverge are stored with their status while the others complete.
 """
 
+import concurrent.futures
+import threading
+
 import numpy as np
 import pytest
 
@@ -181,3 +184,41 @@ def test_the_sweep_command_loads_no_figure_or_table_writer_until_it_writes():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+class _CountingThreads(concurrent.futures.ThreadPoolExecutor):
+    """One worker thread that notes how many runs were sent and not yet done."""
+
+    def __init__(self, prefetch):
+        super().__init__(max_workers=1)
+        self.capacity, self.prefetch = 1, prefetch
+        self.outstanding = self.most = 0
+        self._lock = threading.Lock()
+
+    def submit(self, fn, /, *args, **kwargs):
+        with self._lock:
+            self.outstanding += 1
+            self.most = max(self.most, self.outstanding)
+        future = super().submit(fn, *args, **kwargs)
+        future.add_done_callback(lambda _: self._done())
+        return future
+
+    def _done(self):
+        with self._lock:
+            self.outstanding -= 1
+
+
+@pytest.mark.parametrize("prefetch", [0, 1, 3])
+def test_the_sweep_keeps_its_workers_plus_their_prefetch_in_flight_and_no_more(
+        car, tmp_path, prefetch):
+    with _CountingThreads(prefetch) as executor:
+        outcome = run_sweep(car, TINY, tmp_path / "r.sqlite", executor, progress=False)
+    assert outcome.statuses == {"ok": 8}
+    assert executor.most == 1 + prefetch
+    assert _stored(tmp_path / "r.sqlite") == _stored_inline(car, tmp_path)
+
+
+def _stored_inline(car, tmp_path):
+    path = tmp_path / "inline.sqlite"
+    run_sweep(car, TINY, path, InlineExecutor(), progress=False)
+    return _stored(path)
