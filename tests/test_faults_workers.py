@@ -129,16 +129,21 @@ def test_a_pool_broken_before_its_failure_is_read_still_takes_new_work():
     """The race behind a failed CI run: a worker dies just after another run's
     result was read, so the sweep submits its next run before it has settled
     the broken futures. The pool then refuses work; it is replaced at submit,
-    once, and the dead worker is still charged to the future it broke."""
-    with make_executor(workers=1, start_method="fork") as (executor, _):
-        assert executor.submit(os.getpid).result() > 0   # a result read, then the death
-        broken = executor.submit(fault_tasks.kill_own_worker)
-        assert type(broken.exception()).__name__ == "BrokenProcessPool"
-        after = executor.submit(os.getpid)       # before anything called recover()
-        assert after.result() > 0 and executor.restarts == 1
-        assert executor.recover(broken) and executor.restarts == 1
-        assert list(executor.died(broken).values()) == [-9]
-        assert executor.died(after) == {}
+    once, and the dead worker is still charged to the future it broke.
+
+    Repeated: the pool's manager thread reaps the dead worker while the
+    replacement reads its exit status, and a second reaper at the same moment
+    got none (about one try in eight, before ``_died_first`` waited for it)."""
+    for _ in range(24):
+        with make_executor(workers=1, start_method="fork") as (executor, _):
+            assert executor.submit(os.getpid).result() > 0   # a result read, then the death
+            broken = executor.submit(fault_tasks.kill_own_worker)
+            assert type(broken.exception()).__name__ == "BrokenProcessPool"
+            after = executor.submit(os.getpid)       # before anything called recover()
+            assert after.result() > 0 and executor.restarts == 1
+            assert executor.recover(broken) and executor.restarts == 1
+            assert list(executor.died(broken).values()) == [-9]
+            assert executor.died(after) == {}
 
 
 def test_a_run_queued_behind_a_slow_one_is_timed_from_its_own_start(

@@ -142,8 +142,15 @@ def _quiet_resource_tracker() -> None:
         sys.warnoptions.append(rule)
 
 
-def _died_first(processes: dict) -> dict[int, int]:
-    """{pid: exit status} of the processes that died on their own (not the pool's SIGTERM)."""
+def _died_first(processes: dict, manager: threading.Thread | None) -> dict[int, int]:
+    """{pid: exit status} of the processes that died on their own (not the pool's SIGTERM).
+
+    A broken pool's manager thread reaps every worker itself. It is waited on
+    first: a second thread reaping the same child at the same moment gets no
+    exit status (waitpid's ECHILD), and the dead worker would go unnamed.
+    """
+    if manager is not None:
+        manager.join(timeout=SHUTDOWN_GRACE_S)
     for process in processes.values():
         process.join(timeout=SHUTDOWN_GRACE_S)
     return {pid: process.exitcode for pid, process in processes.items()
@@ -238,8 +245,9 @@ class RestartingProcessPool(concurrent.futures.Executor):
     def _replace_pool(self) -> None:
         """A fresh pool for a broken one, noting who died (the caller holds the lock)."""
         processes = dict(self._pool._processes or {})
+        manager = self._pool._executor_manager_thread   # shutdown() forgets it
         self._pool.shutdown(wait=False, cancel_futures=True)
-        self._died[self._generation] = _died_first(processes)
+        self._died[self._generation] = _died_first(processes, manager)
         self._pool = self._new_pool()
         self._generation += 1
         self.restarts += 1
