@@ -1,6 +1,9 @@
 """Workers forked from the warm fork server: built once, and the runs of a fresh worker."""
 
 import dataclasses
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -63,3 +66,22 @@ def test_per_run_fields_are_the_run_spec_fields_that_vary_by_run(car):
     names = {f.name for f in dataclasses.fields(
         SweepRequest(algorithms=["tlqr"], runs=1, epsilons=[0.0]).grid(car).specs[0])}
     assert set(warm_start.PER_RUN_FIELDS) <= names
+
+
+def test_the_fork_server_leaves_without_tearing_down_but_flushes_its_output(tmp_path):
+    """The server's interpreter teardown (Drake, the warm caches) cost every sweep
+    0.5 s; its last exit handler skips it. An exit handler registered before the
+    warm-up (so it would run after it) never runs, output is not lost, status is 0."""
+    plan, marker = tmp_path / "plan.pickle", tmp_path / "teardown-ran"
+    warm_start.write_plan(plan, {}, [])
+    code = (f"import atexit, pathlib; atexit.register(pathlib.Path({str(marker)!r}).touch); "
+            "import tlqr_drake.montecarlo.warm_start; print('unflushed', end='')")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, warm_start.ENVIRONMENT: str(plan)}, timeout=60)
+    assert (done.returncode, done.stdout, done.stderr) == (0, "unflushed", "")
+    assert not marker.exists()
+    # Without the variable (any process but the server) exit handlers all run.
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={k: v for k, v in os.environ.items()
+                               if k != warm_start.ENVIRONMENT}, timeout=60)
+    assert (done.returncode, done.stdout) == (0, "unflushed") and marker.exists()

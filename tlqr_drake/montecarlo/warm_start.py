@@ -18,6 +18,7 @@ bit-identical against a fresh worker).
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import os
 import pickle
@@ -81,11 +82,25 @@ def _quiet_orphan_workers(kind, value, traceback) -> None:
         sys.__excepthook__(kind, value, traceback)
 
 
+def _exit_without_teardown() -> None:
+    """The fork server's last exit handler: leave at once.
+
+    The server stops when the pool shuts down; tearing down an interpreter
+    that holds Drake and the warm-up's planners and Diagrams took 0.5 s on
+    the car, which every sweep waited for. Nothing of the server's needs
+    finalizing (its workers are separate processes and exit on their own).
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
+
+
 def _warm_up_from_environment() -> None:
     path = os.environ.get(ENVIRONMENT)
     if not path:
         return
     sys.excepthook = _quiet_orphan_workers  # this process is the fork server
+    atexit.register(_exit_without_teardown)
     try:
         run_plan(Path(path))
     except Exception as error:  # noqa: BLE001 - workers then build for themselves
