@@ -65,8 +65,8 @@ def time_solves(scenario: Scenario, repeats: int) -> dict:
         times = []
         for _ in range(repeats):
             try:
-                controls, elapsed, _ = planner.solve(scenario.starts, u_prev, scenario.horizon,
-                                                     guess_x, guess_u, role)
+                controls, elapsed = planner.solve(scenario.starts, u_prev, scenario.horizon,
+                                                  guess_x, guess_u, role)[:2]
             except PlanningError as error:
                 out[label + "_error"] = error.status
                 break
@@ -78,7 +78,7 @@ def time_solves(scenario: Scenario, repeats: int) -> dict:
         controls = solutions["ipopt"]
         states = rollout(scenario, scenario.starts, controls)
         times = [planner.solve(scenario.starts, u_prev, scenario.horizon, states, controls,
-                               "replan")[1] for _ in range(repeats)]
+                               "replan").wall_time_s for _ in range(repeats)]
         out["snopt_warm_s"] = statistics.median(times)
     for label, controls in solutions.items():
         states = rollout(scenario, scenario.starts, controls)

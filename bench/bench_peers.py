@@ -192,7 +192,7 @@ def our_figures(scenario: Scenario, name: str, repeats: int, states, controls,
     plan = planner.nominal(feedback=False)
     still = np.repeat(scenario.starts[None], H + 1, axis=0)
     cold = [planner.solve(scenario.starts, np.zeros((M, m)), H, still, np.zeros((H, M, m)),
-                          "initial")[1] for _ in range(repeats)]
+                          "initial").wall_time_s for _ in range(repeats)]
     def warm_steps() -> list[float]:
         previous, times = plan, []
         for k in range(1, steps + 1):

@@ -51,8 +51,8 @@ def nominal_ms(scenario: Scenario, solver: str, repeats: int) -> tuple[float, fl
     guess_states = np.repeat(scenario.starts[None], H + 1, axis=0)
     times, cost = [], None
     for _ in range(repeats):
-        _, elapsed, _ = planner.solve(scenario.starts, np.zeros((M, m)), H, guess_states,
-                                      np.zeros((H, M, m)), "initial")
+        elapsed = planner.solve(scenario.starts, np.zeros((M, m)), H, guess_states,
+                                np.zeros((H, M, m)), "initial").wall_time_s
         times.append(elapsed)
     cost = planner.nominal(feedback=False).cost
     return 1e3 * statistics.median(times), cost

@@ -40,7 +40,7 @@ def plan_times(scenario: Scenario, spec: SolverSpec, repeats: int) -> tuple[floa
     for _ in range(repeats):
         cold.append(planner.solve(s.starts, u_prev, s.horizon,
                                   np.repeat(s.starts[None], s.horizon + 1, axis=0),
-                                  np.zeros_like(plan.controls), "initial")[1])
+                                  np.zeros_like(plan.controls), "initial").wall_time_s)
         start = time.perf_counter()
         planner.solve(s.starts, u_prev, s.horizon, plan.states, plan.controls, "initial")
         warm.append(time.perf_counter() - start)

@@ -57,10 +57,14 @@ def test_constrain_sequence_is_the_stepwise_constrain_bit_for_bit(car):
         controls = random_controls(rng, rng.choice([0.1, 1.0, 3.0]))
         previous = rng.choice([0.0, -0.0, 2.0, rng.standard_normal()], size=controls.shape[1:])
         rate_limit = None if rng.random() < 0.1 else car.rate_limit
-        expected = stepwise_constrain(controls, previous, lower, upper, rate_limit)
-        got = constrain_sequence(controls, previous, lower, upper, rate_limit)
+        low, up = lower, upper
+        if rng.random() < 0.2:   # bounds per agent, and a readonly broadcast view
+            low = lower * rng.uniform(0.5, 1.5, size=controls.shape[1:])
+            up = np.broadcast_to(upper, controls.shape[1:])
+        expected = stepwise_constrain(controls, previous, low, up, rate_limit)
+        got = constrain_sequence(controls, previous, low, up, rate_limit)
         assert got.tobytes() == expected.tobytes()
-        clipped = np.minimum(np.maximum(controls, lower), upper)
+        clipped = np.minimum(np.maximum(controls, low), up)
         rate_moved += not np.array_equal(expected, clipped, equal_nan=True)
     assert rate_moved > 500  # the rate limit's step-by-step part was exercised
 

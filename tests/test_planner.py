@@ -120,3 +120,39 @@ def test_constraints_and_costs_are_named(car):
             "dynamics[t=4,agent=0]"} <= names
     assert {b.evaluator().get_description() for b in prog.GetAllCosts()} == {
         "goal_tracking", "control_effort"}
+
+
+@pytest.mark.parametrize("name", ["car", "three_cars", "quadrotor"])
+def test_a_qp_family_solve_ends_on_projected_controls_and_the_plan_keeps_its_rollout(
+        name, monkeypatch):
+    """The line search projects every trial, so the solve's controls are a fixed
+    point of the planner's projection and its states their rollout: the plan
+    takes both as they are and rolls nothing out again (SNOPT's plan is rolled
+    out once)."""
+    from tlqr_drake.core import planner as planner_module
+    from tlqr_drake.core.limits import constrain_sequence
+    from tlqr_drake.core.scenario import load_scenario
+    from tlqr_drake.core.sqp import rollout_batched
+    s = load_scenario(name)
+    planner = NominalPlanner(s.replace(solvers={"initial": {"solver": "sqp", "options": {}},
+                                                "replan": {"solver": "rti", "options": {}},
+                                                "fallback": {"solver": "snopt",
+                                                             "options": {}}}))
+    plan = planner.nominal(feedback=False)
+    x = plan.states[1] + 0.05 * np.random.default_rng(5).standard_normal(plan.states[1].shape)
+    u_prev, H = plan.controls[0], s.horizon - 1
+    for role in ("initial", "replan"):
+        solution = planner.solve(x, u_prev, H, plan.states[1:], plan.controls[1:], role)
+        np.testing.assert_array_equal(
+            constrain_sequence(solution.controls, u_prev, s.control_lower, s.control_upper,
+                               s.rate_limit), solution.controls)
+        np.testing.assert_array_equal(solution.states, rollout_batched(s, x, solution.controls))
+        np.testing.assert_allclose(solution.states, rollout(s, x, solution.controls),
+                                   rtol=1e-14, atol=1e-14)
+    calls = []
+    monkeypatch.setattr(planner_module, "rollout",
+                        lambda *args: calls.append(1) or rollout(*args))
+    for role, rolled_out_by in (("replan", rollout_batched), ("fallback", rollout)):
+        made = planner.plan(x, u_prev, 1, H, plan.states[1:], plan.controls[1:], role, False)
+        np.testing.assert_array_equal(made.states, rolled_out_by(s, x, made.controls))
+    assert len(calls) == 1   # SNOPT's plan only

@@ -226,8 +226,8 @@ def test_sqp_started_at_snopts_acrobot_plan_stays_at_its_cost():
     snopt = NominalPlanner(acrobot).nominal()
     sqp = NominalPlanner(acrobot.replace(solvers={"initial": {
         "solver": "sqp", "options": {"max_iterations": 50}}}))
-    controls, _, name = sqp.solve(acrobot.starts, np.zeros((1, 1)), acrobot.horizon,
-                                  snopt.states, snopt.controls, "initial")
+    controls, _, name, _ = sqp.solve(acrobot.starts, np.zeros((1, 1)), acrobot.horizon,
+                                     snopt.states, snopt.controls, "initial")
     cost = costs.trajectory_stage_costs(rollout(acrobot, acrobot.starts, controls), controls,
                                         acrobot).sum()
     assert name == "sqp" and cost == pytest.approx(snopt.cost, rel=1e-6)

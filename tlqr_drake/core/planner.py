@@ -14,7 +14,7 @@ import dataclasses
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
@@ -40,6 +40,23 @@ class PlanningError(RuntimeError):
         self.status = status
         self.violated = violated
         self.wall_time_s = 0.0
+
+
+class Solution(NamedTuple):
+    """What a solver returns: its controls, and their rollout where it made one.
+
+    Attributes:
+        controls: (H, M, m), feasible to the solver's tolerance.
+        wall_time_s: the solve's wall time.
+        solver: the solver's name.
+        states: (H + 1, M, n), the rollout of exactly ``controls`` from x0 when
+            the solver kept one (the QP family's line search); None otherwise.
+    """
+
+    controls: np.ndarray
+    wall_time_s: float
+    solver: str
+    states: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -257,8 +274,8 @@ class NominalPlanner:
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, horizon: int,
               guess_states: np.ndarray, guess_controls: np.ndarray,
-              role: str, terminal_step: int | None = None) -> tuple[np.ndarray, float, str]:
-        """Solve the OCP; returns (controls (H, M, m), wall time [s], solver name).
+              role: str, terminal_step: int | None = None) -> Solution:
+        """Solve the OCP: the controls (H, M, m), the wall time and the solver's name.
 
         ``terminal_step``: end in the cost-to-go at this step (see ``terminal_step()``).
 
@@ -294,7 +311,11 @@ class NominalPlanner:
     def plan(self, x0: np.ndarray, u_prev: np.ndarray, start_step: int, horizon: int,
              guess_states: np.ndarray, guess_controls: np.ndarray, role: str,
              feedback: str | None, cost_at_start: float = 0.0) -> Plan:
-        """Solve, re-roll the states with the dynamics, and design the gains.
+        """Solve, project the controls, roll the states out, and design the gains.
+
+        The states are the step function's rollout of the projected controls:
+        the solver's own where it made one of exactly these (the QP family's
+        line search), a new one otherwise.
 
         The wall time counts the solve, the rollout and the gains, not the
         one-off building of this horizon's program.
@@ -303,12 +324,14 @@ class NominalPlanner:
         terminal_step = self.terminal_step(start_step, horizon)
         self.program(horizon, terminal_step is not None)
         start = time.perf_counter()
-        controls, _, name = self.solve(x0, u_prev, horizon, guess_states, guess_controls,
-                                       role, terminal_step)
-        controls = constrain_sequence(controls, u_prev, s.control_lower, s.control_upper,
-                                      s.rate_limit)
-        with np.errstate(over="ignore", invalid="ignore"):
-            states = rollout(s, x0, controls)
+        solution = self.solve(x0, u_prev, horizon, guess_states, guess_controls, role,
+                              terminal_step)
+        name, states = solution.solver, solution.states
+        controls = constrain_sequence(solution.controls, u_prev, s.control_lower,
+                                      s.control_upper, s.rate_limit)
+        if states is None or not np.array_equal(controls, solution.controls):
+            with np.errstate(over="ignore", invalid="ignore"):
+                states = rollout(s, x0, controls)
         if not (np.isfinite(controls).all() and np.isfinite(states).all()):
             raise PlanningError(f"{name} returned a plan whose rollout is not finite "
                                 "(the step function overflowed)", "NonFinitePlan", [])
@@ -452,7 +475,7 @@ class _NlpSolver:
 
     def solve(self, planner: NominalPlanner, program: _Program, horizon: int, x0: np.ndarray,
               u_prev: np.ndarray, guess_states: np.ndarray,
-              guess_controls: np.ndarray) -> tuple[np.ndarray, float, str]:
+              guess_controls: np.ndarray) -> Solution:
         guess = np.zeros(program.prog.num_vars())
         program.prog.SetDecisionVariableValueInVector(program.x.ravel(), guess_states.ravel(),
                                                       guess)
@@ -471,7 +494,8 @@ class _NlpSolver:
                 status, violated)
             error.wall_time_s = elapsed
             raise error
-        return result.GetSolution(program.u.ravel()).reshape(guess_controls.shape), elapsed, name
+        return Solution(result.GetSolution(program.u.ravel()).reshape(guess_controls.shape),
+                        elapsed, name)
 
 
 class _QpSolver:
@@ -483,17 +507,17 @@ class _QpSolver:
 
     def solve(self, planner: NominalPlanner, program: _Program, horizon: int, x0: np.ndarray,
               u_prev: np.ndarray, guess_states: np.ndarray,
-              guess_controls: np.ndarray) -> tuple[np.ndarray, float, str]:
+              guess_controls: np.ndarray) -> Solution:
         qp = planner.qp_program(horizon, program.terminal is not None)
         start = time.perf_counter()
         try:
-            controls, _ = self.sqp.solve(qp, x0, u_prev, guess_states, guess_controls)
+            controls, states, _ = self.sqp.solve(qp, x0, u_prev, guess_states, guess_controls)
         except SqpFailure as failure:
             error = PlanningError(f"{self.name} failed on a {horizon}-step plan: {failure}",
                                   failure.status, [])
             error.wall_time_s = time.perf_counter() - start
             raise error from None
-        return controls, time.perf_counter() - start, self.name
+        return Solution(controls, time.perf_counter() - start, self.name, states)
 
 
 #: Solver families by the name a scenario's ``solvers:`` gives (``rti``: one

@@ -13,9 +13,11 @@ Two forms of the same subproblem, chosen by the ``qp_solver`` option:
   batched linearization of the step function; the non-convex penalties become
   convexified second-order models, one per stage.
 
-Iterates stay dynamically feasible: each QP gives a control step, and a
-backtracking search over the rolled-out trajectory's cost (the NLP's own
-objective) picks its length. ``sqp`` iterates to a tolerance; ``rti`` takes one
+Iterates stay feasible: each QP gives a control step, a backtracking search
+over the rolled-out trajectory's cost (the NLP's own objective) picks its
+length, and every trial is projected onto the control bounds and rate limits
+(``constrain_sequence``), so the solve ends on controls the planner's own
+projection leaves as they are, with their rollout already made. ``sqp`` iterates to a tolerance; ``rti`` takes one
 step from the warm start (the shifted previous plan), the real-time iteration.
 """
 
@@ -34,6 +36,7 @@ from tlqr_drake.core.condensed_qp import (DYNAMICS_PREFIX, PENALTY_PREFIX, Conde
                                           step_of)
 from tlqr_drake.core.batched_penalties import penalty_derivatives, penalty_values
 from tlqr_drake.core.jacobians import convexified, step_jacobians, team_step
+from tlqr_drake.core.limits import constrain_sequence
 from tlqr_drake.core.scenario import Scenario
 from tlqr_drake.core.tracked_guess import tracked_rollout
 
@@ -333,8 +336,11 @@ class SqpSolver:
 
     def solve(self, qp: QpProgram, x0: np.ndarray, u_prev: np.ndarray,
               guess_states: np.ndarray, guess_controls: np.ndarray
-              ) -> tuple[np.ndarray, int]:
-        """Controls (H, M, m) and the number of QPs solved.
+              ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Controls (H, M, m), their rollout from x0 (H + 1, M, n) and the number of QPs solved.
+
+        The controls are a fixed point of ``constrain_sequence`` from u_prev,
+        and the states are ``rollout_batched`` of exactly them.
 
         The first iterate is the guess rolled out from x0 under an LQR law
         that tracks it (core/tracked_guess.py). The NLP's bounds (x_0, the
@@ -359,9 +365,10 @@ class SqpSolver:
                 break  # stationary to the tolerance: nothing left to gain
             alpha = 1.0
             for _ in range(settings.backtracks + 1):
-                # A convex combination of two feasible plans: feasible (to the
-                # QP's tolerance; the planner projects the final plan).
-                trial = controls + alpha * step
+                # A convex combination of two feasible plans is feasible to the
+                # QP's tolerance; projected, exactly (the plan's own controls).
+                trial = constrain_sequence(controls + alpha * step, u_prev, s.control_lower,
+                                           s.control_upper, s.rate_limit)
                 trial_states = rollout_batched(s, x0, trial)
                 trial_cost = problem.objective(trial_states, trial)
                 if trial_cost <= cost + 1e-12 * abs(cost):
@@ -381,7 +388,7 @@ class SqpSolver:
                 break
             if newton and alpha == 1.0 and predicted <= NEWTON_FINAL * abs(cost):
                 break  # converging quadratically: the next decrease is below the tolerance
-        return controls, iteration
+        return controls, states, iteration
 
     def _condensed_step(self, problem: CondensedQp, guess_controls: np.ndarray):
         """(step, predicted decrease, whether Newton's) of the condensed QP; its

@@ -21,6 +21,7 @@ from numba import njit
 
 from tlqr_drake.core.gains import riccati_gains
 from tlqr_drake.core.jacobians import step_jacobians, team_step
+from tlqr_drake.core.limits import scalar_maximum, scalar_minimum
 from tlqr_drake.core.scenario import Scenario
 
 
@@ -99,18 +100,6 @@ def tracked_control(gain: np.ndarray, x: np.ndarray, x_ref: np.ndarray, u_ref: n
                 feedback += gain[j, i, k] * (x[j, k] - x_ref[j, k])
             lo, up = lower[i], upper[i]
             if rate.size:
-                lo = _maximum(lo, previous[j, i] - rate[i])
-                up = _minimum(up, previous[j, i] + rate[i])
-            out[j, i] = _minimum(_maximum(u_ref[j, i] - feedback, lo), up)
-
-
-@njit(cache=True)
-def _maximum(a: float, b: float) -> float:
-    """np.maximum on two floats, bit for bit: NaN propagates, b where a == b (-0.0, 0.0)."""
-    return a if (a > b or a != a) else b
-
-
-@njit(cache=True)
-def _minimum(a: float, b: float) -> float:
-    """np.minimum on two floats, bit for bit: NaN propagates, b where a == b."""
-    return a if (a < b or a != a) else b
+                lo = scalar_maximum(lo, previous[j, i] - rate[i])
+                up = scalar_minimum(up, previous[j, i] + rate[i])
+            out[j, i] = scalar_minimum(scalar_maximum(u_ref[j, i] - feedback, lo), up)
