@@ -65,3 +65,39 @@ def test_a_raised_limit_lets_the_same_input_through(tmp_path, capsys):
         assert stop.code == 2
     assert "--epsilons: 3 values exceeds the limit 2" in capsys.readouterr().err
     assert main([*argv, "--limit", "grid-values=3"]) == 0
+
+
+def test_report_and_plot_read_the_stores_sweep_data_once_for_everything_they_write(
+        car, tmp_path, capsys, monkeypatch):
+    """The figures, the summary, report.md and the results page come from one read
+    (a 4400-run report read and summarized the store three times, four with
+    --markdown); the files equal those of each writer reading it for itself."""
+    from tlqr_drake.analysis import report, sweep_data
+    from tlqr_drake.plotting import figures
+    out = tmp_path / "out"
+    run_sweep(car, SweepRequest(["tlqr", "tlqr2"], [0.2, 0.5], 2), out / "results.sqlite",
+              InlineExecutor(), progress=False)
+    reads = []
+
+    def counted(store, by=None):
+        reads.append(by)
+        return sweep_data.load_sweep_data(store, by)
+    for module in (report, figures):
+        monkeypatch.setattr(module, "load_sweep_data", counted)
+    page = tmp_path / "page" / "car.md"
+    assert main(["report", str(out), "--markdown", str(page)]) == 0
+    assert reads == [None]
+    assert main(["plot", str(out), "--force"]) == 0
+    assert reads == [None, None]
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    report.write_summary(out / "results.sqlite", alone)
+    from tlqr_drake.analysis.claims import find_report_spec
+    from tlqr_drake.montecarlo.store import ResultsStore
+    with ResultsStore(out / "results.sqlite", readonly=True) as store:
+        spec = find_report_spec(store.latest_manifest(), None)   # the car's claims
+    text = report.report_markdown(out / "results.sqlite", out, report_spec=spec)
+    assert (alone / "summary.md").read_text() == (out / "summary.md").read_text()
+    assert (alone / "summary.csv").read_text() == (out / "summary.csv").read_text()
+    assert text.split("## Figures")[0] == (out / "report.md").read_text().split("## Figures")[0]
+    assert len(reads) == 4

@@ -65,11 +65,18 @@ _FIGURE_CAPTIONS = {
 FIGURE_NAMES = tuple(_FIGURE_CAPTIONS)
 
 
-def summary_cells(store_path: Path | str, by: str | None = None
-                  ) -> tuple[list[CellSummary], dict[str, str]]:
-    """Every cell of the latest sweep's scenario (grouped by the field ``by``), with labels."""
+def sweep_data(store_path: Path | str, by: str | None = None) -> SweepData:
+    """``load_sweep_data`` of the store at ``store_path`` (read-only)."""
     with ResultsStore(store_path, readonly=True) as store:
-        inputs = load_sweep_data(store, by)
+        return load_sweep_data(store, by)
+
+
+def summary_cells(store_path: Path | str, by: str | None = None,
+                  data: SweepData | None = None
+                  ) -> tuple[list[CellSummary], dict[str, str]]:
+    """Every cell of the latest sweep's scenario (grouped by the field ``by``), with labels
+    (``data``: the store's SweepData where the caller has read it)."""
+    inputs = data if data is not None else sweep_data(store_path, by)
     return inputs.summaries, {a: algorithm_label(a, inputs.num_agents) for a in inputs.algorithms}
 
 
@@ -80,15 +87,17 @@ def setting_line(store_path: Path | str) -> str:
     return setting.markdown() if setting is not None else ""
 
 
-def write_summary(store_path: Path | str, out_dir: Path | str, by: str | None = None) -> str:
+def write_summary(store_path: Path | str, out_dir: Path | str, by: str | None = None,
+                  data: SweepData | None = None) -> str:
     """Write summary.csv and summary.md next to the store; returns the Markdown
     (the table under the line that names its replan solver and trigger).
 
     ``by``: a varied field whose values get rows of their own (a column named
     by its path); without it the cells are at the scenario's own values.
+    ``data``: the store's SweepData where the caller has read it.
     """
     out_dir = Path(out_dir)
-    cells, labels = summary_cells(store_path, by)
+    cells, labels = summary_cells(store_path, by, data)
     with naming(out_dir / SUMMARY_CSV):
         write_csv(cells, out_dir / SUMMARY_CSV)
     setting = setting_line(store_path)
@@ -140,7 +149,8 @@ def _ci(e, digits: int) -> str:
 
 def report_markdown(store_path: Path | str, page_dir: Path | str,
                     figures: Sequence[Path] = (), report_spec: ReportSpec | None = None,
-                    header: Sequence[str] = (), by: str | None = None) -> str:
+                    header: Sequence[str] = (), by: str | None = None,
+                    data: SweepData | None = None) -> str:
     """The report page as text; figure links are relative to ``page_dir``.
 
     Args:
@@ -150,9 +160,10 @@ def report_markdown(store_path: Path | str, page_dir: Path | str,
         report_spec: the scenario's claims (None: no claims section).
         header: lines put above the title (a results page's provenance).
         by: a varied field the summary is grouped by.
+        data: the store's SweepData where the caller has read it.
     """
     with ResultsStore(store_path, readonly=True) as store:
-        data = load_sweep_data(store, by)
+        data = data if data is not None else load_sweep_data(store, by)
         # data holds the scenario's own trigger; a trigger study stores others too.
         frame = read_runs(store.path, data.manifest["scenario_hash"])
         rows = store.runs(data.manifest["scenario_hash"])
@@ -242,12 +253,14 @@ def steppable(scenario: Scenario | None) -> Scenario | None:
 
 def write_report(store_path: Path | str, out_dir: Path | str,
                  figures: Sequence[Path] = (), report_spec: ReportSpec | None = None,
-                 by: str | None = None) -> Path:
-    """Write summary.csv/md and DIR/report.md (table, claims, figures); returns its path."""
+                 by: str | None = None, data: SweepData | None = None) -> Path:
+    """Write summary.csv/md and DIR/report.md (table, claims, figures); returns its path
+    (``data``: the store's SweepData where the caller has read it)."""
     out_dir = Path(out_dir)
-    write_summary(store_path, out_dir, by)
+    data = data if data is not None else sweep_data(store_path, by)
+    write_summary(store_path, out_dir, by, data)
     report = out_dir / REPORT_MD
-    text = report_markdown(store_path, out_dir, figures, report_spec, by=by)
+    text = report_markdown(store_path, out_dir, figures, report_spec, by=by, data=data)
     with naming(report):
         report.write_text(text)
     return report
@@ -279,11 +292,13 @@ def solver_failure_warning(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def write_results_page(store_path: Path | str, page: Path | str, figures: Sequence[Path],
                        report_spec: ReportSpec | None, command: str,
-                       note: str | None = None, by: str | None = None) -> Path:
+                       note: str | None = None, by: str | None = None,
+                       data: SweepData | None = None) -> Path:
     """The report as a page of its own (e.g. docs/results/car.md), figures copied beside it.
 
     The figures go to ``<page folder>/img/<page name>/`` so that the page
     works wherever it is committed; its first line names ``command``.
+    ``data``: the store's SweepData where the caller has read it.
     """
     page = Path(page)
     folder = page_figures_folder(page)
@@ -295,7 +310,7 @@ def write_results_page(store_path: Path | str, page: Path | str, figures: Sequen
             shutil.copyfile(path, copies[-1])
     header = [f"*Generated by `{command}` from the store it names; regenerate, "
               "do not edit.*", ""] + ([f"**{note}**", ""] if note else [])
-    text = report_markdown(store_path, page.parent, copies, report_spec, header, by)
+    text = report_markdown(store_path, page.parent, copies, report_spec, header, by, data)
     with naming(page):
         page.write_text(text)
     return page

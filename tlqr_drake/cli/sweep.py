@@ -372,11 +372,13 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
     if outcome.retried:
         print(f"note: {outcome.retried} run(s) were lost with their worker and run again",
               file=sys.stderr)
-    print(write_summary(store_path, args.out))
+    data = _sweep_data(store_path, None, "sweep")
+    print(write_summary(store_path, args.out, data=data))
     record_written([args.out / SUMMARY_CSV, args.out / SUMMARY_MD])
     if not args.no_figures:
         spec = _report_spec(store_path, None, "sweep")
-        figures = write_figures(store_path, args.out, settings=spec.figures if spec else None)
+        figures = write_figures(store_path, args.out, settings=spec.figures if spec else None,
+                                data=data)
         record_written(figures)
         for path in figures:
             print(f"wrote {path}", file=sys.stderr)
@@ -407,26 +409,26 @@ def plot_command(args: argparse.Namespace) -> int:
     store_path = _store_path(args.dir, "plot")
     check_folder_targets("plot", "DIR", args.dir, _folder_outputs(), force=args.force)
     spec = _report_spec(store_path, None, "plot")
-    _check_by(store_path, args.by, "plot")
-    write_summary(store_path, args.dir, args.by)
+    data = _sweep_data(store_path, args.by, "plot")
+    write_summary(store_path, args.dir, args.by, data)
     figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None,
-                            by=args.by)
+                            by=args.by, data=data)
     record_written([args.dir / SUMMARY_CSV, args.dir / SUMMARY_MD, *figures])
     for path in figures:
         print(path)
     return 0
 
 
-def _check_by(store_path: Path, by: str | None, command: str) -> None:
-    """One error naming --by unless it is a field the stored sweeps varied."""
-    if by is None:
-        return
-    from tlqr_drake.analysis.sweep_data import load_sweep_data
-    with ResultsStore(store_path, readonly=True) as store:
-        try:
-            load_sweep_data(store, by)
-        except ValueError as error:
-            raise _fail(command, str(error)) from None
+def _sweep_data(store_path: Path, by: str | None, command: str):
+    """The store's SweepData, read once for every table, figure and page a command
+    writes; one error naming --by unless it is a field the stored sweeps varied."""
+    from tlqr_drake.analysis.report import sweep_data
+    try:
+        return sweep_data(store_path, by)
+    except ValueError as error:
+        if by is None:
+            raise
+        raise _fail(command, str(error)) from None
 
 
 def _report_spec(store_path: Path, explicit: Path | None, command: str) -> ReportSpec | None:
@@ -453,10 +455,10 @@ def report_command(args: argparse.Namespace) -> int:
         check_folder_targets("report", "--markdown", page_figures_folder(args.markdown),
                              FIGURE_NAMES, force=args.force)
     spec = _report_spec(store_path, args.claims, "report")
-    _check_by(store_path, args.by, "report")
+    data = _sweep_data(store_path, args.by, "report")
     figures = write_figures(store_path, args.dir, settings=spec.figures if spec else None,
-                            by=args.by)
-    report = write_report(store_path, args.dir, figures, spec, by=args.by)
+                            by=args.by, data=data)
+    report = write_report(store_path, args.dir, figures, spec, by=args.by, data=data)
     record_written([args.dir / SUMMARY_CSV, args.dir / SUMMARY_MD, report, *figures])
     print(report)
     if args.markdown is not None:
@@ -466,7 +468,7 @@ def report_command(args: argparse.Namespace) -> int:
         words += ["--by", args.by] if args.by is not None else []
         command = shlex.join(words)
         page = write_results_page(store_path, args.markdown, figures, spec, command, args.note,
-                                  args.by)
+                                  args.by, data)
         record_written([page, *(page_figures_folder(page) / f.name for f in figures)])
         print(page)
     return 0

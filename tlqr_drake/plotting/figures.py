@@ -24,7 +24,8 @@ from tlqr_drake.analysis.scaling import PowerLaw, scaling_fits
 from tlqr_drake.analysis.claims import FigureSpec
 from tlqr_drake.analysis.frontier import frontier, is_frontier_study
 from tlqr_drake.analysis.run_setting import run_setting
-from tlqr_drake.analysis.sweep_data import STUDY_FIELDS, algorithm_label, load_sweep_data, read_runs
+from tlqr_drake.analysis.sweep_data import (STUDY_FIELDS, SweepData, algorithm_label,
+                                            load_sweep_data, read_runs)
 from tlqr_drake.core.algorithms import ALGORITHMS, REFERENCE_ALGORITHM, Replan
 from tlqr_drake.core.file_errors import naming
 from tlqr_drake.core.predict import TRACKING_ALGORITHMS, Prediction, predict
@@ -353,7 +354,8 @@ def _quantile_value(values: Sequence[float], q: float) -> float | None:
 
 def write_figures(store_path: Path | str, out_dir: Path | str, *,
                   settings: FigureSpec | None = None, run: int = 0,
-                  path_epsilons: int = 4, by: str | None = None) -> list[Path]:
+                  path_epsilons: int = 4, by: str | None = None,
+                  data: SweepData | None = None) -> list[Path]:
     """Write every figure the stored sweep supports; returns the PNG paths.
 
     Args:
@@ -368,6 +370,8 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         by: a varied field: J/J̄ and replans get one line per algorithm and
             value of it (the prediction figure and the regimes, which are
             the scenario's own, are left out).
+        data: the store's ``load_sweep_data(store, by)`` where the caller has
+            it (a report reads it once for its figures, tables and pages).
     """
     settings = settings or FigureSpec()
     out_dir = Path(out_dir)
@@ -385,7 +389,7 @@ def write_figures(store_path: Path | str, out_dir: Path | str, *,
         written.append(path)
 
     with ResultsStore(store_path, readonly=True) as store:
-        inputs = load_sweep_data(store, by)
+        inputs = data if data is not None else load_sweep_data(store, by)
         m = inputs.num_agents
         manifest = store.latest_manifest()
         setting = run_setting(manifest)
