@@ -19,6 +19,11 @@ def cached_loop_count() -> int:
     return len(simulate.LOOPS._local.__dict__.get("loops", {}))
 
 
+def environment_variable(name: str) -> str | None:
+    """The worker's value of an environment variable."""
+    return os.environ.get(name)
+
+
 def untimed(values: dict) -> dict:
     """Everything but wall-clock figures (which no two runs share)."""
     return {k: v for k, v in values.items() if "time" not in k}
@@ -59,6 +64,8 @@ def test_the_plan_file_is_removed_and_the_server_stopped_on_shutdown(car):
         plan = executor._plan
         assert plan.exists()
         assert executor.submit(cached_loop_count).result() == 1
+        # The server read the plan's name and dropped it: its workers do not inherit it.
+        assert executor.submit(environment_variable, warm_start.ENVIRONMENT).result() is None
     assert not plan.exists()
 
 

@@ -96,7 +96,7 @@ def _exit_without_teardown() -> None:
 
 
 def _warm_up_from_environment() -> None:
-    path = os.environ.get(ENVIRONMENT)
+    path = os.environ.pop(ENVIRONMENT, None)   # the workers forked from here do not inherit it
     if not path:
         return
     sys.excepthook = _quiet_orphan_workers  # this process is the fork server
