@@ -80,7 +80,8 @@ class Plan:
     Attributes:
         start_step: the absolute time step of states[0].
         states: (H + 1, M, n) noise-free rollout of ``controls`` from states[0]
-            (re-rolled with the dynamics, as the paper's Plan() does).
+            (rolled out with the dynamics, as the paper's Plan() does; a QP-family
+            solve's line search made it).
         controls: (H, M, m).
         gains: (H, M, m, n) per-agent feedback gains (zeros for open loop).
         stage_costs: (H + 1,) running costs then the terminal cost.

@@ -6,7 +6,7 @@ x_k is accepted only if
 
 1. it is finite (states, controls, gains, costs) and starts at x_k;
 2. it satisfies the dynamics and the bounds to ``TOLERANCE``: its states are
-   the rollout of its controls (the planner re-rolls them), its controls lie
+   the rollout of its controls (made or kept by the planner), its controls lie
    in the control bounds and the rate limits, its states x_1 .. x_H in the
    state box;
 3. its cost from x_k is not above the cost of continuing the plan in force
