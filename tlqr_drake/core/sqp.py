@@ -17,8 +17,9 @@ Iterates stay feasible: each QP gives a control step, a backtracking search
 over the rolled-out trajectory's cost (the NLP's own objective) picks its
 length, and every trial is projected onto the control bounds and rate limits
 (``constrain_sequence``), so the solve ends on controls the planner's own
-projection leaves as they are, with their rollout already made. ``sqp`` iterates to a tolerance; ``rti`` takes one
-step from the warm start (the shifted previous plan), the real-time iteration.
+projection leaves as they are, with their rollout already made. ``sqp``
+iterates to a tolerance; ``rti`` takes one step from the warm start (the
+shifted previous plan), the real-time iteration.
 """
 
 from __future__ import annotations

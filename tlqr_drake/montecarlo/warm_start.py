@@ -83,12 +83,14 @@ def _quiet_orphan_workers(kind, value, traceback) -> None:
 
 
 def _exit_without_teardown() -> None:
-    """The fork server's last exit handler: leave at once.
+    """The fork server's exit: leave at once, skipping the rest of the teardown.
 
-    The server stops when the pool shuts down; tearing down an interpreter
-    that holds Drake and the warm-up's planners and Diagrams took 0.5 s on
-    the car, which every sweep waited for. Nothing of the server's needs
-    finalizing (its workers are separate processes and exit on their own).
+    Registered after the modules' own exit handlers, it runs before them and
+    they never run. The server stops when the pool shuts down; tearing down
+    an interpreter that holds Drake and the warm-up's planners and Diagrams
+    took 0.5 s on the car, which every sweep waited for. Nothing of the
+    server's needs finalizing (its workers are separate processes and exit
+    on their own).
     """
     sys.stdout.flush()
     sys.stderr.flush()
