@@ -162,3 +162,34 @@ def test_the_short_plans_terminal_is_the_full_quadratic_over_last_state_and_cont
         assert value == pytest.approx(ctg(T, ctg.states[T] + dx, du), rel=1e-10)
         values.append(value - ctg(T, ctg.states[T] + dx))  # the previous-control part
     assert max(abs(v) for v in values) > 1e-3 * ctg.value[T]  # it is there
+
+
+@pytest.mark.parametrize("name", ["car", "three_cars"])
+def test_the_condensed_qp_kept_across_solves_reads_what_a_fresh_one_reads(name):
+    """Only what the planner sets per solve (x_0, the first rate limit, the cost-to-go
+    terminal) is read again; after solves from other states and steps, the kept QP's
+    costs, bounds and rows equal those of a QP built fresh from the same program."""
+    from tlqr_drake.core.scenario import load_scenario
+    s = load_scenario(name)
+    planner = shared_planner(s, "cost-to-go")
+    nominal = planner.nominal(feedback=False)
+    H, rng = 6, np.random.default_rng(2)
+    kept = planner.qp_program(H, True).condensed()
+    for start in (2, 9, 4):
+        x = nominal.states[start] + 0.05 * rng.standard_normal(nominal.states[start].shape)
+        u_prev = nominal.controls[start - 1] + 0.01
+        planner.solve(x, u_prev, H, nominal.states[start:start + H + 1],
+                      nominal.controls[start:start + H], "replan",
+                      planner.terminal_step(start, H))
+        fresh = CondensedQp(s, planner.program(H, True))
+        fresh.begin()
+        kept.begin()
+        for (Q, b, c, where), (Qf, bf, cf, wf) in zip(kept.terms, fresh.terms, strict=True):
+            np.testing.assert_array_equal(Q, Qf), np.testing.assert_array_equal(b, bf)
+            assert c == cf and (where == wf).all()
+        for field in ("blocks", "convex_blocks", "lower", "upper", "row_lower", "row_upper",
+                      "row_u"):
+            np.testing.assert_array_equal(getattr(kept, field), getattr(fresh, field))
+        assert (kept.row_x != fresh.row_x).nnz == 0
+        np.testing.assert_array_equal(kept.lower[:s.num_agents * s.model.num_inputs],
+                                      np.maximum(s.control_lower, u_prev - s.rate_limit).ravel())

@@ -7,11 +7,11 @@ leaves a dense QP in the controls alone: its Hessian G' P G sums stage blocks
 over (x_t, u_t), the cost's own plus, for Newton steps, the dynamics' curvature
 weighted by the costates (Gauss-Newton leaves that out); its constraints are the
 control bounds and any row over states and controls (the rate limits; a state
-bound becomes a row through G). The horizon's costs and
-constraints are read from the nonlinear program (NLP) once per solve, so
-bounds set for a solve and quadratic terms added to the NLP are seen; a
-quadratic cost that couples two steps is condensed whole, through the
-sensitivities of its variables.
+bound becomes a row through G). The horizon's costs and constraints are read
+from the nonlinear program (NLP): on the first solve all of them, then what
+the planner sets for each solve (the NLP's ``per_solve``), so the bounds set
+for a solve are seen; a quadratic cost that couples two steps is condensed
+whole, through the sensitivities of its variables.
 """
 
 from __future__ import annotations
@@ -68,13 +68,18 @@ class CondensedQp:
                 raise ValueError(f"solvers: cost {name!r} is neither quadratic nor a "
                                  "penalty; the QP solvers cannot model it")
         self.penalty_steps.sort()
-        self.boxes = [(b.evaluator(), np.array(index(b.variables())))
+        self.boxes = [(b.evaluator(), np.array(index(b.variables())),
+                       b.evaluator().get_description())
                       for b in prog.bounding_box_constraints()
                       if not b.evaluator().get_description().startswith(DYNAMICS_PREFIX)]
-        self.rows = [(b.evaluator(), np.array(index(b.variables())))
+        self.rows = [(b.evaluator(), np.array(index(b.variables())),
+                      b.evaluator().get_description())
                      for b in (list(prog.linear_constraints())
                                + list(prog.linear_equality_constraints()))
                      if not b.evaluator().get_description().startswith(DYNAMICS_PREFIX)]
+        #: descriptions of the terms and bounds each solve may change (read every time)
+        self._per_solve = frozenset(nlp.per_solve)
+        self._read: dict[tuple[str, int], tuple] = {}  # what was read, by kind and index
         for binding in prog.generic_constraints():
             name = binding.evaluator().get_description()
             if not name.startswith(DYNAMICS_PREFIX):
@@ -97,16 +102,20 @@ class CondensedQp:
     def begin(self) -> None:
         """Read the NLP's costs and bounds as they are set for this solve.
 
-        A term whose coefficients did not change since the last solve keeps
-        its stage blocks (most terms never change; the cost-to-go terminal does).
+        Terms and bounds outside the NLP's ``per_solve`` are read on the first
+        solve and kept (a horizon's dense Q took tens of microseconds to read
+        and compare every solve). A term whose coefficients did not change
+        since the last solve keeps its stage blocks (the cost-to-go terminal's
+        change).
         """
         self.terms, self.coupled = [], []
         exact = convex = None
         for k, (evaluator, where, groups, name) in enumerate(self.quadratic):
-            Q, b, c = evaluator.Q(), evaluator.b(), evaluator.c()
+            Q, b, c = self._current(("cost", k), name,
+                                    lambda e=evaluator: (e.Q(), e.b(), e.c()))
             self.terms.append((Q, b, c, where))
             cached = self._blocks_of.get(k)
-            if cached is None or not np.array_equal(cached[0], Q):
+            if cached is None or (cached[0] is not Q and not np.array_equal(cached[0], Q)):
                 self._blocks_of[k] = (Q, *self._term_blocks(Q, evaluator.is_convex(), groups))
             _, term_exact, term_convex = self._blocks_of[k]
             if term_exact is None:  # couples steps: condensed as a whole
@@ -119,6 +128,12 @@ class CondensedQp:
         self.linear_terms = [(evaluator.a(), evaluator.b(), where)
                              for evaluator, where in self.linear]
         self._read_constraints()
+
+    def _current(self, key: tuple[str, int], name: str, read):
+        """``read()``'s value: read now if ``name`` is set per solve or never read yet."""
+        if key not in self._read or name in self._per_solve:
+            self._read[key] = read()
+        return self._read[key]
 
     def _zero_blocks(self) -> np.ndarray:
         W = self.M * (self.n + self.m)
@@ -160,18 +175,23 @@ class CondensedQp:
         """
         lower, upper = np.full(self.num_u, -np.inf), np.full(self.num_u, np.inf)
         row_lower, row_upper = [], []
-        for evaluator, where in self.boxes:
-            lo, up = evaluator.lower_bound(), evaluator.upper_bound()
+        for k, (evaluator, where, name) in enumerate(self.boxes):
+            lo, up = self._current(("box", k), name,
+                                   lambda e=evaluator: (e.lower_bound(), e.upper_bound()))
             on_u = where >= self.num_x
-            np.maximum.at(lower, where[on_u] - self.num_x, lo[on_u])
-            np.minimum.at(upper, where[on_u] - self.num_x, up[on_u])
+            u = where[on_u] - self.num_x   # distinct within one box
+            lower[u] = np.maximum(lower[u], lo[on_u])
+            upper[u] = np.minimum(upper[u], up[on_u])
             row_lower.append(lo[~on_u]), row_upper.append(up[~on_u])
         changed = self._kept is None  # first solve: build them
-        for k, (evaluator, where) in enumerate(self.rows):
-            dense = evaluator.GetDenseA()
-            if k not in self._rows_of or not np.array_equal(self._rows_of[k], dense):
+        for k, (evaluator, where, name) in enumerate(self.rows):
+            dense, lo, up = self._current(
+                ("row", k), name,
+                lambda e=evaluator: (e.GetDenseA(), e.lower_bound(), e.upper_bound()))
+            if k not in self._rows_of or (self._rows_of[k] is not dense
+                                          and not np.array_equal(self._rows_of[k], dense)):
                 self._rows_of[k], changed = dense, True
-            row_lower.append(evaluator.lower_bound()), row_upper.append(evaluator.upper_bound())
+            row_lower.append(lo), row_upper.append(up)
         if changed:
             self._row_matrices()
         self.lower, self.upper = lower, upper
@@ -182,11 +202,11 @@ class CondensedQp:
         """The rows' x and u parts, without the rows over x_0 alone (dx_0 = 0)."""
         size = self.num_x + self.num_u
         matrices = []
-        for evaluator, where in self.boxes:
+        for evaluator, where, _ in self.boxes:
             x = where[where < self.num_x]
             matrices.append(sparse.csr_matrix((np.ones(len(x)), (np.arange(len(x)), x)),
                                               shape=(len(x), size)))
-        for k, (evaluator, where) in enumerate(self.rows):
+        for k, (evaluator, where, _) in enumerate(self.rows):
             A = sparse.coo_matrix(self._rows_of[k])
             matrices.append(sparse.csr_matrix((A.data, (A.row, where[A.col])),
                                               shape=(A.shape[0], size)))

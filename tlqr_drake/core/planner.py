@@ -145,6 +145,10 @@ class _Program:
         self.u = prog.NewContinuousVariables(H * M * m, "u").reshape(H, M, m)
         self.prog = prog
         self._cost_terms = None
+        #: Descriptions of what each solve sets (``NominalPlanner.solve``,
+        #: ``_program_ending_at``): the bounds of x_0 and of the first rate limit, the
+        #: cost-to-go terminal's coefficients. Everything else is fixed here.
+        self.per_solve = {"initial_state"}
 
         self.initial_state = prog.AddBoundingBoxConstraint(
             np.zeros(M * n), np.zeros(M * n), self.x[0].ravel())
@@ -181,6 +185,7 @@ class _Program:
             du = np.tile(scenario.rate_limit, M)
             self.first_rate_limit = prog.AddBoundingBoxConstraint(-du, du, self.u[0].ravel())
             self.first_rate_limit.evaluator().set_description("rate_limit[t=0]")
+            self.per_solve.add("rate_limit[t=0]")
             if H > 1:
                 k, width = (H - 1) * M * m, H * M * m
                 A = np.eye(k, width, M * m) - np.eye(k, width)  # u[t] - u[t-1]
@@ -211,6 +216,7 @@ class _Program:
                 np.zeros((k, k)), np.zeros(k), 0.0,
                 np.concatenate([self.x[H].ravel(), self.u[H - 1].ravel()]))
             self.terminal.evaluator().set_description("terminal_cost_to_go")
+            self.per_solve.add("terminal_cost_to_go")
         # (u - u_ref)' W^u (u - u_ref) at every step.
         Wu = np.kron(np.eye(H * M), scenario.control_weight)
         u_ref = np.tile(scenario.u_ref, H * M)
