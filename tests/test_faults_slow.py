@@ -207,13 +207,19 @@ def test_a_lost_dask_scheduler_stops_the_sweep_resumably_and_a_lost_worker_costs
 
 @pytest.mark.parametrize("delay", [0.5, 1.0, 2.0, 4.0])
 def test_ctrl_c_while_the_command_still_imports_is_one_line(tmp_path, delay):
-    """Item 13: Ctrl-C while Drake and the command's modules import gave a traceback."""
-    command = [os.path.join(os.path.dirname(sys.executable), "tlqr-drake"), "sweep", *GRID,
+    """Item 13: Ctrl-C while Drake and the command's modules import gave a traceback.
+
+    The later delays land in the runs. The grid has MPC runs (about 10 s on 2
+    workers here) so that the sweep outlasts the last delay: the T-LQR grid of
+    the other tests ended in 3 s once start-up got faster, before a 4 s Ctrl-C."""
+    grid = [*GRID, "--algorithms", "tlqr2,mpc", "--runs", "50"]   # the later options win
+    command = [os.path.join(os.path.dirname(sys.executable), "tlqr-drake"), "sweep", *grid,
                "--workers", "2", "--out", str(tmp_path / "out")]
     process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
     try:
         wait_for(lambda: process.poll() is not None, delay)
+        assert process.poll() is None, "the sweep ended before Ctrl-C: give it more runs"
         os.killpg(process.pid, signal.SIGINT)
         status, err = _finish(process, timeout=120)
     finally:
