@@ -46,12 +46,12 @@ def riccati(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
             At, Bt = A[t, k], B[t, k]
             _product(P, At, PA)
             _product(P, Bt, PB)
-            _transposed_product(Bt, PA, coupling)
-            _transposed_product(Bt, PB, S)
+            _product(Bt.T, PA, coupling)
+            _product(Bt.T, PB, S)
             L = np.linalg.solve(R + S, coupling)
             gains[t, k] = L
-            _transposed_product(At, PA, APA)
-            _transposed_product(coupling, L, CL)
+            _product(At.T, PA, APA)
+            _product(coupling.T, L, CL)
             for i in range(n):       # P = A'PA - coupling'L + Q, symmetrized
                 for j in range(n):
                     P[i, j] = 0.5 * ((APA[i, j] - CL[i, j] + Q[i, j])
@@ -61,23 +61,12 @@ def riccati(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
 
 @njit(cache=True)
 def _product(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """out = a @ b."""
+    """out = a @ b (a may be a transposed view)."""
     for i in range(a.shape[0]):
         for j in range(b.shape[1]):
             total = 0.0
             for k in range(a.shape[1]):
                 total += a[i, k] * b[k, j]
-            out[i, j] = total
-
-
-@njit(cache=True)
-def _transposed_product(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """out = a' @ b."""
-    for i in range(a.shape[1]):
-        for j in range(b.shape[1]):
-            total = 0.0
-            for k in range(a.shape[0]):
-                total += a[k, i] * b[k, j]
             out[i, j] = total
 
 
