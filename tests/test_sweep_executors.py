@@ -222,3 +222,27 @@ def _stored_inline(car, tmp_path):
     path = tmp_path / "inline.sqlite"
     run_sweep(car, TINY, path, InlineExecutor(), progress=False)
     return _stored(path)
+
+
+#: Seconds each run of the timed sweep below sleeps before it runs.
+NAP_S = 0.25
+
+
+def _napping_task(source, spec):
+    import time
+
+    time.sleep(NAP_S)
+    return worker.run_task(source, spec)
+
+
+def test_the_outcome_times_the_first_stored_run_and_a_resume_storing_none_has_none(
+        car, tmp_path):
+    one = SweepRequest(algorithms=["tlqr"], epsilons=[0.2], runs=3, base_seed=5)
+    outcome = run_sweep(car, one, tmp_path / "r.sqlite", InlineExecutor(), progress=False,
+                        task=_napping_task)
+    # In process, runs end one after another: the first is stored after one nap,
+    # and the other two naps come after it.
+    assert outcome.completed == 3
+    assert NAP_S <= outcome.first_result_s <= outcome.wall_time_s - 2 * NAP_S
+    again = run_sweep(car, one, tmp_path / "r.sqlite", InlineExecutor(), progress=False)
+    assert (again.completed, again.first_result_s) == (0, None)

@@ -367,8 +367,10 @@ def _sweep_locked(args, scenario, request, store_path: Path, total: int, command
         write_summary
     from tlqr_drake.analysis.went_wrong import went_wrong_summary
     from tlqr_drake.plotting.figures import write_figures
+    started = ("" if outcome.first_result_s is None
+               else f" (the first stored after {outcome.first_result_s:.1f} s)")
     print(f"{outcome.completed} run(s) done, {outcome.skipped} already stored, "
-          f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s", file=sys.stderr)
+          f"{dict(outcome.statuses)}; {outcome.wall_time_s:.1f} s{started}", file=sys.stderr)
     if outcome.retried:
         print(f"note: {outcome.retried} run(s) were lost with their worker and run again",
               file=sys.stderr)

@@ -102,6 +102,9 @@ class SweepOutcome:
     reused_from_other_code: int = 0
     #: runs lost with their worker and submitted again
     retried: int = 0
+    #: seconds from the sweep's start to its first stored run (the workers'
+    #: start-up and one run); None when it stored none
+    first_result_s: float | None = None
 
     @property
     def completed(self) -> int:
@@ -229,6 +232,8 @@ def run_sweep(
                   desc=f"{scenario.name} sweep", dynamic_ncols=True) as bar:
             def store_record(record: RunRecord) -> None:
                 store.add_run(sweep_id, scenario.hash, record)
+                if outcome.first_result_s is None:
+                    outcome.first_result_s = time.perf_counter() - start
                 outcome.statuses[record.status] += 1
                 bar.update(1)
                 if record.status != "ok":
