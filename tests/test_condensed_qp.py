@@ -7,7 +7,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 from tlqr_drake import load_scenario
 from scipy.linalg import block_diag
 
-from tlqr_drake.core import condensed_qp, dense_qp
+from tlqr_drake.core import dense_qp
 from tlqr_drake.core.dense_qp import ActiveSet, DenseQp
 from tlqr_drake.core.jacobians import step_jacobians
 from tlqr_drake.core.limits import constrain_sequence
@@ -132,15 +132,11 @@ def test_the_condensed_step_is_the_full_space_qp_step(name):
         full.objective(states, controls), rel=1e-12)
 
 
-@pytest.mark.parametrize("name", ["car_trailers", "three_cars", "quadrotor"])
-@pytest.mark.parametrize("recursion", [False, True])
-def test_the_condensed_hessian_is_the_full_space_hessian_through_the_sensitivities(
-        name, recursion, monkeypatch):
-    # Both ways of forming it (one product over all states; the backward recursion)
-    # against plain loops: G built step by step from block-diagonal A_t, B_t, then
-    # sum_t [G_t; E_t]' P_t [G_t; E_t] with random symmetric stage blocks P_t that
-    # couple states, controls and agents.
-    monkeypatch.setattr(condensed_qp, "RECURSION_FLOPS", 0.0 if recursion else np.inf)
+@pytest.mark.parametrize("name", ["car", "car_trailers", "three_cars", "quadrotor"])
+def test_the_condensed_hessian_is_the_full_space_hessian_through_the_sensitivities(name):
+    # The backward recursion against plain products: G built step by step from
+    # block-diagonal A_t, B_t, then sum_t [G_t; E_t]' P_t [G_t; E_t] with random
+    # symmetric stage blocks P_t that couple states, controls and agents.
     scenario = load_scenario(name)
     planner = NominalPlanner(scenario)
     nominal = planner.nominal(feedback=False)
@@ -169,6 +165,7 @@ def test_the_condensed_hessian_is_the_full_space_hessian_through_the_sensitiviti
         oracle += S_t.T @ blocks[t] @ S_t
     hessian = condensed._condensed_hessian(A, B, G, blocks, exact=True)
     np.testing.assert_allclose(hessian, oracle, rtol=0, atol=1e-12 * np.abs(oracle).max())
+    assert np.array_equal(hessian, hessian.T)
 
 
 def test_sqp_reaches_snopt_with_a_state_bound_added_to_the_nonlinear_program(car):

@@ -313,66 +313,24 @@ class CondensedQp:
 
     def _condensed_hessian(self, A: np.ndarray, B: np.ndarray, G: np.ndarray,
                            blocks: np.ndarray, exact: bool) -> np.ndarray:
-        """sum_t [G_t; E_t]' P_t [G_t; E_t] for stage blocks P_t over (x_t, u_t), plus
-        S' Q S for each term that couples steps (S: its variables' sensitivities to the
-        controls; Q's PSD part unless ``exact``).
+        """sum_t [G_t; E_t]' P_t [G_t; E_t] for stage blocks P_t over (x_t, u_t)
+        (``recursions.condensed_hessian``), plus S' Q S for each term that couples
+        steps (S: its variables' sensitivities to the controls; Q's PSD part unless
+        ``exact``).
 
-        A, B: (H, M, n, n) and (H, M, n, m), each agent's own step Jacobians. Small
-        horizons take the products over all states at once (G' Pxx G: one BLAS
-        call); large ones take the backward recursion, which skips G's zeros
-        (``_recursed_hessian``).
+        A, B: (H, M, n, n) and (H, M, n, m), each agent's own step Jacobians.
         """
-        H, M, n, m = self.H, self.M, self.n, self.m
-        Mn, Mm, N = M * n, M * m, self.num_u
-        Pxx, Pxu, Puu = blocks[:, :Mn, :Mn], blocks[:H, :Mn, Mn:], blocks[:H, Mn:, Mn:]
+        H, M, n = self.H, self.M, self.n
+        N = self.num_u
+        hessian = recursions.condensed_hessian(A, B, G.reshape(H + 1, M, n, N), blocks)
         flat = G.reshape(-1, N)
-        if N * N * len(flat) < RECURSION_FLOPS:
-            hessian = flat.T @ (Pxx @ G).reshape(-1, N)
-            cross = (G[:H].transpose(0, 2, 1) @ Pxu).transpose(1, 0, 2).reshape(N, N)
-            hessian += cross + cross.T
-        else:
-            hessian = _recursed_hessian(A, B, G, Pxx, Pxu)
-        steps = np.arange(H)
-        hessian.reshape(H, Mm, H, Mm)[steps, :, steps, :] += Puu
         for where, Q, convex in self.coupled:
             is_x = where < self.num_x
             S = np.zeros((len(where), N))
             S[is_x] = flat[where[is_x]]
             S[np.flatnonzero(~is_x), where[~is_x] - self.num_x] = 1.0
             hessian += S.T @ (Q if exact else convex) @ S
-        return 0.5 * (hessian + hessian.T)
-
-
-#: The dense product's size N^2 (H + 1) M n (flops) above which the condensed
-#: Hessian is formed by the backward recursion: below, one BLAS call beats the
-#: recursion's per-step numpy calls (the car, N = 70: 0.26 against 0.41 ms a
-#: Hessian); above, the recursion's fewer flops win (the three cars, N = 210:
-#: 0.92 against 1.65 ms; load 0.7).
-RECURSION_FLOPS = 2e6
-
-
-def _recursed_hessian(A: np.ndarray, B: np.ndarray, G: np.ndarray, Pxx: np.ndarray,
-                      Pxu: np.ndarray) -> np.ndarray:
-    """G' Pxx G + the x-u cross terms, by one backward recursion over the horizon.
-
-    W_t = Pxx_t G_t + Pxu_t E_t + A_t' W_{t+1} (W_H = Pxx_H G_H) collects what
-    the controls' effect on x_t and later states costs; row block t of the
-    Hessian is then B_t' W_{t+1} + Pux_t G_t. Its work is (H + 1) (M n)^2 N
-    where the dense product's is N^2 (H + 1) M n: G's blocks above the
-    diagonal (a control moves only later states) and between agents are zeros.
-    """
-    H, M, n, m = B.shape
-    Mn, N = M * n, G.shape[-1]
-    steps = np.arange(H)
-    W = Pxx @ G
-    W.reshape(H + 1, Mn, H, M * m)[steps, :, steps, :] += Pxu
-    W = W.reshape(H + 1, M, n, N)
-    transposed = A.transpose(0, 1, 3, 2)
-    for t in range(H - 1, 0, -1):
-        W[t] += transposed[t] @ W[t + 1]
-    hessian = (B.transpose(0, 1, 3, 2) @ W[1:]).reshape(H, M * m, N)
-    hessian += Pxu.transpose(0, 2, 1) @ G[:H]
-    return hessian.reshape(N, N)
+        return hessian if not self.coupled else 0.5 * (hessian + hessian.T)
 
 
 #: Relative tolerance at which a bound or row counts as holding at the iterate.

@@ -1,4 +1,5 @@
-"""The recursions over a horizon, compiled (Numba): Riccati, state sensitivities, costates.
+"""The recursions over a horizon, compiled (Numba): Riccati, state sensitivities, costates,
+and the condensed QP's Hessian.
 
 Each is a loop over 10-100 steps of products of 2x2 to 12x12 matrices. In
 numpy every step costs a dozen calls of about a microsecond each whatever the
@@ -120,3 +121,79 @@ def costates(A: np.ndarray, grad_x: np.ndarray) -> np.ndarray:
                     total += A[t, j, k, i] * out[t + 1, j, k]
                 out[t, j, i] = total
     return out
+
+
+@njit(cache=True)
+def condensed_hessian(A: np.ndarray, B: np.ndarray, G: np.ndarray,
+                      blocks: np.ndarray) -> np.ndarray:
+    """sum_t [G_t; E_t]' P_t [G_t; E_t] over stage blocks P_t of (x_t, u_t): the QP's
+    Hessian in the controls, by one backward recursion.
+
+    With S_t = Pxx_t + A_t' S_{t+1} A_t (S_H = Pxx_H), the cost that later
+    states put on x_t, and V_c = A_c' S_{c+1} B_c + Pxu_c, the blocks are
+    H[c, c] = B_c' S_{c+1} B_c + Puu_c and H[s, c] = G_c[:, s]' V_c for s < c
+    (G_c[:, s] = A_{c-1} ... A_{s+1} B_s carries u_s to x_c). That is
+    O(H (M n)^3 + H^2 M n m^2) work against the O(H^2 (M n)^2 H M m) of
+    forming G' Pxx G (only the upper triangle is formed, then mirrored).
+
+    Args:
+        A: (H, M, n, n), B: (H, M, n, m), each agent's own step Jacobians.
+        G: (H + 1, M, n, H M m), ``sensitivities(A, B)``.
+        blocks: (H + 1, M (n + m), M (n + m)) symmetric stage blocks over
+            (x_t, u_t), states first (the terminal step's control part unused).
+    """
+    H, M, n, m = B.shape
+    Mn, Mm = M * n, M * m
+    N = H * Mm
+    hessian = np.zeros((N, N))
+    S = np.empty((Mn, Mn))
+    S[:] = blocks[H, :Mn, :Mn]
+    SB, SA = np.empty((Mn, Mm)), np.empty((Mn, Mn))
+    V, ASA = np.empty((Mn, Mm)), np.empty((Mn, Mn))
+    # Loops ordered so the innermost runs along contiguous memory.
+    for c in range(H - 1, -1, -1):
+        # S B_c and S A_c (S = S_{c+1}): the dynamics are block diagonal over the agents.
+        SB[:] = 0.0
+        SA[:] = 0.0
+        for r in range(Mn):
+            for k in range(M):
+                for i in range(n):
+                    value = S[r, k * n + i]
+                    for l in range(m):
+                        SB[r, k * m + l] += value * B[c, k, i, l]
+                    for q in range(n):
+                        SA[r, k * n + q] += value * A[c, k, i, q]
+        V[:] = blocks[c, :Mn, Mn:]
+        ASA[:] = blocks[c, :Mn, :Mn]
+        first = c * Mm
+        for j in range(M):
+            for i in range(n):
+                for p in range(n):
+                    a = A[c, j, i, p]
+                    for col in range(Mm):
+                        V[j * n + p, col] += a * SB[j * n + i, col]
+                    for col in range(Mn):
+                        ASA[j * n + p, col] += a * SA[j * n + i, col]
+            for l in range(m):
+                row = first + j * m + l
+                for col in range(Mm):
+                    hessian[row, first + col] = blocks[c, Mn + j * m + l, Mn + col]
+                for i in range(n):
+                    b = B[c, j, i, l]
+                    for col in range(Mm):
+                        hessian[row, first + col] += b * SB[j * n + i, col]
+            # Rows of the earlier steps s < c: agent j's controls move only its own states.
+            for i in range(n):
+                for s in range(c):
+                    for l in range(m):
+                        g = G[c, j, i, s * Mm + j * m + l]
+                        row = s * Mm + j * m + l
+                        for col in range(Mm):
+                            hessian[row, first + col] += g * V[j * n + i, col]
+        for i in range(Mn):          # S_c = Pxx_c + A_c' S_{c+1} A_c, symmetrized
+            for k in range(Mn):
+                S[i, k] = 0.5 * (ASA[i, k] + ASA[k, i])
+    for i in range(N):               # the lower triangle from the upper
+        for k in range(i):
+            hessian[i, k] = hessian[k, i]
+    return hessian
