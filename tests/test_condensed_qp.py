@@ -209,3 +209,18 @@ def test_a_cost_coupling_two_steps_is_condensed_and_sqp_reaches_snopt(car, hessi
     free = NominalPlanner(solved_by(car, SolverSpec("snopt", {}))).nominal(feedback=False)
     assert costs["snopt"] > free.cost * (1 + 1e-3)  # the term changes the optimum
     assert costs["sqp"] == pytest.approx(costs["snopt"], rel=1e-6)
+
+def test_a_cost_terms_q_kept_by_its_nonzeros_multiplies_as_the_dense_q():
+    # Diagonal with zero rows (a stage cost with unweighted states), dense, banded,
+    # and all zeros: Q z against numpy's dense product.
+    from tlqr_drake.core.condensed_qp import _SparseRows
+
+    rng = np.random.default_rng(4)
+    diagonal = np.diag(np.where(np.arange(9) % 3 == 0, 0.0, rng.uniform(1, 5, 9)))
+    dense = rng.normal(size=(7, 7))
+    banded = np.diag(rng.normal(size=8)) + np.diag(rng.normal(size=7), 1) \
+        + np.diag(rng.normal(size=7), -1)
+    for Q in (diagonal, dense, banded, np.zeros((5, 5))):
+        z = rng.normal(size=len(Q))
+        np.testing.assert_allclose(_SparseRows(Q).times(z), Q @ z, rtol=1e-14, atol=1e-14)
+    assert len(_SparseRows(diagonal).values) == 6

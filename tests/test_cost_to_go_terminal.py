@@ -185,7 +185,9 @@ def test_the_condensed_qp_kept_across_solves_reads_what_a_fresh_one_reads(name):
         fresh.begin()
         kept.begin()
         for (Q, b, c, where), (Qf, bf, cf, wf) in zip(kept.terms, fresh.terms, strict=True):
-            np.testing.assert_array_equal(Q, Qf), np.testing.assert_array_equal(b, bf)
+            for part in ("starts", "columns", "values"):   # Q by its nonzeros
+                np.testing.assert_array_equal(getattr(Q, part), getattr(Qf, part))
+            np.testing.assert_array_equal(b, bf)
             assert c == cf and (where == wf).all()
         for field in ("blocks", "convex_blocks", "lower", "upper", "row_lower", "row_upper",
                       "row_u"):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg.lapack as lapack
+from numba import njit
 import scipy.sparse as sparse
 from pydrake.solvers import LinearCost, QuadraticCost
 
@@ -113,11 +114,12 @@ class CondensedQp:
         for k, (evaluator, where, groups, name) in enumerate(self.quadratic):
             Q, b, c = self._current(("cost", k), name,
                                     lambda e=evaluator: (e.Q(), e.b(), e.c()))
-            self.terms.append((Q, b, c, where))
             cached = self._blocks_of.get(k)
             if cached is None or (cached[0] is not Q and not np.array_equal(cached[0], Q)):
-                self._blocks_of[k] = (Q, *self._term_blocks(Q, evaluator.is_convex(), groups))
-            _, term_exact, term_convex = self._blocks_of[k]
+                self._blocks_of[k] = (Q, *self._term_blocks(Q, evaluator.is_convex(), groups),
+                                      _SparseRows(Q))
+            _, term_exact, term_convex, rows = self._blocks_of[k]
+            self.terms.append((rows, b, c, where))
             if term_exact is None:  # couples steps: condensed as a whole
                 self.coupled.append((where, Q, Q if evaluator.is_convex() else _psd_part(Q)))
                 continue
@@ -162,7 +164,7 @@ class CondensedQp:
     def _gradient(self, z: np.ndarray) -> np.ndarray:
         gradient = np.zeros(len(z))
         for Q, b, _, where in self.terms:
-            gradient[where] += Q @ z[where] + b
+            gradient[where] += Q.times(z[where]) + b
         for a, _, where in self.linear_terms:
             gradient[where] += a
         return gradient
@@ -224,7 +226,7 @@ class CondensedQp:
         total = 0.0
         for Q, b, c, where in self.terms:
             zq = z[where]
-            total += 0.5 * zq @ (Q @ zq) + b @ zq + c
+            total += 0.5 * zq @ Q.times(zq) + b @ zq + c
         for a, b, where in self.linear_terms:
             total += a @ z[where] + b
         if self.penalty_steps:
@@ -357,6 +359,36 @@ def _held_convex(qp: DenseQp, hessian: np.ndarray) -> np.ndarray | None:
         model += weight * (rows.T @ rows) / np.maximum(1e-300, (rows * rows).sum(axis=1).max())
     _, info = lapack.dpotrf(model, lower=0, clean=0)
     return model if info == 0 else None
+
+
+class _SparseRows:
+    """A cost term's Q kept by its nonzeros, for Q z in the gradient and the objective.
+
+    The programs' quadratic terms span the whole horizon (the car's stage
+    costs: a 144 x 144 Q, the three cars' 432 x 432) but are diagonal or
+    block diagonal; a dense product spent 20-50 us a call on zeros.
+    """
+
+    def __init__(self, Q: np.ndarray):
+        rows, self.columns = np.nonzero(Q)
+        self.values = Q[rows, self.columns]
+        self.starts = np.searchsorted(rows, np.arange(len(Q) + 1))
+
+    def times(self, z: np.ndarray) -> np.ndarray:
+        """Q z."""
+        return _sparse_times(self.starts, self.columns, self.values, z)
+
+
+@njit(cache=True)
+def _sparse_times(starts: np.ndarray, columns: np.ndarray, values: np.ndarray,
+                  z: np.ndarray) -> np.ndarray:
+    out = np.empty(len(starts) - 1)
+    for i in range(len(out)):
+        total = 0.0
+        for k in range(starts[i], starts[i + 1]):
+            total += values[k] * z[columns[k]]
+        out[i] = total
+    return out
 
 
 def _psd_part(Q: np.ndarray) -> np.ndarray:
