@@ -210,6 +210,7 @@ def test_a_cost_coupling_two_steps_is_condensed_and_sqp_reaches_snopt(car, hessi
     assert costs["snopt"] > free.cost * (1 + 1e-3)  # the term changes the optimum
     assert costs["sqp"] == pytest.approx(costs["snopt"], rel=1e-6)
 
+
 def test_a_cost_terms_q_kept_by_its_nonzeros_multiplies_as_the_dense_q():
     # Diagonal with zero rows (a stage cost with unweighted states), dense, banded,
     # and all zeros: Q z against numpy's dense product.

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg.lapack as lapack
-from numba import njit
 import scipy.sparse as sparse
+from numba import njit
 from pydrake.solvers import LinearCost, QuadraticCost
 
 from tlqr_drake.core import dense_qp, recursions
