@@ -93,6 +93,30 @@ def throughput(scenario, request: SweepRequest, repeats: int, dask: bool = True,
     return rates, split
 
 
+def core_loop_s(repeats: int = 3) -> dict[str, float]:
+    """Seconds a fixed Python loop takes pinned to each CPU (best of ``repeats``).
+
+    This machine's CPUs are shared with other tenants, and one of them can run
+    at half the other's speed for minutes: a 2-worker figure is bounded by the
+    slower core, so the stored run says how the cores stood.
+    """
+    cpus = sorted(os.sched_getaffinity(0))
+    speeds = {}
+    try:
+        for cpu in cpus:
+            os.sched_setaffinity(0, {cpu})
+            best = float("inf")
+            for _ in range(repeats):
+                start, total = time.perf_counter(), 0
+                for i in range(1_000_000):
+                    total += i * i
+                best = min(best, time.perf_counter() - start)
+            speeds[str(cpu)] = best
+    finally:
+        os.sched_setaffinity(0, cpus)
+    return speeds
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--scenario", default="car")
@@ -116,6 +140,7 @@ def main() -> int:
     request = SweepRequest(algorithms=ALGORITHMS, runs=args.runs,
                            epsilons=[float(e) for e in args.epsilons.split(",")])
     load = os.getloadavg()[0]
+    cores_before = core_loop_s()
     rates, split = throughput(scenario, request, args.repeats, dask=not args.no_dask,
                               start_method=args.start_method)
     runs = len(request.grid(scenario).specs)
@@ -137,6 +162,7 @@ def main() -> int:
                                                       start_method=args.start_method)
             out["full_speedup_2_workers"] = out["full_sweep_1_worker_s"] / out["full_sweep_s"]
     out["load_1min"] = [load, os.getloadavg()[0]]
+    out["core_loop_s"] = [cores_before, core_loop_s()]
     if args.json:
         print(json.dumps(out))
         return 0
@@ -158,7 +184,10 @@ def main() -> int:
     if "full_sweep_1_worker_s" in out:
         print(f"  on 1 worker: {out['full_sweep_1_worker_s']:.0f} s, "
               f"speed-up {out['full_speedup_2_workers']:.2f}x")
-    print(f"load {out['load_1min'][0]:.2f} -> {out['load_1min'][1]:.2f}")
+    print(f"load {out['load_1min'][0]:.2f} -> {out['load_1min'][1]:.2f}; a fixed loop on each "
+          "CPU, before and after: " + "; ".join(
+              ", ".join(f"cpu {cpu} {s:.3f} s" for cpu, s in cores.items())
+              for cores in out["core_loop_s"]))
     return 0
 
 
