@@ -66,3 +66,25 @@ def test_costates_run_backward_from_the_terminal_gradient(H, M, n, m):
         expected[t] = grad[t] + np.einsum("jki,jk->ji", A[t], expected[t + 1])
     np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-13)
     assert not out[0].any()
+
+
+@pytest.mark.parametrize("H, M, n, m", SHAPES + [(1, 1, 1, 1), (4, 3, 1, 1), (3, 1, 2, 3)])
+def test_the_condensed_hessian_is_the_stage_blocks_carried_through_the_sensitivities(
+        H, M, n, m):
+    # Oracle: sum_t [G_t; E_t]' P_t [G_t; E_t] with dense products, where G_t is
+    # the linearized rollout above and E_t picks step t's controls.
+    A, B, rng = _random(H, M, n, m, seed=5 * H + n + m)
+    Mn, Mm, N = M * n, M * m, H * M * m
+    blocks = rng.standard_normal((H + 1, Mn + Mm, Mn + Mm))
+    blocks = blocks + blocks.transpose(0, 2, 1)
+    G = recursions.sensitivities(A, B)
+    expected = np.zeros((N, N))
+    for t in range(H + 1):
+        S = np.zeros((Mn + Mm, N))
+        S[:Mn] = G[t].reshape(Mn, N)
+        if t < H:
+            S[Mn:, t * Mm:(t + 1) * Mm] = np.eye(Mm)
+        expected += S.T @ blocks[t] @ S
+    hessian = recursions.condensed_hessian(A, B, G, blocks)
+    np.testing.assert_allclose(hessian, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    assert np.array_equal(hessian, hessian.T)
