@@ -129,8 +129,9 @@ def condensed_hessian(A: np.ndarray, B: np.ndarray, G: np.ndarray,
     """sum_t [G_t; E_t]' P_t [G_t; E_t] over stage blocks P_t of (x_t, u_t): the QP's
     Hessian in the controls, by one backward recursion.
 
-    With S_t = Pxx_t + A_t' S_{t+1} A_t (S_H = Pxx_H), the cost that later
-    states put on x_t, and V_c = A_c' S_{c+1} B_c + Pxu_c, the blocks are
+    With S_t = Pxx_t + A_t' S_{t+1} A_t (S_H = Pxx_H), the curvature that x_t's
+    own cost and the later states' costs put on x_t, and
+    V_c = A_c' S_{c+1} B_c + Pxu_c, the blocks are
     H[c, c] = B_c' S_{c+1} B_c + Puu_c and H[s, c] = G_c[:, s]' V_c for s < c
     (G_c[:, s] = A_{c-1} ... A_{s+1} B_s carries u_s to x_c). That is
     O(H (M n)^3 + H^2 M n m^2) work against the O(H^2 (M n)^2 H M m) of
