@@ -4,7 +4,8 @@ form, are in batched_penalties).
 A robot contributes only its step function, written with numpy operations that
 act element-wise. Handing it "batched scalars" (an object array whose entries
 are 1-D arrays, one value per sample) evaluates it once for a whole horizon and
-every derivative direction at the same time. Derivatives come from the complex
+every derivative direction at the same time (columns that share no output in one
+direction: ``column_groups``). Derivatives come from the complex
 step f'(z) = Im f(z + i h) / h, exact to rounding for the analytic functions the
 models use (no subtractive cancellation, unlike finite differences), and checked
 against Drake's AutoDiffXd by the tests. A step that takes no complex numbers
@@ -15,9 +16,11 @@ AutoDiffXd instead, one sample at a time.
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.symbolic import Expression, Variable
 
 from tlqr_drake.core.scenario import Scenario
 
@@ -79,12 +82,89 @@ def step_jacobians(scenario: Scenario, states: np.ndarray, controls: np.ndarray
     if not scenario.model.symbolic:
         return _autodiff_step_jacobians(scenario, states, controls)
     N, n = states.shape
-    k = n + controls.shape[1]
     z = np.concatenate([states, controls], axis=1)
-    probes = (z[:, None, :] + 1j * COMPLEX_STEP * np.eye(k)[None]).reshape(N * k, k)
-    out = batched_step(scenario, probes[:, :n], probes[:, n:]).reshape(N, k, n)
-    jacobian = out.imag.transpose(0, 2, 1) / COMPLEX_STEP
+    groups = column_groups(scenario)
+    G = len(groups.directions)
+    probes = (z[:, None, :] + 1j * COMPLEX_STEP * groups.directions[None]).reshape(N * G, -1)
+    out = batched_step(scenario, probes[:, :n], probes[:, n:]).reshape(N, G, n)
+    jacobian = groups.jacobian(out)
     return out.real[:, 0], jacobian[:, :, :n], jacobian[:, :, n:]
+
+
+class ColumnGroups(NamedTuple):
+    """Columns of the step's Jacobian that share no row, probed together.
+
+    A complex-step probe along e_a + e_b gives, in each output, the derivative
+    along the one of a, b that output depends on, bit for bit what the probe
+    along that column alone gives (the output's arithmetic sees the same
+    inputs). The car's six columns need three probes, the quadrotor's sixteen
+    five. Which output depends on which input is read from the step's symbolic
+    form, so a dependence is never missed, wherever the iterate is.
+
+    Attributes:
+        directions: (G, k), each group's columns set to 1.
+        group: (k,) each column's group.
+        rows, columns: where the Jacobian may be nonzero (its structure).
+    """
+
+    directions: np.ndarray
+    group: np.ndarray
+    rows: np.ndarray
+    columns: np.ndarray
+
+    def jacobian(self, out: np.ndarray) -> np.ndarray:
+        """(N, n, k) from the probes' outputs ``out`` (N, G, n)."""
+        N, _, n = out.shape
+        jacobian = np.zeros((N, n, len(self.group)))
+        jacobian[:, self.rows, self.columns] = (
+            out.imag[:, self.group[self.columns], self.rows] / COMPLEX_STEP)
+        return jacobian
+
+
+def column_groups(scenario: Scenario) -> ColumnGroups:
+    """The scenario's ColumnGroups (built once per step function, parameters and dt)."""
+    key = (scenario.model.step, scenario.model.num_states, scenario.model.num_inputs,
+           tuple(np.asarray(scenario.parameters, dtype=float).ravel()), float(scenario.dt))
+    try:
+        return _column_groups(*key)
+    except TypeError:  # a step object that cannot be a cache key: built each call
+        return _column_groups.__wrapped__(*key)
+
+
+@functools.lru_cache(maxsize=64)
+def _column_groups(step, n: int, m: int, parameters: tuple, dt: float) -> ColumnGroups:
+    k = n + m
+    variables = [Variable(f"z{c}") for c in range(k)]
+    index = {v.get_id(): c for c, v in enumerate(variables)}
+    z = np.array(variables, dtype=object)
+    try:
+        with np.errstate(all="ignore"):
+            outputs = np.asarray(step(z[:n], z[n:], np.array(parameters), dt), dtype=object)
+    except Exception:  # noqa: BLE001 - no symbolic form: every column on its own
+        outputs = None
+    if outputs is None or outputs.size != n:
+        everything = np.nonzero(np.ones((n, k), bool))
+        return ColumnGroups(np.eye(k), np.arange(k), *everything)
+    depends = np.zeros((n, k), bool)
+    for i, output in enumerate(outputs.ravel()):
+        found = (output.GetVariables() if isinstance(output, Expression)
+                 else [output] if isinstance(output, Variable) else [])  # else a constant
+        for variable in found:
+            depends[i, index[variable.get_id()]] = True
+    group, used = np.empty(k, int), []       # greedy: first group whose rows are free
+    for c in range(k):
+        for g, rows in enumerate(used):
+            if not (rows & depends[:, c]).any():
+                used[g] = rows | depends[:, c]
+                group[c] = g
+                break
+        else:
+            group[c] = len(used)
+            used.append(depends[:, c].copy())
+    directions = np.zeros((len(used), k))
+    directions[group, np.arange(k)] = 1.0
+    rows, columns = np.nonzero(depends)
+    return ColumnGroups(directions, group, rows, columns)
 
 
 #: Relative forward step over the complex-step Jacobians that gives the dynamics'
@@ -154,13 +234,15 @@ def step_derivatives(scenario: Scenario, states: np.ndarray, controls: np.ndarra
     shifted[:, np.arange(P), coordinates[moves]] += h[:, moves]
     directions = np.zeros((P, k), complex)
     directions[np.arange(P), coordinates[columns]] = 1j * COMPLEX_STEP
+    groups = column_groups(scenario)
+    G = len(groups.directions)
     probes = np.concatenate([
-        (z[:, None, :] + 1j * COMPLEX_STEP * np.eye(k)[None]).reshape(N * k, k),
+        (z[:, None, :] + 1j * COMPLEX_STEP * groups.directions[None]).reshape(N * G, k),
         (shifted + directions[None]).reshape(N * P, k)])
     out = batched_step(scenario, probes[:, :n], probes[:, n:])
-    base = out[:N * k].reshape(N, k, n)
-    jacobian = base.imag.transpose(0, 2, 1) / COMPLEX_STEP                 # (N, n, k)
-    moved = out[N * k:].imag.reshape(N, P, n) / COMPLEX_STEP               # (N, P, i)
+    base = out[:N * G].reshape(N, G, n)
+    jacobian = groups.jacobian(base)                                       # (N, n, k)
+    moved = out[N * G:].imag.reshape(N, P, n) / COMPLEX_STEP               # (N, P, i)
     pairs = (moved - jacobian[:, :, coordinates[columns]].transpose(0, 2, 1)) / h[:, moves, None]
     second = np.empty((N, n, q, q))
     second[:, :, columns, moves] = pairs.transpose(0, 2, 1)
