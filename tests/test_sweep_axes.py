@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 
 import pytest
 
@@ -91,7 +92,19 @@ def test_export_has_one_column_per_varied_field_named_by_its_path(study, tmp_pat
 
 def test_a_rerun_of_the_study_finds_every_run_stored(study, capsys):
     assert main(["sweep", *COMMON, *VARY, "--out", str(study)]) == 0
-    assert "0 run(s) done, 24 already stored" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "0 run(s) done, 24 already stored" in err
+    assert "the first stored after" not in err   # it stored none
+
+
+def test_the_sweep_line_says_when_its_first_run_was_stored(tmp_path, capsys):
+    assert main(["sweep", "--scenario", "car", "--algorithms", "tlqr", "--epsilons", "0.2",
+                 "--runs", "2", "--workers", "0", "--no-figures", "--no-progress",
+                 "--out", str(tmp_path)]) == 0
+    line = re.search(r"2 run\(s\) done, 0 already stored, \{'ok': 2\}; ([0-9.]+) s "
+                     r"\(the first stored after ([0-9.]+) s\)", capsys.readouterr().err)
+    assert line is not None
+    assert float(line.group(2)) <= float(line.group(1))   # printed to 0.1 s
 
 
 def test_the_short_options_are_the_same_axes_as_vary(study, capsys):
