@@ -164,3 +164,12 @@ def test_the_summary_does_not_depend_on_the_order_the_runs_were_stored_in():
                                            c.metrics["cost_ratio"].ci_high)
                 for c in summary}
     assert intervals(summarize(shuffled)) == intervals(summarize(rows))
+
+
+@pytest.mark.parametrize("n", [2, 3, 7])
+def test_below_the_bootstrap_size_the_interval_is_students_t(n):
+    sample = np.random.default_rng(n).normal(0.1, 0.3, size=n)
+    sample[0] = -abs(sample[0])    # a signed sample: its interval is not floored at 0
+    half = stats.t.ppf(0.975, n - 1) * sample.std(ddof=1) / math.sqrt(n)
+    assert mean_interval(sample) == pytest.approx(
+        (sample.mean() - half, sample.mean() + half), rel=1e-14)

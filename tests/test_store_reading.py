@@ -99,3 +99,15 @@ def test_the_claims_file_is_never_one_a_store_field_names(tmp_path):
     assert shipped is not None and shipped.claims
     escape = str(tmp_path / "mine")                # a path as a name: not a shipped one
     assert find_report_spec({"scenario_name": escape, "command": ""}) is None
+
+
+def test_a_stored_text_is_read_into_one_scenario_object(car):
+    # The nominal plan is cached per scenario object: a report's figures and its
+    # tables must see the same one, or each solves the nominal again.
+    from tlqr_drake.analysis.report import stored_scenario as report_scenario
+    manifest = {"scenario_text": car.text, "scenario_name": "car", "robot": describe(CAR)}
+    first = report_scenario(manifest)
+    assert first is report_scenario(dict(manifest, robot=dict(describe(CAR))))
+    assert first.hash == car.hash
+    other = report_scenario(dict(manifest, scenario_text=car.text + "\n# another text\n"))
+    assert other is not first and other.horizon == first.horizon

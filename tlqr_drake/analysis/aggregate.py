@@ -26,7 +26,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy.special import stdtrit
 
 from tlqr_drake.analysis.cells import value_keys
 from tlqr_drake.analysis.markdown import to_markdown
@@ -122,7 +122,9 @@ def mean_interval(sample: np.ndarray, confidence: float = 0.95,
     if se == 0.0:
         return mean, mean
     if n < MIN_BOOTSTRAP_RUNS:
-        half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * se
+        # Student's t quantile: the function scipy.stats.t.ppf evaluates, without
+        # importing scipy.stats (a third of a second) into every report.
+        half = float(stdtrit(n - 1, 0.5 + confidence / 2)) * se
         return _floored(sample, mean - half), mean + half
     rng = np.random.default_rng(seed)
     index = rng.integers(0, n, (resamples, n), dtype=np.int32)

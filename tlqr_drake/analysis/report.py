@@ -9,8 +9,10 @@ line, the command that wrote it.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -238,10 +240,22 @@ def theory_markdown(data: SweepData, labels: Mapping[str, str]) -> list[str]:
 
 def stored_scenario(manifest: Mapping[str, Any]) -> Scenario | None:
     """The sweep's scenario as stored, read without importing its robot; None if its
-    text no longer parses (``robot_description.stored_scenario``)."""
+    text no longer parses (``robot_description.stored_scenario``).
+
+    One object per stored text and robot: the nominal plan is cached per
+    scenario object (``closed_loop.nominal_plan``), so a report's figures and
+    its tables solve it once, not once per reading.
+    """
+    robot = manifest.get("robot")
+    return _read_once(manifest["scenario_text"], manifest["scenario_name"],
+                      None if robot is None else json.dumps(robot, sort_keys=True))
+
+
+@lru_cache(maxsize=8)
+def _read_once(text: str, name: str, robot_json: str | None) -> Scenario | None:
     try:
-        return read_stored_scenario(manifest["scenario_text"], manifest["scenario_name"],
-                                    manifest.get("robot"))
+        return read_stored_scenario(text, name,
+                                    None if robot_json is None else json.loads(robot_json))
     except ScenarioError:
         return None
 
