@@ -1,15 +1,19 @@
 """Workers forked from the warm fork server: built once, and the runs of a fresh worker."""
 
 import dataclasses
+import multiprocessing.forkserver
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
+from proc_tools import alive
+from tlqr_drake.cli import main
 from tlqr_drake.diagrams import simulate
-from tlqr_drake.montecarlo import warm_start
-from tlqr_drake.montecarlo.executors import make_executor
+from tlqr_drake.montecarlo import executors, warm_start
+from tlqr_drake.montecarlo.executors import make_executor, start_server, stop_waiting_server
 from tlqr_drake.montecarlo.sweep import SweepRequest
 from tlqr_drake.montecarlo.worker import ScenarioSource, run_task
 
@@ -92,3 +96,72 @@ def test_the_fork_server_leaves_without_tearing_down_but_flushes_its_output(tmp_
                           env={k: v for k, v in os.environ.items()
                                if k != warm_start.ENVIRONMENT}, timeout=60)
     assert (done.returncode, done.stdout) == (0, "unflushed") and marker.exists()
+
+
+def server_pid() -> int | None:
+    """This process's fork server, if one runs."""
+    return multiprocessing.forkserver._forkserver._forkserver_pid
+
+
+def test_a_server_started_ahead_waits_for_the_pools_runs_and_warms_up_on_them(car):
+    spec = SweepRequest(algorithms=["tlqr2"], runs=1, epsilons=[0.1]).grid(car).specs
+    plan = start_server()
+    pid = server_pid()
+    assert not plan.exists() and start_server() == plan   # one server waits, for one plan
+    with make_executor(workers=1, start_method="forkserver") as (executor, _):
+        executor.prepare({car.hash: ScenarioSource.from_scenario(car)}, spec)
+        assert (executor._plan, server_pid()) == (plan, pid)   # the same server, not a new one
+        assert executor.submit(cached_loop_count).result(timeout=120) == 1
+    assert server_pid() is None and not plan.exists()
+
+
+def test_a_waiting_server_whose_runs_never_come_is_stopped():
+    plan = start_server()
+    pid = server_pid()
+    assert alive(pid)
+    stop_waiting_server()
+    assert not alive(pid) and server_pid() is None and not plan.exists()
+    stop_waiting_server()   # nothing waits: nothing to do
+    assert executors._waiting_plan is None
+
+
+def test_a_pool_used_without_prepare_gets_a_cold_server_instead_of_waiting():
+    start_server()
+    with make_executor(workers=1, start_method="forkserver") as (executor, _):
+        assert executor.submit(cached_loop_count).result(timeout=120) == 0
+    assert server_pid() is None and executors._waiting_plan is None
+
+
+@pytest.mark.parametrize("words", [["--workers", "0"], ["--start-method", "spawn"],
+                                   ["--runs", "0"]])
+def test_the_sweep_command_leaves_no_server_when_it_does_not_use_one(tmp_path, words):
+    argv = ["sweep", "--scenario", "car", "--algorithms", "tlqr", "--epsilons", "0",
+            "--runs", "1", "--out", str(tmp_path / "out"), "--no-figures", "--no-progress"]
+    try:
+        status = main(argv + words)
+    except SystemExit as refused:   # a bad option, refused by the parser
+        status = refused.code
+    assert status == (2 if words == ["--runs", "0"] else 0)
+    assert server_pid() is None and executors._waiting_plan is None
+
+
+def test_a_server_whose_sweep_died_before_handing_it_runs_exits(tmp_path):
+    code = ("import multiprocessing.forkserver as f, os, sys; "
+            "from tlqr_drake.montecarlo.executors import start_server; start_server(); "
+            "print(f._forkserver._forkserver_pid, flush=True); os._exit(0)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    pid = int(done.stdout)
+    deadline = time.monotonic() + 60    # it may still be importing Drake
+    while alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not alive(pid)
+
+
+def test_a_resumed_sweep_with_nothing_left_to_run_leaves_no_server(tmp_path):
+    argv = ["sweep", "--scenario", "car", "--algorithms", "tlqr", "--epsilons", "0",
+            "--runs", "1", "--out", str(tmp_path / "out"), "--no-figures", "--no-progress",
+            "--workers", "1"]
+    assert main(argv) == 0
+    assert main(argv) == 0   # every run stored: the pool never prepares
+    assert server_pid() is None and executors._waiting_plan is None

@@ -61,6 +61,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     named = next((word for word in argv if not word.startswith("-")), "")
+    sweeps = named == "sweep" and not {"-h", "--help"} & set(argv)
+    if sweeps:
+        # The local pool's fork server imports Drake beside this process's own
+        # imports; a sweep that does not use it (other executors, bad input,
+        # nothing left to run) stops it.
+        from tlqr_drake.montecarlo.executors import start_server, stop_waiting_server
+        start_server()
     try:
         parser = build_parser(named if named in COMMANDS else "")
     except (KeyboardInterrupt, ImportError) as error:  # Ctrl-C while Drake imports
@@ -68,7 +75,11 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"tlqr-drake {named or 'tlqr-drake'}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return run_command(parser.parse_args(argv))
+    try:
+        return run_command(parser.parse_args(argv))
+    finally:
+        if sweeps:
+            stop_waiting_server()
 
 
 if __name__ == "__main__":

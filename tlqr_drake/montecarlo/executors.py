@@ -16,6 +16,7 @@ Dask gave up on after it killed several workers is named as the culprit.
 
 from __future__ import annotations
 
+import atexit
 import concurrent.futures
 import concurrent.futures.process
 import contextlib
@@ -189,39 +190,26 @@ class RestartingProcessPool(concurrent.futures.Executor):
             initializer=_worker_initializer)
 
     def prepare(self, sources: Mapping[str, Any], specs: Sequence[Any]) -> None:
-        """Before the first submit: start the fork server warm for these runs
-        (``sources``: the runs' variants by hash).
+        """Before the first submit: hand the fork server these runs to warm up on
+        (``sources``: the runs' variants by hash), starting it if none waits.
 
         The server runs one spec of each kind (``warm_start.warm_up_specs``)
         with its output silenced; workers forked later find everything built.
         Other start methods have no server: nothing to do.
         """
+        global _waiting_plan
         if self._context.get_start_method() != "forkserver":
             return
-        _stop_forkserver()  # one started earlier in this process knows other runs
-        handle, name = tempfile.mkstemp(prefix="tlqr-drake-warm-", suffix=".pickle")
-        os.close(handle)
-        self._plan = Path(name)
+        if self._plan is not None:   # prepared before: that server is stopped for this one
+            self._plan.unlink(missing_ok=True)
+        self._plan = start_server()
         warm_start.write_plan(self._plan, sources, warm_start.warm_up_specs(specs))
-        self._context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
-        # The server reads the variable once, when it starts; OpenMP (Ipopt's
-        # linear solver) with one thread keeps the forked workers safe.
-        saved = {key: os.environ.get(key) for key in (warm_start.ENVIRONMENT,
-                                                      "OMP_NUM_THREADS")}
-        os.environ[warm_start.ENVIRONMENT] = str(self._plan)
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
-        try:
-            with _children_ignore_interrupts():   # the server and the workers it forks
-                multiprocessing.forkserver.ensure_running()
-        finally:
-            for key, value in saved.items():
-                if value is None:
-                    os.environ.pop(key, None)
-                else:
-                    os.environ[key] = value
+        _waiting_plan = None   # the server now holds this pool's runs
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> concurrent.futures.Future:
         spawns = self._context.get_start_method() != "forkserver"  # its server ignores it
+        if not spawns and _waiting_plan is not None:
+            self.prepare({}, [])   # no runs to warm up on: the waiting server forks cold
         with self._lock, (_children_ignore_interrupts() if spawns else contextlib.nullcontext()):
             try:
                 future = self._pool.submit(fn, *args, **kwargs)
@@ -294,6 +282,75 @@ def _stop_forkserver() -> None:
         stop()
 
 
+#: The plan file the fork server started by ``start_server`` waits for, until a
+#: pool's ``prepare`` writes it; None when no server waits.
+_waiting_plan: Path | None = None
+
+
+def start_server() -> Path:
+    """Start the local pools' fork server, unless one already waits; returns the plan
+    file it waits for.
+
+    The server imports Drake and the package (``FORKSERVER_PRELOAD``, 0.7-0.9 s
+    here), then waits until a pool's ``prepare`` writes its runs to the plan,
+    warms up on them, and only then forks workers. The sweep command starts it
+    before its own imports, so the two processes import side by side; a pool
+    starts it when it prepares. ``stop_waiting_server`` (also run at exit)
+    stops one whose runs never came.
+    """
+    global _waiting_plan
+    if _waiting_plan is not None:
+        return _waiting_plan
+    _quiet_resource_tracker()   # the server starts the tracker, which inherits the filter
+    _stop_forkserver()  # one started earlier in this process knows other runs
+    handle, name = tempfile.mkstemp(prefix="tlqr-drake-warm-", suffix=".pickle")
+    os.close(handle)
+    plan = Path(name)
+    plan.unlink()         # the server waits until the plan is written in full
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
+    # The server reads the variable once, when it starts; OpenMP (Ipopt's
+    # linear solver) with one thread keeps the forked workers safe.
+    saved = {key: os.environ.get(key) for key in (
+        warm_start.ENVIRONMENT, warm_start.PARENT_ENVIRONMENT, "OMP_NUM_THREADS")}
+    os.environ[warm_start.ENVIRONMENT] = str(plan)
+    os.environ[warm_start.PARENT_ENVIRONMENT] = str(os.getpid())
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        with _children_ignore_interrupts():   # the server and the workers it forks
+            multiprocessing.forkserver.ensure_running()
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    _waiting_plan = plan
+    return plan
+
+
+def stop_waiting_server() -> None:
+    """Stop a fork server that still waits for its runs (none came: nothing to run,
+    bad input, another executor); a no-op otherwise.
+
+    It is killed, not asked to stop: it listens for that only once it has its
+    plan, and it has forked nothing yet.
+    """
+    global _waiting_plan
+    if _waiting_plan is None:
+        return
+    plan, _waiting_plan = _waiting_plan, None
+    pid = getattr(multiprocessing.forkserver._forkserver, "_forkserver_pid", None)
+    if pid is not None:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    _stop_forkserver()
+    plan.unlink(missing_ok=True)
+
+
+atexit.register(stop_waiting_server)
+
+
 class InlineExecutor(concurrent.futures.Executor):
     """Runs each task at submit time in this process (``--workers 0``).
 
@@ -339,6 +396,8 @@ def make_executor(
         SchedulerUnreachable: the scheduler did not answer in time.
         ValueError: bad worker count or start method.
     """
+    if scheduler or workers == 0 or start_method != "forkserver":
+        stop_waiting_server()   # a server started ahead (the sweep command) has no use here
     if scheduler:
         check_scheduler_address(scheduler)
         if not (isinstance(scheduler_timeout_s, (int, float))
@@ -362,6 +421,7 @@ def make_executor(
         yield pool, f"process pool, {workers} worker(s), {start_method}"
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        stop_waiting_server()   # started ahead for runs that never came
 
 
 class DaskExecutor(concurrent.futures.Executor):

@@ -11,7 +11,10 @@ algorithm and overrides), so the server's caches hold the built scenario,
 planners and closed loops, and every worker forked from it starts warm.
 
 What the server runs is handed over in a file named by an environment
-variable that is set only while the server starts. Warming up changes no
+variable that is set only while the server starts. The server may start
+before that file exists (the sweep command starts it before importing Drake
+itself, so both import at once): it imports, then waits for the file, and
+leaves if the sweep that started it dies first. Warming up changes no
 numbers: a built Diagram reruns with a fresh context per run (tested
 bit-identical against a fresh worker).
 """
@@ -23,11 +26,14 @@ import dataclasses
 import os
 import pickle
 import sys
+import time
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 #: Names the file of (sources, specs) the fork server runs at start.
 ENVIRONMENT = "TLQR_DRAKE_WARM_START"
+#: The process id of the sweep that started the server (it alone writes the plan).
+PARENT_ENVIRONMENT = "TLQR_DRAKE_WARM_START_PARENT"
 #: RunSpec fields that differ between runs of one built closed loop.
 PER_RUN_FIELDS = ("epsilon", "run", "seed")
 
@@ -44,9 +50,26 @@ def warm_up_specs(specs: Iterable[Any]) -> list[Any]:
 
 def write_plan(path: Path, sources: Mapping[str, Any], specs: Sequence[Any]) -> None:
     """Store what the server runs at start: the worker's run of each spec, on its
-    variant (``sources``: variant hash -> ScenarioSource)."""
-    with open(path, "wb") as out:
+    variant (``sources``: variant hash -> ScenarioSource). Written beside, then
+    renamed: a server waiting for the file never reads half of it."""
+    partial = Path(f"{path}.partial")
+    with open(partial, "wb") as out:
         pickle.dump((dict(sources), list(specs)), out)
+    os.replace(partial, path)
+
+
+#: How often a server waiting for its plan looks for it, seconds.
+PLAN_POLL_S = 0.005
+
+
+def wait_for_plan(path: Path, parent_pid: int) -> bool:
+    """Wait until the plan file exists; False if the parent died first (the server
+    then leaves: nobody will write it)."""
+    while not path.exists():
+        if os.getppid() != parent_pid:
+            return False
+        time.sleep(PLAN_POLL_S)
+    return True
 
 
 def run_plan(path: Path) -> int:
@@ -99,10 +122,13 @@ def _exit_without_teardown() -> None:
 
 def _warm_up_from_environment() -> None:
     path = os.environ.pop(ENVIRONMENT, None)   # the workers forked from here do not inherit it
+    parent = os.environ.pop(PARENT_ENVIRONMENT, None)
     if not path:
         return
     sys.excepthook = _quiet_orphan_workers  # this process is the fork server
     atexit.register(_exit_without_teardown)
+    if not wait_for_plan(Path(path), int(parent) if parent else os.getppid()):
+        os._exit(0)
     try:
         run_plan(Path(path))
     except Exception as error:  # noqa: BLE001 - workers then build for themselves
