@@ -11,9 +11,13 @@ baseline / this tree is printed. The load average before and after is
 printed beside the figures.
 
 Every command runs as ``python -c 'tlqr_drake.cli.main(ARGV)'`` in the tree,
-with the tree first on PYTHONPATH, so both trees are measured the same way.
+with the tree first on PYTHONPATH, so both trees are measured the same way. With
+a baseline the two trees alternate repeat by repeat (and which goes first), so
+that a change of the machine's speed hits both alike. ``report`` reads one store
+made at the start (a 16-run car sweep by this tree); ``--only WORD`` keeps the
+commands whose first word is WORD.
 
-Run: .venv/bin/python bench/bench_startup.py [--repeats N] [--baseline DIR]
+Run: .venv/bin/python bench/bench_startup.py [--repeats N] [--baseline DIR] [--only sweep]
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -41,9 +46,13 @@ COMMANDS: tuple[tuple[str, ...], ...] = (
     # each time (FRESH): start-up, the fork server, the writers. Its CPU time misses the
     # workers' (the fork server's children), so read its wall time.
     ("sweep", "--scenario", "car", "--algorithms", "tlqr,tlqr2", "--epsilons", "0.4",
-     "--runs", "2", "--workers", "2", "--no-progress", "--out", "FRESH"))
+     "--runs", "2", "--workers", "2", "--no-progress", "--out", "FRESH"),
+    # The report of a stored 16-run sweep (STORE): its figures, tables and regimes.
+    ("report", "STORE", "--force"))
 #: Replaced by a new empty folder's path on every repeat.
 FRESH = "FRESH"
+#: Replaced by the folder of the store made once at the start (``make_store``).
+STORE = "STORE"
 #: Modules whose presence after a command says what it paid for.
 HEAVY = ("pydrake", "pydrake.systems", "scipy", "pandas", "matplotlib")
 RUNNER = """
@@ -62,13 +71,14 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def timings(argv: list[str], env: dict[str, str], repeats: int, cwd: Path = ROOT
-            ) -> tuple[list[float], list[float], str]:
+def timings(argv: list[str], env: dict[str, str], repeats: int, cwd: Path = ROOT,
+            store: Path | None = None) -> tuple[list[float], list[float], str]:
     """(wall, CPU) seconds of each of ``repeats`` runs, and the heavy modules loaded."""
     wall, cpu, loaded = [], [], ""
     for _ in range(repeats):
         with tempfile.TemporaryDirectory(prefix="tlqr-drake-startup-") as folder:
-            words = [str(Path(folder) / "out") if word == FRESH else word for word in argv]
+            words = [str(Path(folder) / "out") if word == FRESH
+                     else str(store) if word == STORE else word for word in argv]
             start, start_cpu = time.perf_counter(), _children_cpu()
             done = subprocess.run(words, env=env, cwd=cwd, stdout=subprocess.DEVNULL,
                                   stderr=subprocess.PIPE, text=True, check=True)
@@ -83,15 +93,29 @@ def command_line(tree: Path, words: tuple[str, ...]) -> tuple[list[str], dict[st
     return [sys.executable, "-c", RUNNER.format(heavy=HEAVY), *words], env
 
 
+def make_store(folder: Path) -> Path:
+    """A 16-run car sweep (4 algorithms x 2 eps x 2 runs) stored in ``folder``, for ``report``."""
+    command, env = command_line(ROOT, ("sweep", "--scenario", "car", "--epsilons", "0.1,0.4",
+                                       "--runs", "2", "--no-progress", "--no-figures",
+                                       "--out", str(folder)))
+    subprocess.run(command, env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, check=True)
+    return folder
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7, help="runs per command")
     parser.add_argument("--baseline", type=Path, default=None,
                         help="a source tree to compare with (holds tlqr_drake/)")
+    parser.add_argument("--only", action="append", default=None, metavar="WORD",
+                        help="only the commands whose first word is WORD (repeatable)")
     args = parser.parse_args(argv)
     trees = {"this tree": ROOT}
     if args.baseline is not None:
         trees["baseline"] = args.baseline.resolve()
+    commands = [w for w in COMMANDS if args.only is None or w[0] in args.only]
+    store = make_store(Path(tempfile.mkdtemp(prefix="tlqr-drake-startup-store-")))
     load_before = os.getloadavg()[0]
     print("| command | tree | wall, median [s] | wall, min-max [s] | CPU, median [s] | "
           "heavy modules loaded |")
@@ -100,17 +124,25 @@ def main(argv: list[str] | None = None) -> int:
     print(f"| `python -c pass` | - | {statistics.median(wall):.3f} | {min(wall):.3f}-"
           f"{max(wall):.3f} | {statistics.median(cpu):.3f} | - |")
     ratios = []
-    for words in COMMANDS:
-        medians = {}
+    for words in commands:
+        lines = {name: command_line(tree, words) for name, tree in trees.items()}
+        runs: dict[str, tuple[list[float], list[float], str]] = {
+            name: ([], [], "") for name in trees}
         for name, tree in trees.items():
-            command, env = command_line(tree, words)
-            timings(command, env, 1, tree)  # the file cache warm
-            wall, cpu, loaded = timings(command, env, args.repeats, tree)
+            timings(*lines[name], 1, tree, store)  # the file cache warm
+        names = list(trees)
+        for repeat in range(args.repeats):
+            for name in names[repeat % len(names):] + names[:repeat % len(names)]:
+                wall, cpu, loaded = timings(*lines[name], 1, trees[name], store)
+                runs[name] = (runs[name][0] + wall, runs[name][1] + cpu, loaded)
+        medians = {}
+        for name, (wall, cpu, loaded) in runs.items():
             medians[name] = statistics.median(cpu)
             print(f"| `tlqr-drake {' '.join(words)}` | {name} | {statistics.median(wall):.3f} "
                   f"| {min(wall):.3f}-{max(wall):.3f} | {medians[name]:.3f} | {loaded} |")
         if "baseline" in medians:
             ratios.append(f"{' '.join(words)} {medians['baseline'] / medians['this tree']:.1f}x")
+    shutil.rmtree(store, ignore_errors=True)
     if ratios:
         print(f"\nCPU time, baseline / this tree: {', '.join(ratios)}")
     print(f"\nmedians of {args.repeats} fresh processes; load average {load_before:.2f} -> "
