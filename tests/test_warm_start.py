@@ -70,7 +70,8 @@ def test_the_plan_file_is_removed_and_the_server_stopped_on_shutdown(car):
         assert executor.submit(cached_loop_count).result() == 1
         # The server read the plan's name and dropped it: its workers do not inherit it.
         assert executor.submit(environment_variable, warm_start.ENVIRONMENT).result() is None
-    assert not plan.exists()
+        assert oct(plan.parent.stat().st_mode & 0o777) == "0o700"   # nobody else writes there
+    assert not plan.exists() and not plan.parent.exists()
 
 
 def test_per_run_fields_are_the_run_spec_fields_that_vary_by_run(car):
@@ -112,7 +113,7 @@ def test_a_server_started_ahead_waits_for_the_pools_runs_and_warms_up_on_them(ca
         executor.prepare({car.hash: ScenarioSource.from_scenario(car)}, spec)
         assert (executor._plan, server_pid()) == (plan, pid)   # the same server, not a new one
         assert executor.submit(cached_loop_count).result(timeout=120) == 1
-    assert server_pid() is None and not plan.exists()
+    assert server_pid() is None and not plan.parent.exists()
 
 
 def test_a_waiting_server_whose_runs_never_come_is_stopped():
@@ -120,7 +121,7 @@ def test_a_waiting_server_whose_runs_never_come_is_stopped():
     pid = server_pid()
     assert alive(pid)
     stop_waiting_server()
-    assert not alive(pid) and server_pid() is None and not plan.exists()
+    assert not alive(pid) and server_pid() is None and not plan.parent.exists()
     stop_waiting_server()   # nothing waits: nothing to do
     assert executors._waiting_plan is None
 

@@ -201,7 +201,7 @@ class RestartingProcessPool(concurrent.futures.Executor):
         if self._context.get_start_method() != "forkserver":
             return
         if self._plan is not None:   # prepared before: that server is stopped for this one
-            self._plan.unlink(missing_ok=True)
+            remove_plan(self._plan)
         self._plan = start_server()
         warm_start.write_plan(self._plan, sources, warm_start.warm_up_specs(specs))
         _waiting_plan = None   # the server now holds this pool's runs
@@ -271,7 +271,7 @@ class RestartingProcessPool(concurrent.futures.Executor):
                 process.join()
         if self._plan is not None:
             _stop_forkserver()
-            self._plan.unlink(missing_ok=True)
+            remove_plan(self._plan)
             self._plan = None
 
 
@@ -303,10 +303,8 @@ def start_server() -> Path:
         return _waiting_plan
     _quiet_resource_tracker()   # the server starts the tracker, which inherits the filter
     _stop_forkserver()  # one started earlier in this process knows other runs
-    handle, name = tempfile.mkstemp(prefix="tlqr-drake-warm-", suffix=".pickle")
-    os.close(handle)
-    plan = Path(name)
-    plan.unlink()         # the server waits until the plan is written in full
+    # In a folder only this user can write to: the server unpickles what appears there.
+    plan = Path(tempfile.mkdtemp(prefix="tlqr-drake-warm-")) / "plan.pickle"
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(list(FORKSERVER_PRELOAD))
     # The server reads the variable once, when it starts; OpenMP (Ipopt's
@@ -345,7 +343,15 @@ def stop_waiting_server() -> None:
         with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
     _stop_forkserver()
-    plan.unlink(missing_ok=True)
+    remove_plan(plan)
+
+
+def remove_plan(plan: Path) -> None:
+    """Delete a plan file and the private folder ``start_server`` made for it."""
+    for path in (plan, Path(f"{plan}.partial")):
+        path.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        plan.parent.rmdir()
 
 
 atexit.register(stop_waiting_server)
