@@ -449,8 +449,11 @@ class SqpSolver:
 
 
 #: A full Newton step that predicted a relative decrease below this ends the
-#: solve: with quadratic convergence the next one would be below the square of
-#: it, the SQP tolerance (1e-12) (one QP fewer a converged car step).
+#: solve (one QP fewer a converged car step): near the minimum the next QP's
+#: decrease was at most about 1e-7. At 1e-5 it saved one more QP in most steps
+#: and the plans' costs moved by 4e-8, but their controls, accurate only to about
+#: the square root of that, moved single MPC-SH runs' J by up to 1%
+#: (docs/performance.md, "The converged default, run by run").
 NEWTON_FINAL = 1e-6
 #: After the exact Hessian was not convex, a QP that predicted a relative
 #: decrease above this keeps Gauss-Newton for the next one.
