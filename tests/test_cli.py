@@ -145,3 +145,30 @@ def test_an_import_error_of_its_own_is_not_taken_for_ctrl_c(monkeypatch):
     monkeypatch.setattr(cli_main, "build_parser", missing)
     with pytest.raises(ImportError, match="pydrake"):
         cli_main.main(["sweep"])
+
+
+def test_an_error_after_ctrl_c_stopped_an_import_is_the_ctrl_cs(monkeypatch, capsys):
+    """numpy interrupted while it imports is left half made: its next use raises
+    AttributeError (or RecursionError) with no KeyboardInterrupt in the chain."""
+    import os
+    import signal
+    import time
+    cli_main = importlib.import_module("tlqr_drake.cli.main")
+
+    def half_made(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)    # Ctrl-C, while the import runs
+            time.sleep(5)
+        except KeyboardInterrupt:
+            pass                                   # swallowed on the way, as numpy's is
+        raise AttributeError("partially initialized module 'numpy' has no attribute 'dtypes'")
+    monkeypatch.setattr(cli_main, "build_parser", half_made)
+    assert cli_main.main(["simulate", "--scenario", "car"]) == 130
+    assert capsys.readouterr().err == "tlqr-drake simulate: interrupted\n"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # handed back
+
+    def broken(*args, **kwargs):               # the same error without Ctrl-C is a bug
+        raise AttributeError("no attribute 'dtypes'")
+    monkeypatch.setattr(cli_main, "build_parser", broken)
+    with pytest.raises(AttributeError, match="dtypes"):
+        cli_main.main(["simulate", "--scenario", "car"])

@@ -246,3 +246,45 @@ def test_the_outcome_times_the_first_stored_run_and_a_resume_storing_none_has_no
     assert NAP_S <= outcome.first_result_s <= outcome.wall_time_s - 2 * NAP_S
     again = run_sweep(car, one, tmp_path / "r.sqlite", InlineExecutor(), progress=False)
     assert (again.completed, again.first_result_s) == (0, None)
+
+
+def test_ctrl_c_while_workers_start_is_delayed_not_lost_and_they_ignore_it():
+    """Processes started inside ignore SIGINT; the parent's Ctrl-C in that moment
+    waits (blocked) and reaches its own handler after, even though the resource
+    tracker unblocks SIGINT when it starts (it is started first, outside).
+
+    The signal is sent to the main thread: a process-wide one may go to any other
+    thread (the suite's earlier tests leave some), as it may in a sweep that
+    runs; the sweep command starts its fork server before it has any."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tlqr_drake.montecarlo import executors
+    child = ("import signal; print(signal.getsignal(signal.SIGINT) == signal.SIG_IGN, "
+             "signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))")
+    inside = after = None
+    with pytest.raises(KeyboardInterrupt):
+        with executors._children_ignore_interrupts():
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            time.sleep(0.05)                 # not delivered while children start
+            inside = subprocess.run([sys.executable, "-c", child], capture_output=True,
+                                    text=True, check=True).stdout.split()
+        after = "not reached"                # delivered as the window closes
+    assert inside == ["True", "True"] and after is None
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    # In a fresh process, whose first pool starts the resource tracker in that moment.
+    fresh = ("import multiprocessing.resource_tracker as r, signal, threading, time\n"
+             "from tlqr_drake.montecarlo import executors\n"
+             "try:\n"
+             "    with executors._children_ignore_interrupts():\n"
+             "        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)\n"
+             "        r.ensure_running(); time.sleep(0.05)\n"
+             "    print('lost')\n"
+             "except KeyboardInterrupt:\n"
+             "    print('delivered')\n")
+    done = subprocess.run([sys.executable, "-c", fresh], capture_output=True, text=True,
+                          timeout=60)
+    assert done.stdout.strip() == "delivered", done.stderr

@@ -8,10 +8,14 @@ Scripts can tell "fix the command" (2) from "rerun it" (3, 4, 130).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sqlite3
 import sys
 import tempfile
+import threading
 from pathlib import Path
+from typing import Iterator
 
 #: A file could not be read or written while the command ran.
 EXIT_IO = 1
@@ -83,6 +87,30 @@ def interrupted_import(error: ImportError) -> bool:
         seen.add(id(cause))
         cause = cause.__cause__ or cause.__context__
     return False
+
+
+@contextlib.contextmanager
+def noting_interrupts() -> Iterator[list[int]]:
+    """Ctrl-C raises KeyboardInterrupt as usual, and is noted in the list yielded.
+
+    An import that Ctrl-C stopped can fail later with another error: numpy
+    left half initialized raises AttributeError or RecursionError at its next
+    use, without the KeyboardInterrupt in the chain. Whatever fails after a
+    noted Ctrl-C is the Ctrl-C's. (Outside the main thread nothing is noted.)
+    """
+    noted: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+
+    def note(signum, frame):
+        noted.append(signum)
+        raise KeyboardInterrupt
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield noted
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _is_store_error(error: BaseException) -> bool:

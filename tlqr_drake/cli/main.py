@@ -13,8 +13,8 @@ import argparse
 import importlib
 import sys
 
-from tlqr_drake.cli.errors import EXIT_INTERRUPTED, interrupted_import, run_command
-from tlqr_drake.cli.options import Parser
+from tlqr_drake.cli.errors import (EXIT_INTERRUPTED, interrupted_import, noting_interrupts,
+                                   run_command)
 
 #: command -> (module that configures and runs it, one-line summary)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -47,6 +47,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     Args:
         command: the command whose module is loaded ("" for none, None for all).
     """
+    from tlqr_drake.cli.options import Parser   # numpy: imported where Ctrl-C is noted
     parser = Parser(prog="tlqr-drake",
                     description="Decoupled feedback (T-LQR, T-LQR2, MT-LQR) against MPC "
                                 "under actuator noise, on Drake.")
@@ -62,25 +63,27 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     named = next((word for word in argv if not word.startswith("-")), "")
     sweeps = named == "sweep" and not {"-h", "--help"} & set(argv)
-    if sweeps:
-        # The local pool's fork server imports Drake beside this process's own
-        # imports; a sweep that does not use it (other executors, bad input,
-        # nothing left to run) stops it.
-        from tlqr_drake.montecarlo.executors import start_server, stop_waiting_server
-        start_server()
     try:
-        parser = build_parser(named if named in COMMANDS else "")
-    except (KeyboardInterrupt, ImportError) as error:  # Ctrl-C while Drake imports
-        if isinstance(error, ImportError) and not interrupted_import(error):
-            raise
-        print(f"tlqr-drake {named or 'tlqr-drake'}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    try:
+        with noting_interrupts() as interrupted:
+            try:
+                if sweeps:
+                    # The local pool's fork server imports Drake beside this process's
+                    # own imports; a sweep that does not use it (other executors, bad
+                    # input, nothing left to run) stops it.
+                    from tlqr_drake.montecarlo.executors import start_server
+                    start_server()
+                parser = build_parser(named if named in COMMANDS else "")
+            except BaseException as error:  # Ctrl-C while Drake and the command import
+                if not (interrupted or isinstance(error, KeyboardInterrupt)
+                        or isinstance(error, ImportError) and interrupted_import(error)):
+                    raise
+                print(f"tlqr-drake {named or 'tlqr-drake'}: interrupted", file=sys.stderr)
+                return EXIT_INTERRUPTED
         return run_command(parser.parse_args(argv))
     finally:
-        if sweeps:
-            stop_waiting_server()
-
+        executors = sys.modules.get("tlqr_drake.montecarlo.executors")
+        if sweeps and hasattr(executors, "stop_waiting_server"):
+            executors.stop_waiting_server()
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -24,6 +24,7 @@ import math
 import multiprocessing
 import multiprocessing.connection
 import multiprocessing.forkserver
+import multiprocessing.resource_tracker
 import os
 import signal
 import sys
@@ -119,16 +120,26 @@ def _children_ignore_interrupts() -> Iterator[None]:
 
     Workers so started ignore Ctrl-C from their first instruction (before the
     initializer, while they import); the fork server, started so, gives its
-    forked workers the same. The parent ignores it only while it starts them.
+    forked workers the same. The parent ignores it only while it starts them,
+    with SIGINT blocked meanwhile: Linux keeps a blocked signal pending even
+    where it is ignored, so a Ctrl-C in that moment reaches the parent's own
+    handler once it is back, instead of being lost (the sweep command starts
+    its fork server in its first tenth of a second). The children inherit the
+    block too, which for a signal they ignore changes nothing.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    # The resource tracker unblocks SIGINT after starting (inside the window that
+    # would drop a pending Ctrl-C): start it first, outside.
+    multiprocessing.resource_tracker.ensure_running()
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def _quiet_resource_tracker() -> None:
