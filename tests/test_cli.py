@@ -163,9 +163,13 @@ def test_an_error_after_ctrl_c_stopped_an_import_is_the_ctrl_cs(monkeypatch, cap
             pass                                   # swallowed on the way, as numpy's is
         raise AttributeError("partially initialized module 'numpy' has no attribute 'dtypes'")
     monkeypatch.setattr(cli_main, "build_parser", half_made)
-    assert cli_main.main(["simulate", "--scenario", "car"]) == 130
-    assert capsys.readouterr().err == "tlqr-drake simulate: interrupted\n"
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # handed back
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # as a terminal's
+    try:
+        assert cli_main.main(["simulate", "--scenario", "car"]) == 130
+        assert capsys.readouterr().err == "tlqr-drake simulate: interrupted\n"
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # handed back
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
     def broken(*args, **kwargs):               # the same error without Ctrl-C is a bug
         raise AttributeError("no attribute 'dtypes'")

@@ -265,18 +265,23 @@ def test_ctrl_c_while_workers_start_is_delayed_not_lost_and_they_ignore_it():
     child = ("import signal; print(signal.getsignal(signal.SIGINT) == signal.SIG_IGN, "
              "signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))")
     inside = after = None
-    with pytest.raises(KeyboardInterrupt):
-        with executors._children_ignore_interrupts():
-            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
-            time.sleep(0.05)                 # not delivered while children start
-            inside = subprocess.run([sys.executable, "-c", child], capture_output=True,
-                                    text=True, check=True).stdout.split()
-        after = "not reached"                # delivered as the window closes
-    assert inside == ["True", "True"] and after is None
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # as a terminal's
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with executors._children_ignore_interrupts():
+                signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+                time.sleep(0.05)                 # not delivered while children start
+                inside = subprocess.run([sys.executable, "-c", child], capture_output=True,
+                                        text=True, check=True).stdout.split()
+            after = "not reached"                # delivered as the window closes
+        assert inside == ["True", "True"] and after is None
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    finally:
+        signal.signal(signal.SIGINT, previous)
     # In a fresh process, whose first pool starts the resource tracker in that moment.
     fresh = ("import multiprocessing.resource_tracker as r, signal, threading, time\n"
+             "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
              "from tlqr_drake.montecarlo import executors\n"
              "try:\n"
              "    with executors._children_ignore_interrupts():\n"

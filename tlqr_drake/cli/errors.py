@@ -96,10 +96,12 @@ def noting_interrupts() -> Iterator[list[int]]:
     An import that Ctrl-C stopped can fail later with another error: numpy
     left half initialized raises AttributeError or RecursionError at its next
     use, without the KeyboardInterrupt in the chain. Whatever fails after a
-    noted Ctrl-C is the Ctrl-C's. (Outside the main thread nothing is noted.)
+    noted Ctrl-C is the Ctrl-C's. (Outside the main thread, or in a process
+    started with SIGINT ignored, nothing changes.)
     """
     noted: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):   # started to ignore it
         yield noted
         return
 

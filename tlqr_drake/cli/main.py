@@ -85,5 +85,6 @@ def main(argv: list[str] | None = None) -> int:
         if sweeps and hasattr(executors, "stop_waiting_server"):
             executors.stop_waiting_server()
 
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -325,6 +325,9 @@ def start_server() -> Path:
     os.environ[warm_start.ENVIRONMENT] = str(plan)
     os.environ[warm_start.PARENT_ENVIRONMENT] = str(os.getpid())
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    # Noted first: a Ctrl-C held while the server starts is raised as the window
+    # closes, and stop_waiting_server must still find the server.
+    _waiting_plan = plan
     try:
         with _children_ignore_interrupts():   # the server and the workers it forks
             multiprocessing.forkserver.ensure_running()
@@ -334,7 +337,6 @@ def start_server() -> Path:
                 os.environ.pop(key, None)
             else:
                 os.environ[key] = value
-    _waiting_plan = plan
     return plan
 
 
