@@ -65,7 +65,8 @@ def summarize(out: dict) -> list[dict]:
     return rows
 
 
-def _seeds(text: str) -> list[int]:
+def seeds_of(text: str) -> list[int]:
+    """``0-9`` or ``0,3,7``."""
     if "-" in text:
         first, last = text.split("-")
         return list(range(int(first), int(last) + 1))
@@ -83,7 +84,7 @@ def main() -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     out = measure(td.load_scenario(args.scenario), args.solvers.split(","),
-                  [float(v) for v in args.epsilons.split(",")], _seeds(args.seeds))
+                  [float(v) for v in args.epsilons.split(",")], seeds_of(args.seeds))
     out["summary"] = summarize(out)
     if args.json:
         json.dump(out, sys.stdout, indent=1)

@@ -21,21 +21,17 @@ import statistics
 import sys
 
 import tlqr_drake as td
+from bench_mpc_agreement import seeds_of
 from tlqr_drake.core.scenario import Scenario
 
 
-def seeds_of(text: str) -> list[int]:
-    """``0-4`` or ``0,3,7``."""
-    if "-" in text:
-        first, last = (int(part) for part in text.split("-"))
-        return list(range(first, last + 1))
-    return [int(part) for part in text.split(",")]
-
-
 def with_tolerance(scenario: Scenario, tolerance: float) -> Scenario:
-    """The scenario replanning with ``sqp`` iterated to ``tolerance``."""
+    """The scenario replanning with ``sqp`` iterated to ``tolerance`` (its other sqp
+    options kept where it already replans with sqp)."""
+    replan = scenario.solvers.replan
+    options = dict(replan.options) if replan.solver == "sqp" else {}
     return scenario.replace(solvers={"replan": {"solver": "sqp",
-                                                "options": {"tolerance": tolerance}}})
+                                                "options": {**options, "tolerance": tolerance}}})
 
 
 def measure(scenario: Scenario, algorithms: list[str], epsilons: list[float],
